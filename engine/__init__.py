@@ -1,0 +1,25 @@
+"""blockrun's engine: load a YAML diagram, compile it once, step it cheaply."""
+from __future__ import annotations
+
+from .block import INHERIT, Block, Port, ShapeError, broadcast
+from .errors import DiagramError, Location, SimulationFault
+from .params import Array, Boolean, Integer, Matrix, ParamsModel, Scalar, Vector
+from .registry import register
+
+__all__ = [
+    "INHERIT", "Block", "Port", "ShapeError", "broadcast", "DiagramError", "Location", "SimulationFault",
+    "Array", "Boolean", "Integer", "Matrix", "ParamsModel", "Scalar", "Vector", "register",
+]
+
+
+def __getattr__(name: str):  # lazy: keeps `import blockrun.engine` light for block modules
+    if name in ("load", "load_text"):
+        from . import diagram
+        return getattr(diagram, name)
+    if name == "compile":
+        from .compiler import compile
+        return compile
+    if name == "Simulation":
+        from .simulation import Simulation
+        return Simulation
+    raise AttributeError(name)

@@ -1,0 +1,250 @@
+"""A restricted expression language for parameters and `Expression` blocks.
+
+Expressions are parsed with :mod:`ast` and checked against a whitelist before
+anything runs: numbers, names, ``+ - * / ** %``, comparisons, ``and``/``or``/
+``not``, ``a if c else b`` and calls of the functions in `FUNCTIONS`. There is no
+attribute access, subscript, lambda, comprehension, string or keyword argument,
+and ``eval`` is never used: a checked tree is turned into nested closures.
+Every number is a float64 and every operation is numpy's, so an expression works
+on scalars and on arrays with a leading batch axis alike, and ``9**9**9`` is an
+overflow, not a hang.
+"""
+from __future__ import annotations
+
+import ast
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+MAX_LENGTH = 2000
+MAX_NODES = 500
+MAX_PAREN_DEPTH = 40
+
+
+class ExprError(ValueError):
+    """A malformed or forbidden expression; `col` is the 0-based offset in the source."""
+
+    def __init__(self, message: str, col: int = 0, hint: str = "") -> None:
+        super().__init__(message)
+        self.message = message
+        self.col = col
+        self.hint = hint
+
+
+def _minmax(reducer: Callable) -> Callable:
+    def fn(*args: Any) -> Any:
+        out = args[0]
+        for a in args[1:]:
+            out = reducer(out, a)
+        return out
+    return fn
+
+
+_DEG = math.pi / 180.0
+_RPM = 2.0 * math.pi / 60.0
+
+#: name -> (function, minimum arity, maximum arity)
+FUNCTIONS: dict[str, tuple[Callable, int, int]] = {
+    "sin": (np.sin, 1, 1), "cos": (np.cos, 1, 1), "tan": (np.tan, 1, 1),
+    "asin": (np.arcsin, 1, 1), "acos": (np.arccos, 1, 1), "atan": (np.arctan, 1, 1),
+    "atan2": (np.arctan2, 2, 2), "sinh": (np.sinh, 1, 1), "cosh": (np.cosh, 1, 1),
+    "tanh": (np.tanh, 1, 1), "sqrt": (np.sqrt, 1, 1), "exp": (np.exp, 1, 1),
+    "log": (np.log, 1, 1), "log10": (np.log10, 1, 1), "abs": (np.abs, 1, 1),
+    "sign": (np.sign, 1, 1), "floor": (np.floor, 1, 1), "ceil": (np.ceil, 1, 1),
+    "hypot": (np.hypot, 2, 2), "clip": (np.clip, 3, 3),
+    "min": (_minmax(np.minimum), 1, 16), "max": (_minmax(np.maximum), 1, 16),
+    "deg": (lambda x: x * _DEG, 1, 1), "rpm": (lambda x: x * _RPM, 1, 1),
+}
+#: Predefined constants.
+CONSTANTS: dict[str, float] = {"pi": math.pi, "e": math.e, "inf": math.inf}
+
+_BINOPS: dict[type, Callable] = {
+    ast.Add: np.add, ast.Sub: np.subtract, ast.Mult: np.multiply,
+    ast.Div: np.true_divide, ast.Pow: np.power, ast.Mod: np.mod,
+}
+_CMPOPS: dict[type, Callable] = {
+    ast.Lt: np.less, ast.LtE: np.less_equal, ast.Gt: np.greater,
+    ast.GtE: np.greater_equal, ast.Eq: np.equal, ast.NotEq: np.not_equal,
+}
+_OPNAMES = {ast.FloorDiv: "//", ast.MatMult: "@", ast.BitAnd: "&", ast.BitOr: "|",
+            ast.BitXor: "^", ast.LShift: "<<", ast.RShift: ">>", ast.Invert: "~",
+            ast.Is: "is", ast.IsNot: "is not", ast.In: "in", ast.NotIn: "not in"}
+
+
+@dataclass(frozen=True)
+class Expr:
+    """A checked expression: call it with a mapping of its free `names` to values."""
+
+    source: str
+    tree: ast.expr = field(repr=False, compare=False)
+    names: frozenset
+    _fn: Callable = field(repr=False, compare=False)
+
+    def __call__(self, env: Mapping[str, Any]) -> Any:
+        return self._fn(env)
+
+
+def _describe(node: ast.AST) -> str:
+    kinds = {ast.Attribute: "attribute access ('.')", ast.Subscript: "subscripts ('[...]')",
+             ast.Lambda: "lambda", ast.ListComp: "comprehensions", ast.GeneratorExp: "comprehensions",
+             ast.SetComp: "comprehensions", ast.DictComp: "comprehensions", ast.List: "lists",
+             ast.Tuple: "tuples", ast.Dict: "dicts", ast.Set: "sets", ast.JoinedStr: "strings",
+             ast.Starred: "'*' unpacking", ast.NamedExpr: "':=' assignment", ast.Await: "await",
+             ast.Yield: "yield", ast.Slice: "slices"}
+    return kinds.get(type(node), type(node).__name__)
+
+
+class _Checker:
+    def __init__(self, source: str) -> None:
+        self.source = source
+        self.count = 0
+        self.names: set[str] = set()
+
+    def fail(self, node: ast.AST, message: str, hint: str = "") -> ExprError:
+        return ExprError(message, getattr(node, "col_offset", 0), hint)
+
+    def compile(self, node: ast.AST) -> Callable:
+        self.count += 1
+        if self.count > MAX_NODES:
+            raise self.fail(node, f"expression is too large (more than {MAX_NODES} parts)",
+                            "split it across several params")
+        if isinstance(node, ast.Constant):
+            v = node.value
+            if isinstance(v, bool):
+                b = np.bool_(v)
+                return lambda env: b
+            if isinstance(v, (int, float)):
+                if isinstance(v, int) and abs(v) > 10**308:
+                    raise self.fail(node, "number is too large")
+                f = np.float64(v)
+                return lambda env: f
+            raise self.fail(node, f"{type(v).__name__} constants are not allowed in expressions",
+                            "expressions are numeric: numbers, names, operators and functions")
+        if isinstance(node, ast.Name):
+            name = node.id
+            if name.startswith("_"):
+                raise self.fail(node, f"name '{name}' is not allowed (names may not start with '_')")
+            if name in FUNCTIONS:
+                raise self.fail(node, f"'{name}' is a function; call it, as in {name}(x)")
+            if name in CONSTANTS:
+                c = np.float64(CONSTANTS[name])
+                return lambda env: c
+            if name in ("True", "False"):
+                b = np.bool_(name == "True")
+                return lambda env: b
+            self.names.add(name)
+            return lambda env: env[name]
+        if isinstance(node, ast.UnaryOp):
+            arg = self.compile(node.operand)
+            if isinstance(node.op, ast.USub):
+                return lambda env: np.negative(arg(env))
+            if isinstance(node.op, ast.UAdd):
+                return arg
+            if isinstance(node.op, ast.Not):
+                return lambda env: np.logical_not(arg(env))
+            raise self.fail(node, f"operator '{_OPNAMES.get(type(node.op), '?')}' is not allowed")
+        if isinstance(node, ast.BinOp):
+            op = _BINOPS.get(type(node.op))
+            if op is None:
+                raise self.fail(node, f"operator '{_OPNAMES.get(type(node.op), '?')}' is not allowed",
+                                "use + - * / ** %")
+            left, right = self.compile(node.left), self.compile(node.right)
+            return lambda env: op(left(env), right(env))
+        if isinstance(node, ast.BoolOp):
+            parts = [self.compile(v) for v in node.values]
+            combine = np.logical_and if isinstance(node.op, ast.And) else np.logical_or
+
+            def boolop(env: Mapping[str, Any]) -> Any:
+                out = parts[0](env)
+                for p in parts[1:]:
+                    out = combine(out, p(env))
+                return out
+            return boolop
+        if isinstance(node, ast.Compare):
+            ops = []
+            for o in node.ops:
+                fn = _CMPOPS.get(type(o))
+                if fn is None:
+                    raise self.fail(node, f"comparison '{_OPNAMES.get(type(o), '?')}' is not allowed")
+                ops.append(fn)
+            terms = [self.compile(node.left)] + [self.compile(c) for c in node.comparators]
+
+            def compare(env: Mapping[str, Any]) -> Any:
+                vals = [t(env) for t in terms]
+                out = ops[0](vals[0], vals[1])
+                for i in range(1, len(ops)):
+                    out = np.logical_and(out, ops[i](vals[i], vals[i + 1]))
+                return out
+            return compare
+        if isinstance(node, ast.IfExp):
+            cond, a, b = self.compile(node.test), self.compile(node.body), self.compile(node.orelse)
+            return lambda env: np.where(cond(env), a(env), b(env))
+        if isinstance(node, ast.Call):
+            if not isinstance(node.func, ast.Name):
+                raise self.fail(node, "only the listed functions can be called",
+                                "functions: " + ", ".join(sorted(FUNCTIONS)))
+            name = node.func.id
+            if name not in FUNCTIONS:
+                import difflib
+                near = difflib.get_close_matches(name, FUNCTIONS, n=1)
+                hint = f"did you mean '{near[0]}'?" if near else "functions: " + ", ".join(sorted(FUNCTIONS))
+                raise self.fail(node, f"unknown function '{name}'", hint)
+            if node.keywords:
+                raise self.fail(node, f"{name}() takes no keyword arguments")
+            fn, lo, hi = FUNCTIONS[name]
+            if not lo <= len(node.args) <= hi:
+                want = str(lo) if lo == hi else f"{lo} to {hi}"
+                raise self.fail(node, f"{name}() takes {want} argument{'s' if hi > 1 else ''}, "
+                                      f"got {len(node.args)}")
+            args = [self.compile(a) for a in node.args]
+            if len(args) == 1:
+                a0 = args[0]
+                return lambda env: fn(a0(env))
+            return lambda env: fn(*[a(env) for a in args])
+        raise self.fail(node, f"{_describe(node)} {'is' if not _describe(node).endswith('s') else 'are'}"
+                              " not allowed in expressions",
+                        "expressions are numeric: numbers, names, + - * / ** %, comparisons and functions")
+
+
+def parse(source: str) -> Expr:
+    """Check `source` and return an `Expr`; raise `ExprError` if it is not allowed."""
+    if not isinstance(source, str):
+        raise ExprError("an expression must be a string")
+    text = source.strip()
+    if not text:
+        raise ExprError("empty expression")
+    if len(text) > MAX_LENGTH:
+        raise ExprError(f"expression is longer than {MAX_LENGTH} characters", 0,
+                        "split it across several params")
+    depth = 0
+    for i, ch in enumerate(text):
+        depth += ch in "([{"
+        depth -= ch in ")]}"
+        if depth > MAX_PAREN_DEPTH:
+            raise ExprError(f"expression nests more than {MAX_PAREN_DEPTH} parentheses deep", i)
+    try:
+        tree = ast.parse(text, mode="eval")
+    except SyntaxError as exc:
+        col = max((exc.offset or 1) - 1, 0)
+        raise ExprError(f"invalid expression: {exc.msg}", col) from None
+    except (ValueError, MemoryError, RecursionError):
+        raise ExprError("invalid expression") from None
+    checker = _Checker(text)
+    fn = checker.compile(tree.body)
+    return Expr(text, tree.body, frozenset(checker.names), fn)
+
+
+def evaluate(expr: Expr, env: Mapping[str, Any]) -> Any:
+    """Evaluate with floating-point errors raised (for parameters, not for signals)."""
+    try:
+        with np.errstate(all="raise"):
+            return expr(env)
+    except FloatingPointError as exc:
+        what = str(exc).replace("encountered in ", "in ")
+        raise ExprError(f"cannot evaluate '{expr.source}': {what}") from None
+    except (OverflowError, ZeroDivisionError) as exc:
+        raise ExprError(f"cannot evaluate '{expr.source}': {exc}") from None
+    except ValueError as exc:  # e.g. shapes that do not broadcast
+        raise ExprError(f"cannot evaluate '{expr.source}': {exc}") from None

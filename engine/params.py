@@ -1,0 +1,208 @@
+"""Block parameter types and the scope that evaluates diagram ``params``.
+
+Numeric block parameters accept a number, a list (of numbers or expressions) or
+an expression string; strings are evaluated by :mod:`blockrun.engine.expr` in
+the scope of the diagram level the block sits in. Field types:
+
+- `Scalar`  a float;                 `Array` a float, a vector or a matrix;
+- `Vector`  a list of floats;        `Matrix` a list of rows;
+- `Integer`, `Boolean`               structural values (evaluated, never swept).
+
+`Scalar`, `Array`, `Vector` and `Matrix` are *numeric*: the engine binds them to
+float arrays with a leading batch axis, and a parameter sweep may vary them.
+"""
+from __future__ import annotations
+
+import difflib
+from typing import Annotated, Any, Mapping, Union
+
+import numpy as np
+from pydantic import BaseModel, BeforeValidator, ConfigDict, ValidationInfo, WithJsonSchema
+
+from . import expr as _expr
+from .errors import DiagramError, Location
+
+
+class NumericMarker:
+    """Marks a parameter field as numeric (bound to arrays, sweepable)."""
+
+    def __repr__(self) -> str:
+        return "numeric"
+
+
+NUMERIC = NumericMarker()
+_EXPR_SCHEMA = {"type": "string", "description": "expression, e.g. '2 * zeta * w' or 'deg(30)'"}
+
+
+def _scope(info: ValidationInfo) -> "Scope | None":
+    ctx = info.context or {}
+    return ctx.get("scope")
+
+
+def _evaluate(value: Any, info: ValidationInfo) -> Any:
+    """Evaluate expression strings (also inside lists); numbers pass through."""
+    if isinstance(value, str):
+        scope = _scope(info)
+        try:
+            parsed = _expr.parse(value)
+            env = scope.resolve_names(parsed.names) if scope is not None else _no_names(parsed.names)
+            out = _expr.evaluate(parsed, env)
+        except _expr.ExprError as exc:
+            raise ValueError(exc.message + (f" ({exc.hint})" if exc.hint else "")) from None
+        if isinstance(out, np.ndarray) and out.ndim > 0:
+            return out.tolist()
+        if isinstance(out, (np.bool_, bool)):
+            return bool(out)
+        return float(out)
+    if isinstance(value, list):
+        return [_evaluate(v, info) for v in value]
+    if isinstance(value, bool) or value is None:
+        return value
+    if isinstance(value, (int, float)):
+        return value
+    return value
+
+
+def _no_names(names: frozenset) -> dict:
+    if names:
+        raise _expr.ExprError(f"unknown name '{sorted(names)[0]}'")
+    return {}
+
+
+def _reject_bool(value: Any, info: ValidationInfo) -> Any:
+    value = _evaluate(value, info)
+
+    def check(v: Any) -> None:
+        if isinstance(v, bool):
+            raise ValueError("expected a number, got a boolean")
+        if isinstance(v, list):
+            for item in v:
+                check(item)
+    check(value)
+    return value
+
+
+_num_schema = {"anyOf": [{"type": "number"}, _EXPR_SCHEMA]}
+_vec_schema = {"anyOf": [{"type": "array", "items": _num_schema}, _EXPR_SCHEMA]}
+_mat_schema = {"anyOf": [{"type": "array", "items": _vec_schema}, _EXPR_SCHEMA]}
+
+Scalar = Annotated[float, BeforeValidator(_reject_bool), NUMERIC, WithJsonSchema(_num_schema)]
+Vector = Annotated[list[float], BeforeValidator(_reject_bool), NUMERIC, WithJsonSchema(_vec_schema)]
+Matrix = Annotated[list[list[float]], BeforeValidator(_reject_bool), NUMERIC, WithJsonSchema(_mat_schema)]
+Array = Annotated[Union[float, list[float], list[list[float]]], BeforeValidator(_reject_bool), NUMERIC,
+                  WithJsonSchema({"anyOf": [_num_schema, {"type": "array", "items": _vec_schema}]})]
+Integer = Annotated[int, BeforeValidator(_evaluate),
+                    WithJsonSchema({"anyOf": [{"type": "integer"}, _EXPR_SCHEMA]})]
+Boolean = Annotated[bool, BeforeValidator(_evaluate), WithJsonSchema({"type": "boolean"})]
+
+
+class ParamsModel(BaseModel):
+    """Base of every block's parameter model: unknown fields are errors; values are frozen."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=False)
+
+
+def numeric_fields(model: type[BaseModel]) -> list[str]:
+    """Names of the numeric (array-bound, sweepable) fields of a params model."""
+    return [name for name, f in model.model_fields.items()
+            if any(isinstance(m, NumericMarker) for m in f.metadata)]
+
+
+# ----------------------------------------------------------------------------------------------
+# The scope of a diagram's ``params`` section
+
+
+class Scope:
+    """Named parameter values of one diagram level, evaluated lazily in dependency order.
+
+    `raw` maps names to numbers, lists or expression strings (as written in YAML);
+    `overrides` replace raw values (already-evaluated numbers, or expression strings
+    evaluated in `override_scope`, the parent level for subsystem params).
+    """
+
+    def __init__(self, raw: Mapping[str, Any], file: str = "<diagram>",
+                 locs: Mapping[str, Location] | None = None,
+                 overrides: Mapping[str, Any] | None = None,
+                 override_scope: "Scope | None" = None,
+                 override_locs: Mapping[str, Location] | None = None) -> None:
+        self.raw = dict(raw)
+        self.file = file
+        self.locs = dict(locs or {})
+        self.values: dict[str, Any] = {}
+        self._busy: list[str] = []
+        self.overrides = dict(overrides or {})
+        self.override_scope = override_scope
+        self.override_locs = dict(override_locs or {})
+
+    def names(self) -> list[str]:
+        return list(self.raw)
+
+    def loc(self, name: str) -> Location:
+        return self.locs.get(name, Location(self.file))
+
+    def get(self, name: str) -> Any:
+        if name in self.values:
+            return self.values[name]
+        if name in self._busy:
+            cycle = self._busy[self._busy.index(name):] + [name]
+            raise DiagramError(f"params refer to each other in a cycle: {' -> '.join(cycle)}",
+                               self.loc(name), path=f"params.{name}",
+                               hint="give one of them a value that does not depend on the others")
+        if name not in self.raw:
+            raise KeyError(name)
+        self._busy.append(name)
+        try:
+            if name in self.overrides:
+                source = self.overrides[name]
+                scope = self.override_scope or self
+                loc = self.override_locs.get(name, self.loc(name))
+            else:
+                source, scope, loc = self.raw[name], self, self.loc(name)
+            value = scope._value_of(source, loc, name)
+        finally:
+            self._busy.pop()
+        self.values[name] = value
+        return value
+
+    def _value_of(self, source: Any, loc: Location, name: str) -> Any:
+        if isinstance(source, bool):
+            return np.bool_(source)
+        if isinstance(source, (int, float)):
+            return np.float64(source)
+        if isinstance(source, np.ndarray):
+            return source
+        if isinstance(source, str):
+            return self.evaluate(source, loc, what=f"params.{name}")
+        if isinstance(source, list):
+            try:
+                rows = [self._value_of(v, loc, name) for v in source]
+                arr = np.array(rows, dtype=float)
+            except (ValueError, TypeError):
+                raise DiagramError(f"param '{name}' must be a number, an expression or a list of them",
+                                   loc, path=f"params.{name}") from None
+            return arr
+        raise DiagramError(f"param '{name}' must be a number, an expression or a list of them, "
+                           f"not {type(source).__name__}", loc, path=f"params.{name}")
+
+    def resolve_names(self, names: frozenset) -> dict[str, Any]:
+        env = {}
+        for n in sorted(names):
+            try:
+                env[n] = self.get(n)
+            except KeyError:
+                near = difflib.get_close_matches(n, self.raw, n=1)
+                hint = f" (did you mean '{near[0]}'?)" if near else ""
+                raise _expr.ExprError(f"unknown name '{n}'{hint}") from None
+        return env
+
+    def evaluate(self, source: str, loc: Location, what: str = "") -> Any:
+        """Evaluate an expression string in this scope, raising a located DiagramError."""
+        try:
+            parsed = _expr.parse(source)
+            env = self.resolve_names(parsed.names)
+            return _expr.evaluate(parsed, env)
+        except _expr.ExprError as exc:
+            raise DiagramError(exc.message, loc, path=what, hint=exc.hint) from None
+
+    def evaluate_all(self) -> dict[str, Any]:
+        return {n: self.get(n) for n in self.raw}

@@ -1,0 +1,86 @@
+"""Blocks the engine itself understands: `Inport`, `Outport` and `Subsystem`.
+
+At the top level, `Inport` and `Outport` are the host's inputs and outputs
+(``Simulation.set_input`` / ``Simulation.output``). Inside a subsystem they are
+its interface and vanish when the diagram is flattened.
+"""
+from __future__ import annotations
+
+from typing import Any, Literal, Union
+
+import numpy as np
+from pydantic import Field
+
+from .block import Block, Port
+from .params import Array, ParamsModel
+from .registry import register
+
+
+class _InportParams(ParamsModel):
+    shape: list[int] = Field(default_factory=list,
+                             description="[] for a scalar, [n] for a vector of n; inside a subsystem, "
+                                         "[] accepts any shape unless 'value' says otherwise")
+    dtype: Literal["float", "bool", "int"] = Field("float", description="signal type")
+    value: Array = Field(0.0, description="value until the host sets one (top level only)")
+
+
+@register
+class Inport(Block):
+    """Input of a diagram: a value set by the embedding host (top level) or the signal
+    wired to the subsystem's input port of the same name (inside a subsystem).
+
+    Output ``out`` has the declared `shape` and `dtype`; units are whatever the host supplies.
+    """
+
+    family = "ports"
+    structural = True
+    outputs = (Port("out", dtype="any"),)
+    Params = _InportParams
+    holds_within_step = True  # the host changes it between steps, never inside one
+
+    def infer_shapes(self, in_shapes):
+        return [tuple(self.params.shape)]
+
+    def bind(self, values, n, dt):
+        p = super().bind(values, n, dt)
+        dtype = {"float": np.float64, "bool": np.bool_, "int": np.int64}[self.params.dtype]
+        p.value = np.array(np.broadcast_to(np.asarray(values["value"]), (n, *self.out_shapes[0])),
+                           dtype=dtype)
+        return p
+
+    def output(self, t, u, x, xd, p):
+        return p.value
+
+
+@register
+class Outport(Block):
+    """Output of a diagram: the host reads ``in`` through ``Simulation.output(name)``
+    (top level); inside a subsystem it is the subsystem's output port of the same name."""
+
+    family = "ports"
+    structural = True
+    inputs = (Port("in", dtype="any"),)
+
+    def infer_shapes(self, in_shapes):
+        return []
+
+    def output(self, t, u, x, xd, p):
+        return ()
+
+
+class _SubsystemParams(ParamsModel):
+    diagram: Union[str, dict[str, Any]] = Field(
+        ..., description="path of the sub-diagram (relative to this file), or the diagram inline")
+    params: dict[str, Any] = Field(default_factory=dict,
+                                   description="overrides of the sub-diagram's params, evaluated here")
+
+
+@register
+class Subsystem(Block):
+    """A diagram inside a diagram: its `Inport` blocks become this block's input
+    ports and its `Outport` blocks its output ports (by name, in order). Signals inside
+    are referred to as ``sub.block.port``; `params` override the sub-diagram's own."""
+
+    family = "ports"
+    structural = True
+    Params = _SubsystemParams

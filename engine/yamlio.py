@@ -1,0 +1,177 @@
+"""Safe YAML loading that keeps line/column marks and rejects duplicate keys and tags.
+
+Mappings become `LocDict` and sequences `LocList`; both remember where they and
+each of their items start, so later errors can point at the exact key or value.
+Only the core YAML types (str, int, float, bool, null, map, seq) are accepted:
+any other tag (``!!python/object``, ``!!binary``, a custom ``!thing``) is an error.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .errors import DiagramError, Location
+
+MAX_FILE_BYTES = 5_000_000
+MAX_NESTING = 64
+
+_CORE = "tag:yaml.org,2002:"
+_ALLOWED_SCALAR_TAGS = {_CORE + t for t in ("str", "int", "float", "bool", "null")}
+
+
+class LocDict(dict):
+    """A dict that knows its own location and the location of each key and value."""
+
+    loc: Location
+    key_locs: dict
+    value_locs: dict
+
+    def loc_of(self, key: Any) -> Location:
+        return self.value_locs.get(key, self.key_locs.get(key, self.loc))
+
+    def key_loc(self, key: Any) -> Location:
+        return self.key_locs.get(key, self.loc)
+
+
+class LocList(list):
+    """A list that knows its own location and the location of each item."""
+
+    loc: Location
+    item_locs: list
+
+    def loc_of(self, index: int) -> Location:
+        if 0 <= index < len(self.item_locs):
+            return self.item_locs[index]
+        return self.loc
+
+
+def _loc(mark: Any, file: str) -> Location:
+    return Location(file, mark.line + 1, mark.column + 1)
+
+
+class _Builder:
+    def __init__(self, file: str, loader: yaml.SafeLoader) -> None:
+        self.file = file
+        self.loader = loader
+        self.memo: dict[int, Any] = {}
+
+    def build(self, node: yaml.Node, depth: int = 0) -> Any:
+        if depth > MAX_NESTING:
+            raise DiagramError(f"the document nests deeper than {MAX_NESTING} levels",
+                               _loc(node.start_mark, self.file),
+                               hint="flatten the structure; diagrams never need this depth")
+        key = id(node)
+        if key in self.memo:  # an alias: share the object, never expand it again
+            return self.memo[key]
+        if isinstance(node, yaml.MappingNode):
+            out = LocDict()
+            out.loc, out.key_locs, out.value_locs = _loc(node.start_mark, self.file), {}, {}
+            self.memo[key] = out
+            for knode, vnode in node.value:
+                if knode.tag == _CORE + "merge":
+                    raise DiagramError("YAML merge keys ('<<') are not supported",
+                                       _loc(knode.start_mark, self.file),
+                                       hint="write the keys out, or use params for shared values")
+                k = self.build(knode, depth + 1)
+                if isinstance(k, (dict, list)):
+                    raise DiagramError("a mapping key must be a plain value",
+                                       _loc(knode.start_mark, self.file))
+                if k in out:
+                    first = out.key_locs[k]
+                    raise DiagramError(f"duplicate key '{k}' (first defined at line {first.line})",
+                                       _loc(knode.start_mark, self.file),
+                                       hint="each key may appear once in a mapping; remove or rename one")
+                out.key_locs[k] = _loc(knode.start_mark, self.file)
+                out.value_locs[k] = _loc(vnode.start_mark, self.file)
+                out[k] = self.build(vnode, depth + 1)
+            return out
+        if isinstance(node, yaml.SequenceNode):
+            out = LocList()
+            out.loc, out.item_locs = _loc(node.start_mark, self.file), []
+            self.memo[key] = out
+            for item in node.value:
+                out.item_locs.append(_loc(item.start_mark, self.file))
+                out.append(self.build(item, depth + 1))
+            return out
+        if node.tag not in _ALLOWED_SCALAR_TAGS:
+            raise DiagramError(f"YAML tag '{node.tag}' is not allowed",
+                               _loc(node.start_mark, self.file),
+                               hint="diagrams are plain data: use numbers, strings, lists and mappings "
+                                    "(quote a value such as a date to make it a string)")
+        value = self.loader.construct_object(node, deep=True)
+        self.memo[key] = value
+        return value
+
+
+def _check_tags(node: yaml.Node, file: str, seen: set[int]) -> None:
+    if id(node) in seen:
+        return
+    seen.add(id(node))
+    if isinstance(node, yaml.MappingNode):
+        if node.tag != _CORE + "map":
+            raise DiagramError(f"YAML tag '{node.tag}' is not allowed", _loc(node.start_mark, file),
+                               hint="diagrams are plain data: remove the tag")
+        for k, v in node.value:
+            _check_tags(k, file, seen)
+            _check_tags(v, file, seen)
+    elif isinstance(node, yaml.SequenceNode):
+        if node.tag != _CORE + "seq":
+            raise DiagramError(f"YAML tag '{node.tag}' is not allowed", _loc(node.start_mark, file),
+                               hint="diagrams are plain data: remove the tag")
+        for v in node.value:
+            _check_tags(v, file, seen)
+
+
+def parse_yaml(text: str, file: str = "<diagram>") -> Any:
+    """Parse YAML text into LocDict/LocList/scalars, or raise a located DiagramError."""
+    if len(text.encode("utf-8", "surrogatepass")) > MAX_FILE_BYTES:
+        raise DiagramError(f"file is larger than {MAX_FILE_BYTES} bytes", Location(file),
+                           hint="diagrams are small; split large tables into separate files")
+    loader = yaml.SafeLoader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            raise DiagramError("the file is empty", Location(file, 1, 1),
+                               hint="a diagram starts with 'blockrun: 1'")
+        _check_tags(node, file, set())
+        return _Builder(file, loader).build(node)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        loc = _loc(mark, file) if mark is not None else Location(file)
+        problem = exc.problem or exc.context or "invalid YAML"
+        if "could not determine a constructor" in str(problem):
+            problem = "unknown YAML tag"
+        raise DiagramError(f"invalid YAML: {problem}", loc,
+                           hint="check indentation, colons and quotes near this place") from None
+    except yaml.YAMLError as exc:
+        raise DiagramError(f"invalid YAML: {exc}", Location(file)) from None
+    except RecursionError:
+        raise DiagramError("the document nests too deeply", Location(file)) from None
+    finally:
+        loader.dispose()
+
+
+def read_yaml_file(path: Path, shown: str | None = None) -> Any:
+    """Read and parse a YAML file; missing, unreadable or huge files give a DiagramError."""
+    shown = shown or str(path)
+    try:
+        size = path.stat().st_size
+    except FileNotFoundError:
+        raise DiagramError("file not found", Location(shown),
+                           hint="check the path (relative paths in a diagram are relative to that file)") from None
+    except OSError as exc:
+        raise DiagramError(f"cannot read file: {exc.strerror}", Location(shown)) from None
+    if not path.is_file():
+        raise DiagramError("not a file", Location(shown))
+    if size > MAX_FILE_BYTES:
+        raise DiagramError(f"file is larger than the limit of {MAX_FILE_BYTES} bytes", Location(shown),
+                           hint="diagrams are small; this is probably not a diagram")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise DiagramError(f"file is not valid UTF-8 (byte {exc.start})", Location(shown)) from None
+    except OSError as exc:
+        raise DiagramError(f"cannot read file: {exc.strerror}", Location(shown)) from None
+    return parse_yaml(text, shown)
