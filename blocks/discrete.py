@@ -1,1 +1,169 @@
-"""(being written)"""
+"""Discrete blocks: UnitDelay, ZeroOrderHold, DiscreteIntegrator.
+
+They are sampled: outputs are computed at the sample hits t_k = j * Ts and held in
+between; `update` runs at the same hits. ``sample_time = -1`` (`INHERIT`) means the
+diagram's base step dt. Time is in seconds.
+"""
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+import numpy as np
+from pydantic import AfterValidator, Field, field_validator
+
+from blockrun.engine import INHERIT, Array, Block, ParamsModel, Port, Scalar, broadcast, register
+
+_TS_DOC = "sample time Ts > 0, or -1 for the diagram's base step [s]"
+
+
+def _check_sample_time(v: float) -> float:
+    if not (v > 0 or v == INHERIT):
+        raise ValueError(f"sample_time must be > 0 s, or -1 to inherit the base step; got {v}")
+    return v
+
+
+SampleTime = Annotated[Scalar, AfterValidator(_check_sample_time)]
+
+
+def _scalar_or_vector(v: Any, name: str) -> Any:
+    if isinstance(v, list) and any(isinstance(e, list) for e in v):
+        raise ValueError(f"{name} must be a number or a list of numbers (a vector), not a matrix")
+    return v
+
+
+def _pad(a: np.ndarray, ndim: int) -> np.ndarray:
+    """Right-pad `a` with singleton axes so a scalar-port array ``(N,)`` broadcasts against ``(N, n)``."""
+    return a.reshape(a.shape + (1,) * (ndim - a.ndim))
+
+
+class _Sampled(Block):
+    """Shared sample-time handling of the discrete blocks (not registered)."""
+
+    def sample_time(self):
+        ts = float(self.params.sample_time)
+        return INHERIT if ts == INHERIT else ts
+
+    def bind(self, values, n, dt):
+        p = super().bind(values, n, dt)
+        # The engine schedules one sample time per block, so a sweep may not vary it.
+        ts = np.asarray(values.get("sample_time", self.params.sample_time), dtype=float)
+        if np.any(ts != float(self.params.sample_time)):
+            raise ValueError(f"{type(self).type_name}: sample_time must be the same for every batch "
+                             f"instance, got {np.unique(ts).tolist()}")
+        p.Ts = dt if self.sample_time() == INHERIT else float(self.params.sample_time)
+        return p
+
+
+# ----------------------------------------------------------------------------------------------
+
+
+class _DelayParams(ParamsModel):
+    sample_time: SampleTime = Field(INHERIT, description=_TS_DOC)
+    initial: Array = Field(0.0, description="output before the first update (scalar or vector) [unit of in]")
+
+    @field_validator("initial")
+    @classmethod
+    def _vec(cls, v: Any) -> Any:
+        return _scalar_or_vector(v, "initial")
+
+
+@register
+class UnitDelay(_Sampled):
+    """Delay by one sample: ``out[k] = x[k]``, ``x[k+1] = in[k]``, ``x[0] = initial`` (z^-1).
+
+    Ports: ``in`` (float, scalar or vector; no feedthrough) -> ``out`` (float, broadcast of
+    ``in`` and ``initial``). Units: out has the unit of in; sample_time in seconds.
+    """
+
+    family = "discrete"
+    inputs = (Port("in", feedthrough=False),)
+    outputs = (Port("out"),)
+    Params = _DelayParams
+    broadcast_params = ("initial",)
+
+    def fallback_shapes(self):
+        return [self.param_shape("initial")]
+
+    def dstate_shape(self):
+        return self.out_shapes[0]
+
+    def initial_dstate(self, p):
+        return p.initial
+
+    def output(self, t, u, x, xd, p):
+        return xd
+
+    def update(self, t, u, x, xd, p):
+        return np.array(np.broadcast_to(_pad(u[0], xd.ndim), xd.shape), dtype=np.float64)
+
+
+# ----------------------------------------------------------------------------------------------
+
+
+class _ZOHParams(ParamsModel):
+    sample_time: SampleTime = Field(INHERIT, description=_TS_DOC)
+
+
+@register
+class ZeroOrderHold(_Sampled):
+    """Sample and hold: ``out(t) = in(t_k)`` for ``t_k <= t < t_k + Ts``, t_k the sample hits.
+
+    Stateless: the engine computes ``out = in`` only at the hits and holds it in between.
+    Ports: ``in`` (float, scalar or vector) -> ``out`` (float, same shape).
+    Units: out has the unit of in; sample_time in seconds.
+    """
+
+    family = "discrete"
+    inputs = (Port("in"),)
+    outputs = (Port("out"),)
+    Params = _ZOHParams
+
+    def output(self, t, u, x, xd, p):
+        # A copy, so the held value cannot change when the upstream buffer does.
+        return u[0].copy()
+
+
+# ----------------------------------------------------------------------------------------------
+
+
+class _DIntParams(ParamsModel):
+    sample_time: SampleTime = Field(INHERIT, description=_TS_DOC)
+    gain: Array = Field(1.0, description="gain K (scalar or vector) [output unit / (input unit s)]")
+    initial: Array = Field(0.0, description="initial state x[0] (scalar or vector) [output unit]")
+
+    @field_validator("gain", "initial")
+    @classmethod
+    def _vec(cls, v: Any, info) -> Any:
+        return _scalar_or_vector(v, info.field_name)
+
+
+@register
+class DiscreteIntegrator(_Sampled):
+    """Forward-Euler discrete integrator: ``out[k] = x[k]``, ``x[k+1] = x[k] + gain * Ts * in[k]``.
+
+    ``x[0] = initial``; Ts is sample_time, or the base step dt when sample_time is -1. Like
+    Simulink's forward-Euler Discrete-Time Integrator, out does not read the current input.
+    Ports: ``in`` (float, scalar or vector; no feedthrough) -> ``out`` (float, broadcast of
+    ``in``, ``gain`` and ``initial``). Units: out has the unit of gain times in times seconds.
+    """
+
+    family = "discrete"
+    inputs = (Port("in", feedthrough=False),)
+    outputs = (Port("out"),)
+    Params = _DIntParams
+    broadcast_params = ("gain", "initial")
+
+    def fallback_shapes(self):
+        return [broadcast(self.param_shape("gain"), self.param_shape("initial"))]
+
+    def dstate_shape(self):
+        return self.out_shapes[0]
+
+    def initial_dstate(self, p):
+        return p.initial
+
+    def output(self, t, u, x, xd, p):
+        return xd
+
+    def update(self, t, u, x, xd, p):
+        return xd + (p.gain * p.Ts) * _pad(u[0], xd.ndim)

@@ -1,1 +1,250 @@
-"""(being written)"""
+"""Sources (no inputs, one output ``out``): Constant, Step, Ramp, Sine, Clock, Timeline.
+
+Smooth sources (Ramp, Sine, Clock, a ``linear`` Timeline) are evaluated at each solver
+stage's own time. Sources with jumps (Step, a ``hold`` Timeline) set `holds_within_step`:
+the engine evaluates them once per step at t_k and holds the value over the stages.
+
+A jump scheduled at time T happens at the first step t_k = k * dt with
+``t_k >= T - 1e-9 * max(1, |T|)``: the tolerance makes a step time that is a multiple of
+dt switch exactly at that step even when k * dt lands a hair below T through rounding
+(with dt = 0.3, step 3 is at ``3 * 0.3 = 0.8999999999999999``, below a step time of 0.9).
+The tolerance is far below any realistic step, so no jump comes a step early.
+"""
+from __future__ import annotations
+
+from typing import Annotated, Literal, Union
+
+import numpy as np
+from pydantic import AfterValidator, BeforeValidator, Field, WithJsonSchema, model_validator
+
+from blockrun.engine import Array, Block, ParamsModel, Port, Scalar, Vector, register
+from blockrun.engine.params import _EXPR_SCHEMA, NUMERIC, _num_schema, _reject_bool, _vec_schema
+
+#: Relative tolerance of jump times (see the module docstring).
+JUMP_TOL = 1e-9
+
+
+def _jump_edge(times: np.ndarray) -> np.ndarray:
+    """Jump times moved earlier by the rounding tolerance: switch when ``t >= edge``."""
+    return times - JUMP_TOL * np.maximum(1.0, np.abs(times))
+
+
+def _scalar_or_vector(value):
+    """Signals are scalars or vectors: reject matrices and empty lists."""
+    if isinstance(value, list):
+        if not value:
+            raise ValueError("expected a number or a non-empty list of numbers, got []")
+        if any(isinstance(v, list) for v in value):
+            raise ValueError("expected a number or a list of numbers (a scalar or a vector), "
+                             "got a list of lists: signals cannot be matrices")
+    return value
+
+
+#: A numeric param that sets a signal value: a number or a vector (not a matrix).
+Signal = Annotated[Array, AfterValidator(_scalar_or_vector)]
+
+
+class _ConstantParams(ParamsModel):
+    value: Signal = Field(0.0, description="the output value, a number or a vector [output unit]")
+
+
+@register
+class Constant(Block):
+    """A constant: ``out = value``.
+
+    Ports: ``out`` (float; scalar, or vector of ``len(value)``). Units: those of ``value``.
+    """
+
+    family = "sources"
+    outputs = (Port("out"),)
+    Params = _ConstantParams
+    broadcast_params = ("value",)
+
+    def output(self, t, u, x, xd, p):
+        return p.value
+
+
+class _StepParams(ParamsModel):
+    time: Scalar = Field(1.0, description="time of the jump [s]")
+    before: Signal = Field(0.0, description="output before the jump, a number or a vector [output unit]")
+    after: Signal = Field(1.0, description="output from the jump on, a number or a vector [output unit]")
+
+
+@register
+class Step(Block):
+    """A step: ``out = before`` for ``t < time``, ``out = after`` for ``t >= time``.
+
+    The jump happens at the first step with ``t >= time - 1e-9 * max(1, |time|)``, so
+    that a step time on the grid of dt switches at that step despite rounding. The value is
+    held over the solver's intermediate stages (the jump is at a step boundary).
+    Ports: ``out`` (float; scalar, or vector: the broadcast of ``before`` and ``after``).
+    Units: ``time`` in s; ``out`` in the unit of ``before``/``after``.
+    """
+
+    family = "sources"
+    outputs = (Port("out"),)
+    Params = _StepParams
+    broadcast_params = ("time", "before", "after")
+    holds_within_step = True
+
+    def bind(self, values, n, dt):
+        p = super().bind(values, n, dt)
+        p.edge = _jump_edge(p.time)
+        return p
+
+    def output(self, t, u, x, xd, p):
+        return np.where(t >= p.edge, p.after, p.before)
+
+
+class _RampParams(ParamsModel):
+    slope: Signal = Field(1.0, description="rate of rise after `start`, a number or a vector [unit/s]")
+    start: Scalar = Field(0.0, description="time the ramp starts [s]")
+    initial: Signal = Field(0.0, description="output up to `start`, a number or a vector [unit]")
+
+
+@register
+class Ramp(Block):
+    """A ramp: ``out = initial + slope * max(t - start, 0)``.
+
+    Ports: ``out`` (float; scalar, or vector: the broadcast of ``slope`` and ``initial``).
+    Units: ``start`` in s, ``slope`` in unit/s, ``initial`` and ``out`` in unit.
+    """
+
+    family = "sources"
+    outputs = (Port("out"),)
+    Params = _RampParams
+    broadcast_params = ("slope", "start", "initial")
+
+    def output(self, t, u, x, xd, p):
+        return p.initial + p.slope * np.maximum(t - p.start, 0.0)
+
+
+class _SineParams(ParamsModel):
+    amplitude: Signal = Field(1.0, description="peak amplitude, a number or a vector [output unit]")
+    frequency: Scalar = Field(1.0, description="frequency [Hz]")
+    phase: Scalar = Field(0.0, description="phase at t = 0 [rad]")
+    bias: Signal = Field(0.0, description="offset added to the sine, a number or a vector [output unit]")
+
+
+@register
+class Sine(Block):
+    """A sine wave: ``out = bias + amplitude * sin(2 * pi * frequency * t + phase)``.
+
+    Ports: ``out`` (float; scalar, or vector: the broadcast of ``amplitude`` and ``bias``).
+    Units: ``frequency`` in Hz (cycles per second, not rad/s), ``phase`` in rad,
+    ``out`` in the unit of ``amplitude`` and ``bias``.
+    """
+
+    family = "sources"
+    outputs = (Port("out"),)
+    Params = _SineParams
+    broadcast_params = ("amplitude", "frequency", "phase", "bias")
+
+    def output(self, t, u, x, xd, p):
+        return p.bias + p.amplitude * np.sin(2.0 * np.pi * p.frequency * t + p.phase)
+
+
+@register
+class Clock(Block):
+    """The simulation time: ``out = t``.
+
+    Ports: ``out`` (float, scalar). Units: s.
+    """
+
+    family = "sources"
+    outputs = (Port("out", shape=()),)
+
+    def output(self, t, u, x, xd, p):
+        return np.full(p.n, t)
+
+
+def _rows(value, info):
+    """Evaluate expressions like any numeric param; a bare number is not a list of rows."""
+    value = _reject_bool(value, info)
+    if not isinstance(value, list):
+        raise ValueError("expected a list of rows, one per entry of `times` "
+                         "(each a number, or a list of numbers for a vector output)")
+    return value
+
+
+#: One row per time: numbers (scalar output) or equal-length lists of numbers (vector output).
+Rows = Annotated[list[Union[float, list[float]]], BeforeValidator(_rows), NUMERIC,
+                 WithJsonSchema({"anyOf": [{"type": "array", "items": {"anyOf": [_num_schema, _vec_schema]}},
+                                           _EXPR_SCHEMA]})]
+
+
+class _TimelineParams(ParamsModel):
+    times: Vector = Field(..., description="breakpoint times, strictly increasing, at least one [s]")
+    values: Rows = Field(..., description="one row per time: a number, or a list of numbers for a "
+                                          "vector output; all rows the same length [output unit]")
+    interpolation: Literal["linear", "hold"] = Field(
+        "linear", description="'linear' between breakpoints, or 'hold' the row of the last time <= t")
+
+    @model_validator(mode="after")
+    def _check(self):
+        times, values = self.times, self.values
+        if not times:
+            raise ValueError("times needs at least one entry")
+        for i in range(1, len(times)):
+            if not times[i] > times[i - 1]:
+                raise ValueError(f"times must be strictly increasing: times[{i}] = {times[i]} "
+                                 f"is not greater than times[{i - 1}] = {times[i - 1]}")
+        if len(values) != len(times):
+            raise ValueError(f"values needs one row per time: {len(times)} times but {len(values)} rows")
+        lengths = {len(v) if isinstance(v, list) else None for v in values}
+        if len(lengths) > 1 or 0 in lengths:
+            raise ValueError("rows of values must all be numbers or all be lists of the same "
+                             f"non-zero length, got row lengths {[len(v) if isinstance(v, list) else 'number' for v in values]}")
+        return self
+
+
+@register
+class Timeline(Block):
+    """A table of values over time: breakpoints ``times`` [s] with one row of ``values`` each.
+
+    ``linear``: ``out = v[i] + (t - t[i]) / (t[i+1] - t[i]) * (v[i+1] - v[i])`` for
+    ``t[i] <= t < t[i+1]``; the first row before ``t[0]`` and the last row after the end.
+    ``hold``: ``out = v[i]`` for the last ``t[i] <= t`` (the first row before ``t[0]``); its jumps
+    use the same rounding tolerance as `Step` and happen at step boundaries (held over the stages).
+    Ports: ``out`` (float; scalar if the rows are numbers, vector of n if they are lists of n).
+    Units: ``times`` in s; ``out`` in the unit of ``values``. ``times`` and ``values`` may vary
+    per batch instance (same lengths).
+    """
+
+    family = "sources"
+    outputs = (Port("out"),)
+    Params = _TimelineParams
+
+    def __init__(self, params):
+        super().__init__(params)
+        self.holds_within_step = params.interpolation == "hold"
+
+    def infer_shapes(self, in_shapes):
+        first = self.params.values[0]
+        return [(len(first),) if isinstance(first, list) else ()]
+
+    def bind(self, values, n, dt):
+        p = super().bind(values, n, dt)
+        p.edges = _jump_edge(p.times) if self.holds_within_step else p.times  # (N, T)
+        # When every instance has the same breakpoints, one binary search serves the batch.
+        p.shared = bool(np.all(p.edges == p.edges[:1]))
+        p.rows = np.arange(n)
+        p.last = p.times.shape[1] - 1
+        return p
+
+    def output(self, t, u, x, xd, p):
+        if p.shared:
+            k = np.full(p.n, np.searchsorted(p.edges[0], t, side="right"))
+        else:
+            k = np.count_nonzero(p.edges <= t, axis=1)
+        lo = np.maximum(k - 1, 0)  # index of the last breakpoint <= t (0 before the first)
+        v0 = p.values[p.rows, lo]
+        if self.holds_within_step:
+            return v0
+        hi = np.minimum(k, p.last)  # == lo before the first and after the last breakpoint
+        t0, t1 = p.times[p.rows, lo], p.times[p.rows, hi]
+        inside = hi > lo
+        w = np.where(inside, (t - t0) / np.where(inside, t1 - t0, 1.0), 0.0)
+        if v0.ndim > 1:
+            w = w[:, None]
+        return v0 + w * (p.values[p.rows, hi] - v0)

@@ -237,7 +237,9 @@ class Block:
 
     @classmethod
     def summary(cls) -> str:
-        return (cls.__doc__ or "").strip().splitlines()[0]
+        """The docstring's first paragraph, on one line."""
+        para = inspect.cleandoc(cls.__doc__ or "").split("\n\n")[0]
+        return " ".join(para.split())
 
 
 def numeric_param_names(cls: type[Block]) -> list[str]:

@@ -1,0 +1,212 @@
+"""The ``blockrun`` command line.
+
+    blockrun DIAGRAM.yaml [options]     same as 'blockrun run'
+    blockrun run DIAGRAM.yaml [--t-end T] [--dt DT] [--solver S] [--set NAME=VALUE]...
+                 [--out DIR] [--format csv|npz] [--quiet]
+    blockrun validate DIAGRAM.yaml [--set NAME=VALUE]...
+    blockrun blocks [TYPE]
+    blockrun schema
+
+Exit codes: 0 ok, 1 runtime failure, 2 invalid diagram or usage.
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import platform
+import signal
+import sys
+import time
+from datetime import datetime, timezone
+from importlib import metadata
+from pathlib import Path
+from typing import Any, Sequence
+
+from .errors import DiagramError, Location, SimulationFault
+
+COMMANDS = ("run", "validate", "blocks", "schema")
+EXIT_OK, EXIT_RUNTIME, EXIT_USAGE = 0, 1, 2
+
+
+def _version(dist: str) -> str:
+    try:
+        return metadata.version(dist)
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="blockrun", description="Fixed-step block-diagram simulation from YAML.",
+                                 epilog="'blockrun DIAGRAM.yaml' is short for 'blockrun run DIAGRAM.yaml'.")
+    ap.add_argument("--version", action="version", version=f"blockrun {_version('blockrun')}")
+    sub = ap.add_subparsers(dest="command", metavar="COMMAND")
+
+    def overrides(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE",
+                       help="override a param ('k1_z=8') or a block parameter ('kx.gain=-4'); repeatable; "
+                            "VALUE may be an expression")
+        p.add_argument("--t-end", dest="t_end", metavar="T", help="end time in seconds")
+        p.add_argument("--dt", metavar="DT", help="base step in seconds")
+        p.add_argument("--solver", choices=("euler", "heun", "rk4"), help="fixed-step solver")
+
+    run = sub.add_parser("run", help="run a diagram and write its recorded signals")
+    run.add_argument("diagram", help="diagram file (.yaml)")
+    overrides(run)
+    run.add_argument("--out", metavar="DIR", help="output folder (default out/<diagram name>/)")
+    run.add_argument("--format", choices=("csv", "npz"), default="csv", help="signals file format")
+    run.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
+
+    val = sub.add_parser("validate", help="check a diagram without running it")
+    val.add_argument("diagram")
+    overrides(val)
+
+    blk = sub.add_parser("blocks", help="list the block types, or describe one")
+    blk.add_argument("type", nargs="?", help="a block type, e.g. Gain")
+
+    sub.add_parser("schema", help="print the JSON Schema of the diagram format")
+    return ap
+
+
+def _parse_sets(sets: Sequence[str]) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for item in sets:
+        name, eq, value = item.partition("=")
+        name = name.strip()
+        if not eq or not name or not value.strip():
+            raise DiagramError(f"--set {item!r}: expected NAME=VALUE", Location("<command line>"),
+                               hint="for example --set k1_z=8 or --set kx.gain=-4")
+        out[name] = value.strip()
+    return out
+
+
+def _number(text: str | None, what: str) -> float | None:
+    if text is None:
+        return None
+    from .expr import ExprError, evaluate, parse
+    try:
+        return float(evaluate(parse(text), {}))
+    except (ExprError, TypeError, ValueError):
+        raise DiagramError(f"{what} {text!r} is not a number", Location("<command line>")) from None
+
+
+def _versions() -> dict[str, str]:
+    return {"blockrun": _version("blockrun"), "python": platform.python_version(),
+            "numpy": _version("numpy"), "networkx": _version("networkx"),
+            "pydantic": _version("pydantic"), "pyyaml": _version("PyYAML")}
+
+
+def _compile(args: argparse.Namespace) -> tuple[Any, Any]:
+    from .compiler import compile
+    from .diagram import load
+    d = load(args.diagram)
+    plan = compile(d, params=_parse_sets(args.sets), t_end=_number(args.t_end, "--t-end"),
+                   dt=_number(args.dt, "--dt"), solver=args.solver)
+    return d, plan
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    _, plan = _compile(args)
+    print(f"{args.diagram}: ok ({len(plan.nodes)} blocks, {plan.nx} continuous states, "
+          f"{plan.n_steps} steps of {plan.dt:g} s, {plan.solver.name})")
+    return EXIT_OK
+
+
+class _Interrupted(Exception):
+    pass
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .recording import Recording, write_csv, write_json, write_npz
+    from .simulation import Simulation
+    d, plan = _compile(args)
+    out = Path(args.out) if args.out else Path("out") / plan.name
+    sim = Simulation(plan)
+    rec = Recording(plan)
+    status, message, code = "ok", "", EXIT_OK
+    started = datetime.now(timezone.utc).isoformat(timespec="seconds")
+    t0 = time.perf_counter()
+
+    def on_term(signum: int, frame: Any) -> None:
+        raise _Interrupted(signal.Signals(signum).name)
+    old = signal.signal(signal.SIGTERM, on_term)
+    try:
+        sim.run(recording=rec)
+    except SimulationFault as exc:
+        status, message, code = "failed", exc.format(), EXIT_RUNTIME
+    except (KeyboardInterrupt, _Interrupted) as exc:
+        status, message, code = "interrupted", f"interrupted by {exc or 'SIGINT'}", 130
+    finally:
+        signal.signal(signal.SIGTERM, old)
+    wall = time.perf_counter() - t0
+    if args.format == "csv":
+        write_csv(rec, out / "signals.csv")
+    else:
+        write_npz(rec, out / "signals.npz")
+    info = {
+        "diagram": str(args.diagram), "name": plan.name,
+        "sha256": hashlib.sha256(d.source_text.encode()).hexdigest(),
+        "status": status, "message": message, "started": started,
+        "t_end": plan.t_end, "t_final": rec.time[-1] if len(rec) else None,
+        "steps": sim.k, "dt": plan.dt, "solver": plan.solver.name, "batch": plan.n,
+        "params": {k: v for k, v in plan.params[0].items()}, "overrides": dict(plan.overrides[0]),
+        "columns": rec.header(), "rows": len(rec), "format": args.format,
+        "wall_time_s": round(wall, 6), "versions": _versions(), "platform": platform.platform(),
+    }
+    write_json(info, out / "run.json")
+    if status != "ok":
+        print(message, file=sys.stderr)
+        print(f"note: kept the {len(rec)} samples recorded up to t = {sim.t:.9g} s in {out}/", file=sys.stderr)
+    elif not args.quiet:
+        rate = sim.k / wall if wall > 0 else float("inf")
+        print(f"{plan.name}: {sim.k} steps to t = {sim.t:g} s in {wall:.3f} s "
+              f"({rate:,.0f} steps/s, {plan.t_end / wall if wall > 0 else float('inf'):,.1f}x real time); "
+              f"wrote {out}/signals.{args.format}")
+    return code
+
+
+def cmd_blocks(args: argparse.Namespace) -> int:
+    from . import registry
+    from .docs import block_reference, block_table
+    if args.type is None:
+        print(block_table())
+        return EXIT_OK
+    cls = registry.get(args.type)
+    if cls is None:
+        raise DiagramError(f"unknown block type '{args.type}'", Location("<command line>"),
+                           hint=registry.suggest(args.type))
+    print(block_reference(cls))
+    return EXIT_OK
+
+
+def cmd_schema(args: argparse.Namespace) -> int:
+    from .schema import diagram_schema
+    print(json.dumps(diagram_schema(), indent=2))
+    return EXIT_OK
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] not in COMMANDS and not argv[0].startswith("-"):
+        argv.insert(0, "run")
+    args = _parser().parse_args(argv)
+    if args.command is None:
+        _parser().print_help()
+        return EXIT_USAGE
+    handler = {"run": cmd_run, "validate": cmd_validate, "blocks": cmd_blocks, "schema": cmd_schema}
+    try:
+        return handler[args.command](args)
+    except DiagramError as exc:
+        print(exc.format(), file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,324 @@
+"""Loading diagram files (format version 1) into checked `Diagram` objects.
+
+`load` reads the YAML safely, checks the document's structure (known keys, block
+types, parameter names, references written as strings) and loads subsystem files
+relative to the file that names them. Values are not evaluated here: that is
+`compile`'s job, because params can be overridden.
+"""
+from __future__ import annotations
+
+import difflib
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from . import registry
+from .errors import DiagramError, Location
+from .yamlio import LocDict, LocList, parse_yaml, read_yaml_file
+
+FORMAT_VERSION = 1
+TOP_KEYS = ("blockrun", "name", "description", "params", "simulation", "blocks", "record")
+SIM_KEYS = ("t_end", "dt", "solver")
+SOLVERS = ("euler", "heun", "rk4")
+BLOCK_KEYS = ("type", "inputs")
+MAX_BLOCKS = 10_000
+MAX_INCLUDE_DEPTH = 16
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_REF = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
+
+
+def _near(word: str, options: Any) -> str:
+    near = difflib.get_close_matches(str(word), [str(o) for o in options], n=1)
+    return f"did you mean '{near[0]}'?" if near else ""
+
+
+@dataclass
+class Ref:
+    """A signal reference as written (``block``, ``block.port``, ``sub.block.port``)."""
+
+    text: str
+    loc: Location
+
+
+@dataclass
+class BlockSpec:
+    """One entry of a diagram's ``blocks`` section, checked but not evaluated."""
+
+    name: str
+    type: str
+    cls: type
+    loc: Location
+    data: LocDict
+    params: dict[str, Any]
+    inputs: list[Ref] | dict[str, Ref] | None
+    inputs_loc: Location
+    sub: "Diagram | None" = None
+
+    def param_loc(self, name: str) -> Location:
+        return self.data.loc_of(name) if name in self.data else self.loc
+
+
+@dataclass
+class Diagram:
+    """A loaded, structurally checked diagram (and, through its blocks, its subsystems)."""
+
+    file: str
+    path: Path | None
+    name: str
+    description: str
+    params: LocDict
+    simulation: LocDict
+    blocks: dict[str, BlockSpec]
+    record: list[tuple[str, Ref]]
+    loc: Location
+    source_text: str = ""
+    includes: list[str] = field(default_factory=list)
+
+    def sim_value(self, key: str, default: Any) -> Any:
+        return self.simulation.get(key, default)
+
+    def sim_loc(self, key: str) -> Location:
+        return self.simulation.loc_of(key) if key in self.simulation else self.simulation.loc
+
+
+def _expect_mapping(value: Any, loc: Location, what: str, hint: str = "") -> LocDict:
+    if not isinstance(value, LocDict):
+        raise DiagramError(f"{what} must be a mapping (key: value), not {_kind(value)}", loc, hint=hint)
+    return value
+
+
+def _kind(value: Any) -> str:
+    if isinstance(value, dict):
+        return "a mapping"
+    if isinstance(value, list):
+        return "a list"
+    if value is None:
+        return "empty"
+    if isinstance(value, bool):
+        return "a boolean"
+    if isinstance(value, (int, float)):
+        return "a number"
+    return "a string"
+
+
+def _check_keys(d: LocDict, allowed: tuple, what: str) -> None:
+    for key in d:
+        if key not in allowed:
+            near = _near(key, allowed)
+            raise DiagramError(f"unknown key '{key}' in {what}", d.key_loc(key),
+                               hint=near or "allowed keys: " + ", ".join(allowed))
+
+
+def _ref(value: Any, loc: Location, what: str) -> Ref:
+    if not isinstance(value, str) or not _REF.match(value.strip()):
+        raise DiagramError(f"{what} must be a signal reference like 'block' or 'block.port', "
+                           f"not {value!r}", loc,
+                           hint="a reference names a block, optionally followed by '.port'")
+    return Ref(value.strip(), loc)
+
+
+class _Loader:
+    def __init__(self) -> None:
+        self.stack: list[str] = []
+        self.count = 0
+
+    def load_file(self, path: Path, shown: str, at: Location | None = None) -> Diagram:
+        key = str(path.resolve())
+        if key in self.stack:
+            chain = " -> ".join(Path(p).name for p in self.stack[self.stack.index(key):] + [key])
+            raise DiagramError(f"subsystem files include each other: {chain}", at or Location(shown),
+                               hint="a subsystem cannot contain itself")
+        if len(self.stack) >= MAX_INCLUDE_DEPTH:
+            raise DiagramError(f"subsystems nest deeper than {MAX_INCLUDE_DEPTH} files", at or Location(shown),
+                               hint="this limit (MAX_INCLUDE_DEPTH) guards against runaway includes")
+        data = read_yaml_file(path, shown)
+        self.stack.append(key)
+        try:
+            d = self.build(data, shown, path, top=not self.stack[:-1])
+        finally:
+            self.stack.pop()
+        return d
+
+    def build(self, data: Any, file: str, path: Path | None, top: bool = True,
+              default_name: str | None = None) -> Diagram:
+        root_loc = data.loc if isinstance(data, (LocDict, LocList)) else Location(file, 1, 1)
+        data = _expect_mapping(data, root_loc, "a diagram", hint="a diagram starts with 'blockrun: 1'")
+        _check_keys(data, TOP_KEYS, "the diagram")
+        if "blockrun" not in data:
+            raise DiagramError("missing 'blockrun: 1' (the format version)", data.loc,
+                               hint="add 'blockrun: 1' as the first line")
+        version = data["blockrun"]
+        if version != FORMAT_VERSION or isinstance(version, bool):
+            raise DiagramError(f"unsupported format version {version!r}; this blockrun reads version "
+                               f"{FORMAT_VERSION}", data.loc_of("blockrun"), hint="write 'blockrun: 1'")
+        name = data.get("name", default_name or (path.stem if path else "diagram"))
+        if not isinstance(name, str) or not name.strip():
+            raise DiagramError("'name' must be a non-empty string", data.loc_of("name"))
+        if not re.match(r"^[A-Za-z0-9_.\-]+$", name):
+            raise DiagramError(f"name {name!r} may contain only letters, digits, '_', '-' and '.'",
+                               data.loc_of("name"), hint="the name is used for the output folder")
+        description = data.get("description", "")
+        if not isinstance(description, str):
+            raise DiagramError("'description' must be a string", data.loc_of("description"))
+
+        params = data.get("params", None)
+        if params is None:
+            params = LocDict()
+            params.loc, params.key_locs, params.value_locs = data.loc, {}, {}
+        params = _expect_mapping(params, data.loc_of("params"), "'params'")
+        for key, value in params.items():
+            if not isinstance(key, str) or not _NAME.match(key):
+                raise DiagramError(f"param name {key!r} must be an identifier (letters, digits, '_')",
+                                   params.key_loc(key))
+            if key.startswith("_"):
+                raise DiagramError(f"param name {key!r} may not start with '_'", params.key_loc(key))
+            if not isinstance(value, (int, float, str, list)) or value is None:
+                raise DiagramError(f"param '{key}' must be a number, an expression or a list, "
+                                   f"not {_kind(value)}", params.loc_of(key))
+
+        sim = data.get("simulation", None)
+        if sim is None:
+            sim = LocDict()
+            sim.loc, sim.key_locs, sim.value_locs = data.loc, {}, {}
+        sim = _expect_mapping(sim, data.loc_of("simulation"), "'simulation'")
+        _check_keys(sim, SIM_KEYS, "'simulation'")
+        if "solver" in sim and sim["solver"] not in SOLVERS:
+            raise DiagramError(f"unknown solver {sim['solver']!r}", sim.loc_of("solver"),
+                               hint=_near(sim["solver"], SOLVERS) or "solvers: " + ", ".join(SOLVERS))
+
+        if "blocks" not in data:
+            raise DiagramError("missing 'blocks' section", data.loc, hint="a diagram needs at least one block")
+        blocks_raw = _expect_mapping(data["blocks"], data.loc_of("blocks"), "'blocks'",
+                                     hint="write one 'name: {type: ..., ...}' entry per block")
+        if not blocks_raw:
+            raise DiagramError("'blocks' is empty", data.loc_of("blocks"), hint="add at least one block")
+        blocks: dict[str, BlockSpec] = {}
+        for bname, bdata in blocks_raw.items():
+            self.count += 1
+            if self.count > MAX_BLOCKS:
+                raise DiagramError(f"the diagram has more than {MAX_BLOCKS} blocks",
+                                   blocks_raw.key_loc(bname), hint="this limit (MAX_BLOCKS) guards memory")
+            blocks[bname] = self.block(bname, bdata, blocks_raw, file, path)
+
+        record: list[tuple[str, Ref]] = []
+        rec = data.get("record", None)
+        if rec is not None:
+            if isinstance(rec, LocList):
+                for i, item in enumerate(rec):
+                    r = _ref(item, rec.loc_of(i), "a 'record' entry")
+                    record.append((r.text, r))
+            else:
+                rec = _expect_mapping(rec, data.loc_of("record"), "'record'",
+                                      hint="write 'column: signal' pairs, or a list of signals")
+                for col, item in rec.items():
+                    if not isinstance(col, str) or not col.strip() or any(c in col for c in ',"\n'):
+                        raise DiagramError(f"record column name {col!r} must be a plain string "
+                                           "without commas or quotes", rec.key_loc(col))
+                    record.append((col, _ref(item, rec.loc_of(col), f"record column '{col}'")))
+            seen: dict[str, Location] = {}
+            for col, r in record:
+                if col in seen:
+                    raise DiagramError(f"record column '{col}' appears twice", r.loc)
+                seen[col] = r.loc
+        return Diagram(file=file, path=path, name=name.strip(), description=description, params=params,
+                       simulation=sim, blocks=blocks, record=record, loc=data.loc)
+
+    def block(self, bname: Any, bdata: Any, parent: LocDict, file: str, path: Path | None) -> BlockSpec:
+        loc = parent.key_loc(bname)
+        if not isinstance(bname, str) or not _NAME.match(bname):
+            raise DiagramError(f"block name {bname!r} must be an identifier (letters, digits, '_')", loc,
+                               hint="names are used in references like 'name.port', so no dots or spaces")
+        bdata = _expect_mapping(bdata, parent.loc_of(bname), f"block '{bname}'",
+                                hint="write it as {type: TypeName, param: value, inputs: [...]}")
+        if "type" not in bdata:
+            raise DiagramError(f"block '{bname}' has no 'type'", bdata.loc,
+                               hint="add 'type: <BlockType>'; 'blockrun blocks' lists them")
+        tname = bdata["type"]
+        if not isinstance(tname, str):
+            raise DiagramError(f"block '{bname}': 'type' must be a block type name", bdata.loc_of("type"))
+        cls = registry.get(tname)
+        if cls is None:
+            raise DiagramError(f"unknown block type '{tname}'", bdata.loc_of("type"), path=bname,
+                               hint=registry.suggest(tname))
+        fields = cls.Params.model_fields
+        params = {}
+        for key, value in bdata.items():
+            if key in BLOCK_KEYS:
+                continue
+            if key not in fields:
+                near = _near(key, list(fields) + list(BLOCK_KEYS))
+                allowed = ", ".join(list(fields) + ["inputs"]) if fields else "inputs"
+                raise DiagramError(f"unknown parameter '{key}' for a {tname} block", bdata.key_loc(key),
+                                   path=bname, hint=near or f"{tname} takes: {allowed}")
+            params[key] = value
+        inputs: list[Ref] | dict[str, Ref] | None = None
+        raw_inputs = bdata.get("inputs", None)
+        inputs_loc = bdata.loc_of("inputs") if "inputs" in bdata else bdata.loc
+        if raw_inputs is not None:
+            if isinstance(raw_inputs, str):
+                inputs = [_ref(raw_inputs, inputs_loc, f"block '{bname}': input")]
+            elif isinstance(raw_inputs, LocList):
+                inputs = [_ref(v, raw_inputs.loc_of(i), f"block '{bname}': input {i + 1}")
+                          for i, v in enumerate(raw_inputs)]
+            elif isinstance(raw_inputs, LocDict):
+                inputs = {}
+                for port, v in raw_inputs.items():
+                    if not isinstance(port, str):
+                        raise DiagramError(f"block '{bname}': input port name {port!r} must be a string",
+                                           raw_inputs.key_loc(port))
+                    inputs[port] = _ref(v, raw_inputs.loc_of(port), f"block '{bname}': input '{port}'")
+            else:
+                raise DiagramError(f"block '{bname}': 'inputs' must be a list of signals or a mapping "
+                                   f"port: signal, not {_kind(raw_inputs)}", inputs_loc)
+        spec = BlockSpec(name=bname, type=tname, cls=cls, loc=loc, data=bdata, params=params,
+                         inputs=inputs, inputs_loc=inputs_loc)
+        if tname == "Subsystem":
+            spec.sub = self.subsystem(spec, file, path)
+        return spec
+
+    def subsystem(self, spec: BlockSpec, file: str, path: Path | None) -> Diagram:
+        if "diagram" not in spec.params:
+            raise DiagramError(f"subsystem '{spec.name}' needs 'diagram:' (a file path or an inline diagram)",
+                               spec.data.loc)
+        ref = spec.params["diagram"]
+        sub_params = spec.params.get("params", None)
+        if sub_params is not None:
+            _expect_mapping(sub_params, spec.param_loc("params"), f"subsystem '{spec.name}': 'params'")
+        if isinstance(ref, LocDict):
+            return self.build(ref, file, path, top=False, default_name=spec.name)
+        if not isinstance(ref, str) or not ref.strip():
+            raise DiagramError(f"subsystem '{spec.name}': 'diagram' must be a file path or a mapping",
+                               spec.param_loc("diagram"))
+        base = path.parent if path is not None else Path.cwd()
+        target = (base / ref).resolve() if not Path(ref).is_absolute() else Path(ref)
+        shown = str(Path(file).parent / ref) if path is not None else ref
+        try:
+            return self.load_file(target, shown, spec.param_loc("diagram"))
+        except DiagramError as exc:
+            if exc.message == "file not found" and exc.loc.line == 0:
+                raise DiagramError(f"subsystem file '{ref}' not found", spec.param_loc("diagram"),
+                                   path=spec.name,
+                                   hint=f"paths are relative to the including file (looked for {target})") from None
+            raise
+
+
+def load(path: str | Path) -> Diagram:
+    """Load a diagram file and its subsystem files; raise `DiagramError` with a location."""
+    p = Path(path)
+    d = _Loader().load_file(p, str(path))
+    try:
+        d.source_text = p.read_text(encoding="utf-8")
+    except OSError:
+        pass
+    return d
+
+
+def load_text(text: str, file: str = "<diagram>", base_dir: str | Path | None = None) -> Diagram:
+    """Load a diagram from YAML text; subsystem paths are relative to `base_dir` (default cwd)."""
+    data = parse_yaml(text, file)
+    fake_path = Path(base_dir or Path.cwd()) / "__inline__.yaml"
+    d = _Loader().build(data, file, fake_path, default_name="diagram")
+    d.path = None if base_dir is None else fake_path
+    d.source_text = text
+    return d

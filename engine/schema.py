@@ -1,0 +1,71 @@
+"""JSON Schema of the diagram format, generated from the block params models.
+
+One branch per block type (selected by its ``type`` constant) so an editor such as
+VS Code (with the YAML extension) completes each block's parameters.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+from . import registry
+from .diagram import SOLVERS
+
+_REF = {"type": "string", "pattern": r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$",
+        "description": "signal reference: 'block', 'block.port' or 'sub.block.port'"}
+_NUM = {"anyOf": [{"type": "number"}, {"type": "string", "description": "expression"}]}
+
+
+def _hoist(schema: dict, defs: dict) -> dict:
+    for name, sub in schema.pop("$defs", {}).items():
+        defs[name] = sub
+    return schema
+
+
+def diagram_schema() -> dict[str, Any]:
+    defs: dict[str, Any] = {}
+    branches = []
+    for name, cls in registry.all_types().items():
+        ps = _hoist(cls.Params.model_json_schema(ref_template="#/$defs/{model}"), defs)
+        props = {"type": {"const": name, "description": cls.summary()}}
+        for key, sub in ps.get("properties", {}).items():
+            sub = dict(sub)
+            sub.pop("title", None)
+            props[key] = sub
+        props["inputs"] = {
+            "description": "input signals: a list in port order, or a mapping port: signal",
+            "anyOf": [{"type": "array", "items": _REF}, {"type": "object", "additionalProperties": _REF},
+                      _REF]}
+        branch = {"type": "object", "title": name, "description": cls.summary(),
+                  "properties": props, "required": ["type"] + list(ps.get("required", [])),
+                  "additionalProperties": False}
+        branches.append({"if": {"properties": {"type": {"const": name}}, "required": ["type"]},
+                         "then": branch})
+    type_names = list(registry.all_types())
+    block = {"type": "object", "required": ["type"],
+             "properties": {"type": {"enum": type_names, "description": "block type"}},
+             "allOf": branches}
+    return {
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "$id": "https://blockrun.dev/schema/diagram-1.json",
+        "title": "blockrun diagram (format version 1)",
+        "type": "object",
+        "required": ["blockrun", "blocks"],
+        "additionalProperties": False,
+        "properties": {
+            "blockrun": {"const": 1, "description": "format version"},
+            "name": {"type": "string", "pattern": r"^[A-Za-z0-9_.\-]+$"},
+            "description": {"type": "string"},
+            "params": {"type": "object", "description": "named values; strings are expressions",
+                       "propertyNames": {"pattern": r"^[A-Za-z][A-Za-z0-9_]*$"},
+                       "additionalProperties": {"anyOf": [_NUM, {"type": "array"}]}},
+            "simulation": {"type": "object", "additionalProperties": False,
+                           "properties": {"t_end": _NUM, "dt": _NUM,
+                                          "solver": {"enum": list(SOLVERS)}}},
+            "blocks": {"type": "object", "minProperties": 1,
+                       "propertyNames": {"pattern": r"^[A-Za-z_][A-Za-z0-9_]*$"},
+                       "additionalProperties": {"$ref": "#/$defs/block"}},
+            "record": {"anyOf": [{"type": "object", "additionalProperties": _REF},
+                                 {"type": "array", "items": _REF}]},
+        },
+        "$defs": dict(defs, block=block),
+    }

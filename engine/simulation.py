@@ -1,0 +1,277 @@
+"""Stepping a compiled `Plan`: the embedding API and the reference interpreter.
+
+    sim = Simulation(compile(load("quad.yaml")))
+    sim.set_input("throttle", 0.4)
+    sim.step()                      # advance one step dt
+    z = sim.output("z")             # a top-level Outport, at the current time
+    rec = sim.run()                 # to the diagram's t_end, recording its 'record' signals
+
+A step from t_k: (1) every block's outputs at t_k in topological order (sampled
+blocks only at their hits; their outputs hold in between); (2) discrete updates
+from those signals; (3) the solver's stages, each evaluating the continuous
+blocks and the state derivatives; (4) the new states. Time is the integer step
+count k, t = k * dt.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from .compiler import Node, Plan
+from .errors import SimulationFault
+from .recording import Recording
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """Everything that changes while stepping, so that `restore` repeats a run exactly."""
+
+    k: int
+    x: np.ndarray
+    xd: tuple
+    sig: tuple
+    host: dict
+    valid: bool
+
+
+class Simulation:
+    """Steps a `Plan`. Several simulations can share one plan; each owns its state."""
+
+    def __init__(self, plan: Plan) -> None:
+        self.plan = plan
+        self._runners: dict[int, Callable[[float, np.ndarray], None]] = {}
+        self.reset()
+        for node in plan.nodes:
+            self._runners[node.index] = self._make_runner(node)
+        self._major_runners = tuple((nd.period, self._runners[nd.index]) for nd in plan.major
+                                    if nd.kind != "outport")
+        self._minor_runners = tuple(self._runners[nd.index] for nd in plan.minor if nd.kind != "outport")
+        self._derivs = tuple(self._make_deriv(nd) for nd in plan.stateful)
+        self._updates = tuple((nd.index, nd.period, self._make_update(nd)) for nd in plan.discrete)
+
+    # -- state ------------------------------------------------------------------------------------
+
+    def reset(self) -> None:
+        """Back to t = 0 with the initial states and the Inports' default values."""
+        p = self.plan
+        self.k = 0
+        self.x = p.x0.copy()
+        self.xd = [None if a is None else a.copy() for a in p.xd0]
+        self.sig: list[Any] = [None] * len(p.signals)
+        self.host = {name: next(nd for nd in p.nodes if nd.index == idx).p.value.copy()
+                     for name, (idx, _) in p.inports.items()}
+        self._valid = False
+
+    @property
+    def t(self) -> float:
+        """Current simulation time in seconds (k * dt)."""
+        return self.k * self.plan.dt
+
+    def snapshot(self) -> Snapshot:
+        return Snapshot(self.k, self.x.copy(), tuple(None if a is None else a.copy() for a in self.xd),
+                        tuple(self.sig), {k: v.copy() for k, v in self.host.items()}, self._valid)
+
+    def restore(self, snap: Snapshot) -> None:
+        self.k = snap.k
+        self.x = snap.x.copy()
+        self.xd = [None if a is None else a.copy() for a in snap.xd]
+        self.sig = list(snap.sig)
+        self.host = {k: v.copy() for k, v in snap.host.items()}
+        self._valid = snap.valid
+
+    # -- host I/O ---------------------------------------------------------------------------------
+
+    def set_input(self, name: str, value: Any) -> None:
+        """Set a top-level Inport; the value holds until set again (broadcast over the batch)."""
+        if name not in self.plan.inports:
+            raise KeyError(f"no top-level Inport named {name!r}; inports: {', '.join(self.plan.inports) or 'none'}")
+        cur = self.host[name]
+        try:
+            arr = np.broadcast_to(np.asarray(value, dtype=cur.dtype), cur.shape)
+        except ValueError:
+            raise ValueError(f"input {name!r} takes shape {cur.shape[1:]} (per instance), "
+                             f"got {np.shape(value)}") from None
+        self.host[name] = np.array(arr)
+        self._valid = False
+
+    def output(self, name: str) -> Any:
+        """Value of a top-level Outport at the current time (without the batch axis when N = 1)."""
+        if name not in self.plan.outports:
+            raise KeyError(f"no top-level Outport named {name!r}; outports: "
+                           f"{', '.join(self.plan.outports) or 'none'}")
+        return self._value(self.plan.outports[name])
+
+    def signal(self, name: str) -> Any:
+        """Value of any signal ('block.port' or 'block') at the current time."""
+        return self._value(self.plan.signal_id(name))
+
+    def _value(self, sid: int) -> Any:
+        self._ensure_major()
+        v = self.sig[sid]
+        return v[0].copy() if self.plan.n == 1 else v.copy()
+
+    # -- stepping ---------------------------------------------------------------------------------
+
+    def _make_runner(self, node: Node) -> Callable[[float, np.ndarray], None]:
+        ins, outs, p, blk, xd = node.ins, node.outs, node.p, node.block, node.index
+        a, b = node.x_start, node.x_stop
+        if node.kind == "inport":
+            name, out = node.path, node.outs[0]
+
+            def run_inport(t: float, x: np.ndarray) -> None:
+                self.sig[out] = self.host[name]
+            return run_inport
+        state = node.x_shape is not None
+        scalar_state = node.x_shape == ()
+        output = blk.output
+        single = len(outs) == 1
+
+        def run(t: float, x: np.ndarray) -> None:
+            s = self.sig
+            xs = (x[:, a] if scalar_state else x[:, a:b]) if state else None
+            res = output(t, tuple(s[i] for i in ins), xs, self.xd[xd], p)
+            if single:
+                s[outs[0]] = res
+            else:
+                for i, r in zip(outs, res):
+                    s[i] = r
+        return run
+
+    def _make_deriv(self, node: Node) -> Callable[[float, np.ndarray, np.ndarray], None]:
+        ins, p, deriv, idx = node.ins, node.p, node.block.derivative, node.index
+        a, b = node.x_start, node.x_stop
+        scalar = node.x_shape == ()
+
+        def run(t: float, x: np.ndarray, dx: np.ndarray) -> None:
+            s = self.sig
+            if scalar:
+                dx[:, a] = deriv(t, tuple(s[i] for i in ins), x[:, a], self.xd[idx], p)
+            else:
+                dx[:, a:b] = deriv(t, tuple(s[i] for i in ins), x[:, a:b], self.xd[idx], p)
+        return run
+
+    def _make_update(self, node: Node) -> Callable[[float], np.ndarray]:
+        ins, p, update, idx = node.ins, node.p, node.block.update, node.index
+        a, b = node.x_start, node.x_stop
+        state = node.x_shape is not None
+        scalar = node.x_shape == ()
+
+        def run(t: float) -> np.ndarray:
+            s = self.sig
+            xs = (self.x[:, a] if scalar else self.x[:, a:b]) if state else None
+            return update(t, tuple(s[i] for i in ins), xs, self.xd[idx], p)
+        return run
+
+    def _ensure_major(self) -> None:
+        if self._valid:
+            return
+        k, t, x = self.k, self.k * self.plan.dt, self.x
+        with np.errstate(all="ignore"):
+            for period, run in self._major_runners:
+                if period <= 1 or k % period == 0:
+                    run(t, x)
+        self._valid = True
+
+    def _derivatives(self, t: float, x: np.ndarray) -> np.ndarray:
+        dx = np.empty_like(x)
+        for d in self._derivs:
+            d(t, x, dx)
+        return dx
+
+    def step(self, n: int = 1) -> None:
+        """Advance `n` steps of dt."""
+        for _ in range(n):
+            self._advance()
+
+    def _advance(self) -> None:
+        plan = self.plan
+        self._ensure_major()
+        k, h = self.k, plan.dt
+        t = k * h
+        with np.errstate(all="ignore"):
+            pending = [(idx, upd(t)) for idx, period, upd in self._updates if period <= 1 or k % period == 0]
+            if plan.nx:
+                tab = plan.solver
+                x = self.x
+                ks = [self._derivatives(t, x)]
+                for s in range(1, len(tab.c)):
+                    xs = x.copy()
+                    for j, aij in enumerate(tab.a[s]):
+                        if aij:
+                            xs += (h * aij) * ks[j]
+                    ts = t + tab.c[s] * h
+                    for run in self._minor_runners:
+                        run(ts, xs)
+                    ks.append(self._derivatives(ts, xs))
+                x_new = x.copy()
+                for bi, ki in zip(tab.b, ks):
+                    x_new += (h * bi) * ki
+                for nd in plan.projecting:
+                    a, b = nd.x_start, nd.x_stop
+                    view = x_new[:, a] if nd.x_shape == () else x_new[:, a:b]
+                    view[...] = nd.block.project(view, nd.p)
+                self.x = x_new
+        for idx, value in pending:
+            self.xd[idx] = value
+        self.k = k + 1
+        self._valid = False
+
+    # -- runs ---------------------------------------------------------------------------------------
+
+    def check_finite(self) -> None:
+        """Raise `SimulationFault` naming the first block/port whose value is NaN or Inf."""
+        self._ensure_major()
+        if np.isfinite(self.x).all():
+            return
+        self._locate_fault()
+
+    def _locate_fault(self) -> None:
+        plan = self.plan
+        for nd in plan.major:
+            for sid, port in zip(nd.outs, nd.out_ports):
+                v = self.sig[sid]
+                if v is not None and v.dtype.kind == "f" and not np.isfinite(v).all():
+                    what = "NaN" if np.isnan(v).any() else "infinite"
+                    hint = getattr(nd.block, "fault_hint", "")
+                    raise SimulationFault(f"output of {nd.type} block is {what}", block=nd.path, port=port,
+                                          t=self.t, step=self.k, hint=hint)
+        for nd in plan.stateful:
+            a, b = nd.x_start, nd.x_stop
+            if not np.isfinite(self.x[:, a:b]).all():
+                raise SimulationFault(f"state of {nd.type} block became NaN or infinite", block=nd.path,
+                                      port="state", t=self.t, step=self.k,
+                                      hint="the step dt may be too large for this system (instability)")
+
+    def run(self, t_end: float | None = None, *, record_every: int = 1,
+            recording: Recording | None = None,
+            progress: Callable[[int, int], None] | None = None) -> Recording:
+        """Step to `t_end` (default: the plan's) from the current time, recording the diagram's
+        `record` signals every `record_every` steps (and at the start). Numeric faults raise
+        `SimulationFault`; what was recorded up to then stays in `recording`."""
+        plan = self.plan
+        end = plan.n_steps if t_end is None else int(np.floor(t_end / plan.dt + 1e-9))
+        rec = recording if recording is not None else Recording(plan)
+        self._ensure_major()
+        self._check_and_record(rec)
+        every = max(1, int(record_every))
+        while self.k < end:
+            self._advance()
+            self._ensure_major()
+            if self.k % every == 0 or self.k == end:
+                self._check_and_record(rec)
+            elif not np.isfinite(self.x).all():
+                self._locate_fault()
+            if progress is not None:
+                progress(self.k, end)
+        return rec
+
+    def _check_and_record(self, rec: Recording) -> None:
+        row = [self.sig[sid] for _, sid in self.plan.record]
+        for v in row:
+            if v.dtype.kind == "f" and not np.isfinite(v).all():
+                self._locate_fault()
+        if not np.isfinite(self.x).all():
+            self._locate_fault()
+        rec.append(self.t, row)

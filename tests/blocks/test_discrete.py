@@ -1,0 +1,140 @@
+"""Discrete blocks against hand-computed values: UnitDelay, ZeroOrderHold, DiscreteIntegrator."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydantic import ValidationError
+
+from blockrun.blocks.discrete import DiscreteIntegrator, UnitDelay, ZeroOrderHold
+from blockrun.engine import INHERIT, ShapeError
+from blockrun.engine.testing import BlockUnderTest
+
+SAMPLED = [UnitDelay, ZeroOrderHold, DiscreteIntegrator]
+
+
+@pytest.mark.parametrize("cls", SAMPLED)
+def test_sample_time(cls):
+    assert BlockUnderTest(cls).block.sample_time() == INHERIT
+    assert BlockUnderTest(cls, sample_time=0.25).block.sample_time() == 0.25
+    assert BlockUnderTest(cls, sample_time="1/8").block.sample_time() == 0.125
+
+
+@pytest.mark.parametrize("cls", SAMPLED)
+@pytest.mark.parametrize("ts", [0.0, -0.5, -2.0, True])
+def test_sample_time_validation(cls, ts):
+    with pytest.raises(ValidationError, match="sample_time"):
+        cls.Params(sample_time=ts)
+
+
+@pytest.mark.parametrize("cls", SAMPLED)
+def test_batch_may_not_vary_sample_time(cls):
+    with pytest.raises(ValueError, match="same for every batch instance"):
+        BlockUnderTest(cls, [{"sample_time": 0.1}, {"sample_time": 0.2}])
+
+
+# -- UnitDelay ------------------------------------------------------------------------------------
+
+
+def test_unit_delay_scalar():
+    b = BlockUnderTest(UnitDelay, initial=2.5)
+    assert b.block.input_ports()[0].feedthrough is False
+    assert b.state_shape is None and b.dstate_shape == ()
+    assert b.initial_dstate() == 2.5
+    assert b.output(7.0) == 2.5                    # out reads the state, not the input
+    assert b.output(7.0, xd=-1.0) == -1.0
+    assert b.update(7.0, xd=-1.0) == 7.0
+
+
+def test_unit_delay_vector():
+    b = BlockUnderTest(UnitDelay, in_shapes=[(3,)])
+    np.testing.assert_array_equal(b.output([1.0, 2.0, 3.0]), [0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(b.update([1.0, 2.0, 3.0]), [1.0, 2.0, 3.0])
+    b = BlockUnderTest(UnitDelay, initial=[1.0, 2.0])   # scalar input fills the vector state
+    assert b.dstate_shape == (2,) and b.block.fallback_shapes() == [(2,)]
+    np.testing.assert_array_equal(b.output(5.0), [1.0, 2.0])
+    np.testing.assert_array_equal(b.update(5.0), [5.0, 5.0])
+
+
+def test_unit_delay_batch():
+    BlockUnderTest.batch_invariant(UnitDelay, [{"initial": 0.0}, {"initial": 1.0}, {"initial": 2.0}],
+                                   inputs=[[3.0], [4.0], [5.0]])
+    b = BlockUnderTest(UnitDelay, [{"initial": 0.0}, {"initial": 1.0}, {"initial": 2.0}], in_shapes=[(2,)])
+    np.testing.assert_array_equal(b.output_batch(np.zeros((3, 2)))[0], [[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]])
+
+
+def test_unit_delay_shapes_and_params():
+    with pytest.raises(ShapeError):
+        BlockUnderTest(UnitDelay, initial=[1.0, 2.0], in_shapes=[(3,)])
+    with pytest.raises(ValidationError, match="matrix"):
+        UnitDelay.Params(initial=[[1.0], [2.0]])
+    with pytest.raises(ValidationError):
+        UnitDelay.Params(delay=2)   # unknown param
+
+
+# -- ZeroOrderHold --------------------------------------------------------------------------------
+
+
+def test_zoh_passes_input_at_hits():
+    b = BlockUnderTest(ZeroOrderHold, sample_time=0.1)
+    assert b.block.input_ports()[0].feedthrough is True
+    assert b.state_shape is None and b.dstate_shape is None
+    assert b.output(3.5) == 3.5
+    b = BlockUnderTest(ZeroOrderHold, in_shapes=[(3,)])
+    np.testing.assert_array_equal(b.output([1.0, -2.0, 3.0]), [1.0, -2.0, 3.0])
+
+
+def test_zoh_output_is_a_copy():
+    b = BlockUnderTest(ZeroOrderHold)
+    u = np.array([4.0])
+    out = b.block.output(0.0, (u,), None, None, b.p)
+    u[0] = 9.0   # the upstream buffer changes after the hit; the held value must not
+    assert out[0] == 4.0
+
+
+def test_zoh_batch():
+    BlockUnderTest.batch_invariant(ZeroOrderHold, [{"sample_time": 0.5}] * 3, inputs=[[1.0], [2.0], [3.0]])
+    BlockUnderTest.batch_invariant(ZeroOrderHold, [{}] * 3, inputs=[[[1.0, 2.0]], [[3.0, 4.0]], [[5.0, 6.0]]],
+                                   in_shapes=[(2,)])
+
+
+# -- DiscreteIntegrator ---------------------------------------------------------------------------
+
+
+def test_discrete_integrator_scalar():
+    b = BlockUnderTest(DiscreteIntegrator, sample_time=0.1, gain=2.0, initial=1.0)
+    assert b.block.input_ports()[0].feedthrough is False
+    assert b.initial_dstate() == 1.0
+    assert b.output(3.0) == 1.0
+    assert b.output(3.0, xd=4.0) == 4.0
+    assert b.update(3.0) == pytest.approx(1.6)          # 1 + 2 * 0.1 * 3
+
+
+def test_discrete_integrator_inherits_base_step():
+    b = BlockUnderTest(DiscreteIntegrator, gain=2.0, initial=1.0, dt=1e-3)
+    assert b.update(3.0) == pytest.approx(1.006)        # 1 + 2 * 0.001 * 3
+    b = BlockUnderTest(DiscreteIntegrator, dt=0.5)
+    assert b.update(3.0, xd=1.0) == pytest.approx(2.5)
+
+
+def test_discrete_integrator_vector():
+    b = BlockUnderTest(DiscreteIntegrator, sample_time=0.5, gain=[1.0, 2.0])
+    assert b.dstate_shape == (2,) and b.block.fallback_shapes() == [(2,)]
+    np.testing.assert_allclose(b.update(5.0), [2.5, 5.0])
+    b = BlockUnderTest(DiscreteIntegrator, sample_time=0.5, in_shapes=[(3,)], initial=[1.0, 2.0, 3.0])
+    np.testing.assert_allclose(b.update([2.0, 0.0, -2.0]), [2.0, 2.0, 2.0])
+    np.testing.assert_array_equal(b.output([2.0, 0.0, -2.0]), [1.0, 2.0, 3.0])
+
+
+def test_discrete_integrator_batch():
+    params = [{"sample_time": 0.1, "gain": 1.0}, {"sample_time": 0.1, "gain": 2.0},
+              {"sample_time": 0.1, "gain": -1.0, "initial": 3.0}]
+    BlockUnderTest.batch_invariant(DiscreteIntegrator, params, inputs=[[1.0], [2.0], [3.0]])
+    b = BlockUnderTest(DiscreteIntegrator, params)
+    np.testing.assert_allclose(b.update_batch(np.array([1.0, 2.0, 3.0])), [0.1, 0.4, 2.7])
+
+
+def test_discrete_integrator_shapes():
+    with pytest.raises(ShapeError):
+        BlockUnderTest(DiscreteIntegrator, gain=[1.0, 2.0], in_shapes=[(3,)])
+    with pytest.raises(ValidationError, match="matrix"):
+        DiscreteIntegrator.Params(gain=[[1.0, 2.0]])
