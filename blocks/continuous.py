@@ -78,8 +78,9 @@ class Integrator(Block):
 
     def __init__(self, params: ParamsModel) -> None:
         super().__init__(params)
-        # Without limits the engine may skip the per-step projection.
-        self.has_project = params.lower is not None or params.upper is not None
+        self.limited = params.lower is not None or params.upper is not None
+        # Without limits an engine that reads the instance attribute may skip the projection.
+        self.has_project = self.limited
 
     def fallback_shapes(self):
         return [self.param_shape("initial")]
@@ -97,17 +98,17 @@ class Integrator(Block):
         return p
 
     def output(self, t, u, x, xd, p):
-        return np.clip(x, p.lo, p.hi) if self.has_project else x
+        return np.clip(x, p.lo, p.hi) if self.limited else x
 
     def derivative(self, t, u, x, xd, p):
         du = _fit(u[0], x.shape)
-        if not self.has_project:
+        if not self.limited:
             return du
         blocked = ((x >= p.hi) & (du > 0)) | ((x <= p.lo) & (du < 0))
         return np.where(blocked, 0.0, du)
 
     def project(self, x, p):
-        return np.clip(x, p.lo, p.hi) if self.has_project else x
+        return np.clip(x, p.lo, p.hi) if self.limited else x
 
 
 # ----------------------------------------------------------------------------------------------
@@ -153,8 +154,8 @@ class Derivative(Block):
         return np.where(_pad(ok, uk.ndim), rate, 0.0)
 
     def update(self, t, u, x, xd, p):
-        uk = u[0].reshape(p.n, -1)
-        return np.concatenate([uk, np.full((p.n, 1), float(t))], axis=1)
+        uk = u[0].reshape(p.batch_size, -1)
+        return np.concatenate([uk, np.full((p.batch_size, 1), float(t))], axis=1)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -408,8 +409,8 @@ class StateSpace(Block):
     def output(self, t, u, x, xd, p):
         y = np.einsum("kpi,ki->kp", p.C, x)
         if p.feedthrough:
-            y = y + np.einsum("kpm,km->kp", p.D, u[0].reshape(p.n, -1))
-        return y.reshape((p.n, *self.out_shapes[0]))
+            y = y + np.einsum("kpm,km->kp", p.D, u[0].reshape(p.batch_size, -1))
+        return y.reshape((p.batch_size, *self.out_shapes[0]))
 
     def derivative(self, t, u, x, xd, p):
-        return np.einsum("kij,kj->ki", p.A, x) + np.einsum("kim,km->ki", p.B, u[0].reshape(p.n, -1))
+        return np.einsum("kij,kj->ki", p.A, x) + np.einsum("kim,km->ki", p.B, u[0].reshape(p.batch_size, -1))

@@ -155,7 +155,7 @@ class Clock(Block):
     outputs = (Port("out", shape=()),)
 
     def output(self, t, u, x, xd, p):
-        return np.full(p.n, t)
+        return np.full(p.batch_size, t)
 
 
 def _rows(value, info):
@@ -191,10 +191,10 @@ class _TimelineParams(ParamsModel):
                                  f"is not greater than times[{i - 1}] = {times[i - 1]}")
         if len(values) != len(times):
             raise ValueError(f"values needs one row per time: {len(times)} times but {len(values)} rows")
-        lengths = {len(v) if isinstance(v, list) else None for v in values}
-        if len(lengths) > 1 or 0 in lengths:
+        kinds = [len(v) if isinstance(v, list) else "number" for v in values]
+        if len(set(kinds)) > 1 or 0 in kinds:
             raise ValueError("rows of values must all be numbers or all be lists of the same "
-                             f"non-zero length, got row lengths {[len(v) if isinstance(v, list) else 'number' for v in values]}")
+                             f"non-zero length, got row lengths {kinds}")
         return self
 
 
@@ -234,7 +234,7 @@ class Timeline(Block):
 
     def output(self, t, u, x, xd, p):
         if p.shared:
-            k = np.full(p.n, np.searchsorted(p.edges[0], t, side="right"))
+            k = np.full(p.batch_size, np.searchsorted(p.edges[0], t, side="right"))
         else:
             k = np.count_nonzero(p.edges <= t, axis=1)
         lo = np.maximum(k - 1, 0)  # index of the last breakpoint <= t (0 before the first)

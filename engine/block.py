@@ -109,6 +109,10 @@ class Block:
             ports = getattr(cls, attr)
             if not isinstance(ports, tuple) or not all(isinstance(p, Port) for p in ports):
                 raise TypeError(f"{where}: {attr} must be a tuple of Port(...)")
+        for name in ("batch_size", "base_dt"):
+            if name in cls.Params.model_fields:
+                raise TypeError(f"{where}: a parameter may not be called '{name}' (the engine puts "
+                                "the batch size and the base step on the bound namespace under these names)")
         for name in cls.broadcast_params:
             if name not in cls.Params.model_fields:
                 raise TypeError(f"{where}: broadcast_params names '{name}', which is not a field of Params")
@@ -205,9 +209,10 @@ class Block:
 
         `values` holds each numeric field as a float array ``(n, *shape)`` (one row per
         batch instance); other fields come from `self.params`. `n` is the batch size and
-        `dt` the base step in seconds; both are also put on the namespace as ``p.n``, ``p.dt``.
+        `dt` the base step in seconds; both are also put on the namespace as ``p.batch_size``
+        and ``p.base_dt`` (names no params field may take).
         """
-        ns = SimpleNamespace(n=n, dt=dt)
+        ns = SimpleNamespace(batch_size=n, base_dt=dt)
         for name in type(self).Params.model_fields:
             setattr(ns, name, values.get(name, getattr(self.params, name)))
         rank = len(self.out_shapes[0]) if self.out_shapes else 0

@@ -321,7 +321,10 @@ def _bind(fbs: list[list[FlatBlock]], i: int, n: int, dt: float) -> Any:
         except ValueError:
             raise DiagramError(f"parameter '{name}' has different shapes in different batch instances",
                                fb0.spec.param_loc(name), path=fb0.path) from None
-    return fb0.block.bind(values, n, dt)
+    try:
+        return fb0.block.bind(values, n, dt)
+    except ValueError as exc:
+        raise DiagramError(f"{fb0.spec.type}: {exc}", fb0.spec.loc, path=fb0.path) from None
 
 
 def compile(diagram: Diagram, *, params: dict[str, Any] | None = None,
@@ -355,8 +358,8 @@ def compile(diagram: Diagram, *, params: dict[str, Any] | None = None,
     el0 = els[0]
     t_v, dt_v, n_steps, sol = _resolve_sim(diagram, el0, t_end, dt, solver)
     blocks = el0.blocks
+    order = _order(blocks)  # before shapes: a loop of gains has no shape to infer
     shapes, dtypes = _infer(blocks)
-    order = _order(blocks)
 
     signals: list[Signal] = []
     sig_of: dict[tuple, int] = {}
@@ -415,7 +418,7 @@ def compile(diagram: Diagram, *, params: dict[str, Any] | None = None,
         minor=tuple(nd for nd in nodes if nd.period == 0),
         stateful=tuple(nd for nd in nodes if nd.x_shape is not None),
         discrete=tuple(nd for nd in nodes if nd.xd_shape is not None),
-        projecting=tuple(nd for nd in nodes if nd.x_shape is not None and type(nd.block).has_project),
+        projecting=tuple(nd for nd in nodes if nd.x_shape is not None and nd.block.has_project),
         signals=tuple(signals), nx=x_pos, x0=x0, xd0=tuple(xd0), n=n, dt=dt_v, t_end=t_v,
         n_steps=n_steps, solver=SOLVERS[sol], record=record, inports=inports, outports=outports,
         params=tuple(el.params for el in els), overrides=tuple(instances))

@@ -14,7 +14,7 @@ float arrays with a leading batch axis, and a parameter sweep may vary them.
 from __future__ import annotations
 
 import difflib
-from typing import Annotated, Any, Mapping, Union
+from typing import Annotated, Any, Mapping, Union, get_args
 
 import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, ValidationInfo, WithJsonSchema
@@ -102,10 +102,18 @@ class ParamsModel(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, strict=False)
 
 
+def _has_numeric_marker(annotation: Any) -> bool:
+    """True if `annotation` is (an Optional/Union of) a type annotated with `NUMERIC`."""
+    if any(isinstance(m, NumericMarker) for m in getattr(annotation, "__metadata__", ())):
+        return True
+    return any(_has_numeric_marker(a) for a in get_args(annotation) if a is not type(None))
+
+
 def numeric_fields(model: type[BaseModel]) -> list[str]:
-    """Names of the numeric (array-bound, sweepable) fields of a params model."""
+    """Names of the numeric (array-bound, sweepable) fields of a params model, including
+    ``Optional[Scalar]`` and the like (a None value is then simply not bound)."""
     return [name for name, f in model.model_fields.items()
-            if any(isinstance(m, NumericMarker) for m in f.metadata)]
+            if any(isinstance(m, NumericMarker) for m in f.metadata) or _has_numeric_marker(f.annotation)]
 
 
 # ----------------------------------------------------------------------------------------------

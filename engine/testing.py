@@ -55,8 +55,17 @@ class BlockUnderTest:
         self.out_shapes = list(out)
         values = {}
         for name in numeric_fields(self.cls.Params):
-            rows = [np.asarray(getattr(m, name), dtype=float) for m in self.models]
-            values[name] = np.stack(rows)
+            raw = [getattr(m, name) for m in self.models]
+            if any(r is None for r in raw):
+                if not all(r is None for r in raw):
+                    raise ValueError(f"param {name!r} is None in some instances but not others")
+                continue  # unset optional param: not bound, as in the compiler
+            values[name] = np.stack([np.asarray(r, dtype=float) for r in raw])
+        numeric = set(numeric_fields(self.cls.Params))
+        for m in self.models[1:]:
+            for name in self.cls.Params.model_fields:
+                if name not in numeric and getattr(m, name) != getattr(self.models[0], name):
+                    raise ValueError(f"non-numeric param {name!r} differs between batch instances")
         self.p = self.block.bind(values, self.n, dt)
         self.state_shape = self.block.state_shape()
         self.dstate_shape = self.block.dstate_shape()

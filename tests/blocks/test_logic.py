@@ -146,8 +146,8 @@ def test_logic_batch():
     np.testing.assert_array_equal(got, [True, True, False])
     BlockUnderTest.batch_invariant("Logic", [{"op": "xor", "n": 3}] * 3,
                                    inputs=[[True, True, True], [True, False, False], [False, False, False]])
-    BlockUnderTest.batch_invariant("Logic", [{"op": "not"}] * 3, inputs=[[[True, False]], [[False, False]], [[True, True]]],
-                                   in_shapes=[(2,)])
+    BlockUnderTest.batch_invariant("Logic", [{"op": "not"}] * 3,
+                                   inputs=[[[True, False]], [[False, False]], [[True, True]]], in_shapes=[(2,)])
 
 
 @pytest.mark.parametrize("params, message", [
@@ -191,10 +191,12 @@ def test_switch_vector_and_broadcast():
 
 def test_switch_batch():
     b = BlockUnderTest("Switch", [{}, {}, {}])
-    got = b.output_batch(np.array([1.0, 2.0, 3.0]), np.array([True, False, True]), np.array([-1.0, -2.0, -3.0]))[0]
+    got = b.output_batch(np.array([1.0, 2.0, 3.0]), np.array([True, False, True]),
+                         np.array([-1.0, -2.0, -3.0]))[0]
     np.testing.assert_array_equal(got, [1.0, -2.0, 3.0])
     BlockUnderTest.batch_invariant("Switch", [{}, {}, {}],
-                                   inputs=[[[1.0, 2.0], True, 0.0], [[3.0, 4.0], False, 9.0], [[5.0, 6.0], True, 1.0]],
+                                   inputs=[[[1.0, 2.0], True, 0.0], [[3.0, 4.0], False, 9.0],
+                                           [[5.0, 6.0], True, 1.0]],
                                    in_shapes=[(2,), (), ()])
 
 

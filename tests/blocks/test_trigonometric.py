@@ -50,8 +50,8 @@ def test_unary_batch(kind):
     got = b.output_batch(np.array([0.0, 0.5, -0.25]))[0]
     assert got.shape == (3,)
     BlockUnderTest.batch_invariant(kind, [{}, {}, {}], inputs=[[0.1], [0.5], [-0.9]])
-    BlockUnderTest.batch_invariant(kind, [{}, {}, {}], inputs=[[[0.1, 0.2]], [[0.5, 0.0]], [[-0.9, 1.0]]],
-                                   in_shapes=[(2,)])
+    BlockUnderTest.batch_invariant(kind, [{}, {}, {}], in_shapes=[(2,)],
+                                   inputs=[[[0.1, 0.2]], [[0.5, 0.0]], [[-0.9, 1.0]]])
 
 
 def test_batch_values_per_instance():
@@ -91,7 +91,8 @@ def test_atan2_scalar_quadrants(y, x, expected):
 
 def test_atan2_vector_and_broadcast():
     b = BlockUnderTest("Atan2", in_shapes=[(3,), (3,)])
-    np.testing.assert_allclose(b.output([1.0, 1.0, -1.0], [1.0, -1.0, -1.0]), [PI / 4, 3 * PI / 4, -3 * PI / 4])
+    np.testing.assert_allclose(b.output([1.0, 1.0, -1.0], [1.0, -1.0, -1.0]),
+                               [PI / 4, 3 * PI / 4, -3 * PI / 4])
     b = BlockUnderTest("Atan2", in_shapes=[(), (2,)])
     assert b.out_shapes == [(2,)]
     np.testing.assert_allclose(b.output(1.0, [1.0, -1.0]), [PI / 4, 3 * PI / 4])
@@ -104,8 +105,8 @@ def test_atan2_batch():
     got = b.output_batch(np.array([1.0, 0.0, -1.0]), np.array([0.0, -1.0, -1.0]))[0]
     np.testing.assert_allclose(got, [PI / 2, PI, -3 * PI / 4])
     BlockUnderTest.batch_invariant("Atan2", [{}, {}, {}], inputs=[[1.0, 2.0], [0.0, -1.0], [-3.0, 0.5]])
-    BlockUnderTest.batch_invariant("Atan2", [{}, {}, {}], inputs=[[1.0, [2.0, -1]], [0.0, [-1.0, 1]], [-3.0, [0.5, 0]]],
-                                   in_shapes=[(), (2,)])
+    BlockUnderTest.batch_invariant("Atan2", [{}, {}, {}], in_shapes=[(), (2,)],
+                                   inputs=[[1.0, [2.0, -1]], [0.0, [-1.0, 1]], [-3.0, [0.5, 0]]])
 
 
 def test_atan2_mismatched_vector_lengths():

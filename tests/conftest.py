@@ -1,0 +1,30 @@
+"""Shared test helpers."""
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture
+def diagram_text():
+    """Load a diagram from dedented YAML text (subsystem paths relative to tmp dirs given)."""
+    from blockrun.engine import load_text
+
+    def make(text: str, base_dir: Path | None = None):
+        return load_text(textwrap.dedent(text), "<test>", base_dir=base_dir)
+    return make
+
+
+@pytest.fixture
+def run_text(diagram_text):
+    """Compile and run YAML text; returns (plan, recording)."""
+    from blockrun.engine import Simulation, compile
+
+    def run(text: str, **kw):
+        plan = compile(diagram_text(text), **kw)
+        return plan, Simulation(plan).run()
+    return run
