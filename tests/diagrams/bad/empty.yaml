@@ -1,0 +1,3 @@
+# expect: the file is empty
+# line: 1
+# (nothing but comments)

@@ -1,0 +1,10 @@
+# expect: unknown name 'zetta'
+# expect: did you mean 'zeta'
+# line: 7
+blockrun: 1
+name: param_unknown_name
+params:
+  zeta: 0.1
+  c: 2 * zetta
+blocks:
+  k: {type: Constant, value: c}

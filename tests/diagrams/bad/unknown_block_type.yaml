@@ -1,0 +1,8 @@
+# expect: unknown block type 'Gian'
+# line: 7
+# hint: did you mean 'Gain'
+blockrun: 1
+name: unknown_block_type
+blocks:
+  c: {type: Constant, value: 1.0}
+  g: {type: Gian, gain: 2.0, inputs: [c]}

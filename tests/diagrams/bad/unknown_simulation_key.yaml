@@ -1,0 +1,8 @@
+# expect: unknown key 'tend' in 'simulation'
+# line: 5
+# hint: did you mean 't_end'
+blockrun: 1
+name: unknown_simulation_key
+simulation: {tend: 1.0}
+blocks:
+  c: {type: Constant, value: 1.0}

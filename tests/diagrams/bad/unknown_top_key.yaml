@@ -1,0 +1,7 @@
+# expect: unknown key 'blokcs'
+# line: 5
+# hint: did you mean 'blocks'
+blockrun: 1
+name: unknown_top_key
+blokcs:
+  c: {type: Constant, value: 1.0}
