@@ -405,3 +405,20 @@ class Bias(_Elementwise):
 
     def output(self, t, u, x, xd, p):
         return _lift(u[0], p.bias.ndim) + p.bias
+
+
+@register
+class Norm(Block):
+    """Euclidean norm of a vector: ``out = sqrt(sum_j in[j]^2)``; of a scalar, ``|in|``.
+
+    Ports: ``in`` (float, scalar or vector) -> ``out`` (float, scalar). Units: those of ``in``.
+    """
+
+    family = "arithmetic"
+    inputs = (Port("in"),)
+    outputs = (Port("out", shape=()),)
+    Params = _NoParams
+
+    def output(self, t, u, x, xd, p):
+        v = u[0]
+        return np.abs(v) if v.ndim == 1 else np.sqrt(np.einsum("ki,ki->k", v, v))

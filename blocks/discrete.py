@@ -1,4 +1,4 @@
-"""Discrete blocks: UnitDelay, ZeroOrderHold, DiscreteIntegrator.
+"""Discrete blocks: UnitDelay, ZeroOrderHold, DiscreteIntegrator, TrackHold.
 
 They are sampled: outputs are computed at the sample hits t_k = j * Ts and held in
 between; `update` runs at the same hits. ``sample_time = -1`` (`INHERIT`) means the
@@ -11,7 +11,7 @@ from typing import Annotated, Any
 import numpy as np
 from pydantic import AfterValidator, Field, field_validator
 
-from blockrun.engine import INHERIT, Array, Block, ParamsModel, Port, Scalar, broadcast, register
+from blockrun.engine import INHERIT, Array, Block, ParamsModel, Port, Scalar, ShapeError, broadcast, lift, register
 
 _TS_DOC = "sample time Ts > 0, or -1 for the diagram's base step [s]"
 
@@ -167,3 +167,58 @@ class DiscreteIntegrator(_Sampled):
 
     def update(self, t, u, x, xd, p):
         return xd + (p.gain * p.Ts) * _pad(u[0], xd.ndim)
+
+
+# ----------------------------------------------------------------------------------------------
+
+
+class _TrackHoldParams(ParamsModel):
+    initial: Array = Field(0.0, description="value held until `track` is first true [unit of in]")
+
+    @field_validator("initial")
+    @classmethod
+    def _check_initial(cls, v: Any) -> Any:
+        return _scalar_or_vector(v, "initial")
+
+
+@register
+class TrackHold(Block):
+    """Track while a condition holds, hold the last tracked value otherwise:
+    ``out = in`` while ``track`` is true, else the value of ``out`` at the last step.
+
+    Ports: ``in`` (float, scalar or vector), ``track`` (bool, scalar or the shape of ``in``)
+    -> ``out`` (float, broadcast of ``in`` and ``initial``). Before ``track`` is first true
+    the output is ``initial``. The held value is a discrete state updated once per step
+    (at t_k), so within a step ``out`` follows ``in`` at every solver stage while tracking.
+    Units: those of ``in``. Used for the paper's position hold: x_d, y_d latch where the
+    stick is released.
+    """
+
+    family = "discrete"
+    inputs = (Port("in"), Port("track", dtype="bool"))
+    outputs = (Port("out"),)
+    Params = _TrackHoldParams
+
+    def infer_shapes(self, in_shapes):
+        if in_shapes[0] is None:
+            return [None]
+        try:
+            out = broadcast(in_shapes[0], self.param_shape("initial"))
+        except ValueError:
+            raise ShapeError(f"in is a {in_shapes[0]} signal but initial has shape "
+                             f"{self.param_shape('initial')}", port="in") from None
+        if in_shapes[1] is not None and in_shapes[1] not in ((), out):
+            raise ShapeError(f"track must be a scalar or have the shape {out} of in", port="track")
+        return [out]
+
+    def dstate_shape(self):
+        return self.out_shapes[0]
+
+    def initial_dstate(self, p):
+        return p.initial
+
+    def output(self, t, u, x, xd, p):
+        return np.where(lift(u[1], xd.ndim), lift(u[0], xd.ndim), xd).astype(np.float64)
+
+    def update(self, t, u, x, xd, p):
+        return self.output(t, u, x, xd, p)

@@ -1,13 +1,13 @@
 """blockrun's engine: load a YAML diagram, compile it once, step it cheaply."""
 from __future__ import annotations
 
-from .block import INHERIT, Block, Port, ShapeError, broadcast
+from .block import INHERIT, Block, Port, ShapeError, broadcast, lift
 from .errors import DiagramError, Location, SimulationFault
 from .params import Array, Boolean, Integer, Matrix, ParamsModel, Scalar, Vector
 from .registry import register
 
 __all__ = [
-    "INHERIT", "Block", "Port", "ShapeError", "broadcast", "DiagramError", "Location", "SimulationFault",
+    "INHERIT", "Block", "Port", "ShapeError", "broadcast", "lift", "DiagramError", "Location", "SimulationFault",
     "Array", "Boolean", "Integer", "Matrix", "ParamsModel", "Scalar", "Vector", "register",
 ]
 

@@ -71,6 +71,15 @@ def broadcast(*shapes: Shape) -> Shape:
     return out
 
 
+def lift(a: np.ndarray, ndim: int) -> np.ndarray:
+    """Right-pad a batch array with singleton axes to `ndim` dimensions.
+
+    A scalar port arrives as ``(N,)``; combined with a vector ``(N, n)`` it must become
+    ``(N, 1)``, or numpy would broadcast it along the batch axis (silently wrong if N == n).
+    """
+    return a.reshape(a.shape + (1,) * (ndim - a.ndim))
+
+
 def shape_text(shape: Shape | None) -> str:
     if shape is None:
         return "unknown"
@@ -192,6 +201,17 @@ class Block:
         return None
 
     def initial_dstate(self, p: Any) -> Any:
+        return 0.0
+
+    def host_input(self) -> Port | None:
+        """A value the embedding host sets between steps (``Simulation.set_input(path, v)``),
+        or None. A block with a host input has no diagram inputs: ``output`` receives the host
+        value as ``u[0]`` (shape ``(N, *port.shape)``). `Inport` and a Joystick driven by the host
+        use this."""
+        return None
+
+    def host_default(self, p: Any) -> Any:
+        """The host input's value until the host sets one (broadcast to ``(N, *shape)``)."""
         return 0.0
 
     def sample_time(self) -> float | None:

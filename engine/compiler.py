@@ -45,13 +45,24 @@ class Signal:
 
 
 @dataclass(frozen=True)
+class HostInput:
+    """A value set by the embedding host: a top-level Inport or a host-driven block."""
+
+    name: str
+    index: int
+    shape: tuple
+    dtype: str
+    default: np.ndarray = field(repr=False)
+
+
+@dataclass(frozen=True)
 class Node:
     """One block in execution order, with everything bound for stepping."""
 
     index: int
     path: str
     type: str
-    kind: str                      # "block", "inport" or "outport"
+    kind: str                      # "block", "host" (has a host input) or "outport" (top level)
     block: Block = field(repr=False)
     p: Any = field(repr=False)
     ins: tuple[int, ...]
@@ -88,7 +99,7 @@ class Plan:
     n_steps: int
     solver: Tableau
     record: tuple[tuple[str, int], ...]
-    inports: dict = field(repr=False)      # name -> (node index, signal id)
+    inports: dict = field(repr=False)      # host input name (block path) -> HostInput
     outports: dict = field(repr=False)     # name -> signal id
     params: tuple = field(repr=False)      # evaluated top-level params, one dict per instance
     overrides: tuple = field(repr=False)
@@ -369,6 +380,7 @@ def compile(diagram: Diagram, *, params: dict[str, Any] | None = None,
             sig_of[key] = len(signals)
             signals.append(Signal(len(signals), fb.path, port.name, dtypes.get(key, "float"), shapes[key]))
 
+    host: dict[str, HostInput] = {}
     x_pos = 0
     x0_parts: list[np.ndarray] = []
     xd0: list[Any] = [None] * len(blocks)
@@ -398,8 +410,22 @@ def compile(diagram: Diagram, *, params: dict[str, Any] | None = None,
                 raise DiagramError(f"initial discrete state does not fit its shape {xds}", fb.spec.loc,
                                    path=fb.path) from None
         kind = "block"
-        if fb.top_port:
-            kind = "inport" if fb.spec.type == "Inport" else "outport"
+        hp = blk.host_input()
+        if hp is not None:
+            kind = "host"
+            if blk.input_ports():
+                raise DiagramError("internal error: a block with a host input cannot have diagram inputs",
+                                   fb.spec.loc, path=fb.path)
+            dtype = NUMPY_DTYPES.get(hp.dtype, np.float64)
+            shape = tuple(hp.shape or ())
+            try:
+                default = np.array(np.broadcast_to(np.asarray(blk.host_default(p)), (n, *shape)), dtype=dtype)
+            except ValueError:
+                raise DiagramError(f"the default value does not fit the host input's shape {shape}",
+                                   fb.spec.loc, path=fb.path) from None
+            host[fb.path] = HostInput(fb.path, i, shape, hp.dtype, default)
+        elif fb.top_port:
+            kind = "outport"
         nodes_by_index[i] = Node(
             index=i, path=fb.path, type=fb.spec.type, kind=kind, block=blk, p=p,
             ins=tuple(sig_of[ep] for ep in fb.inputs), in_ports=tuple(pt.name for pt in blk.input_ports()),
@@ -409,8 +435,6 @@ def compile(diagram: Diagram, *, params: dict[str, Any] | None = None,
             loc=fb.spec.loc)
     nodes = tuple(nodes_by_index[i] for i in order)
     x0 = np.concatenate(x0_parts, axis=1) if x0_parts else np.zeros((n, 0))
-    inports = {fb.path: (i, sig_of[(fb.path, "out")]) for i, fb in enumerate(blocks)
-               if fb.top_port and fb.spec.type == "Inport"}
     outports = {fb.path: sig_of[fb.inputs[0]] for fb in blocks if fb.top_port and fb.spec.type == "Outport"}
     record = tuple((col, sig_of[ep]) for col, ep, _ in el0.record)
     return Plan(
@@ -420,7 +444,7 @@ def compile(diagram: Diagram, *, params: dict[str, Any] | None = None,
         discrete=tuple(nd for nd in nodes if nd.xd_shape is not None),
         projecting=tuple(nd for nd in nodes if nd.x_shape is not None and nd.block.has_project),
         signals=tuple(signals), nx=x_pos, x0=x0, xd0=tuple(xd0), n=n, dt=dt_v, t_end=t_v,
-        n_steps=n_steps, solver=SOLVERS[sol], record=record, inports=inports, outports=outports,
+        n_steps=n_steps, solver=SOLVERS[sol], record=record, inports=host, outports=outports,
         params=tuple(el.params for el in els), overrides=tuple(instances))
 
 

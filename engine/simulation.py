@@ -60,8 +60,7 @@ class Simulation:
         self.x = p.x0.copy()
         self.xd = [None if a is None else a.copy() for a in p.xd0]
         self.sig: list[Any] = [None] * len(p.signals)
-        self.host = {name: next(nd for nd in p.nodes if nd.index == idx).p.value.copy()
-                     for name, (idx, _) in p.inports.items()}
+        self.host = {name: h.default.copy() for name, h in p.inports.items()}
         self._valid = False
 
     @property
@@ -84,9 +83,11 @@ class Simulation:
     # -- host I/O ---------------------------------------------------------------------------------
 
     def set_input(self, name: str, value: Any) -> None:
-        """Set a top-level Inport; the value holds until set again (broadcast over the batch)."""
+        """Set a host input (a top-level Inport, or a host-driven block such as a Joystick
+        with ``source: input``, by its path); the value holds until set again (broadcast over
+        the batch)."""
         if name not in self.plan.inports:
-            raise KeyError(f"no top-level Inport named {name!r}; inports: {', '.join(self.plan.inports) or 'none'}")
+            raise KeyError(f"no host input named {name!r}; inputs: {', '.join(self.plan.inports) or 'none'}")
         cur = self.host[name]
         try:
             arr = np.broadcast_to(np.asarray(value, dtype=cur.dtype), cur.shape)
@@ -117,12 +118,7 @@ class Simulation:
     def _make_runner(self, node: Node) -> Callable[[float, np.ndarray], None]:
         ins, outs, p, blk, xd = node.ins, node.outs, node.p, node.block, node.index
         a, b = node.x_start, node.x_stop
-        if node.kind == "inport":
-            name, out = node.path, node.outs[0]
-
-            def run_inport(t: float, x: np.ndarray) -> None:
-                self.sig[out] = self.host[name]
-            return run_inport
+        host_name = node.path if node.kind == "host" else None
         state = node.x_shape is not None
         scalar_state = node.x_shape == ()
         output = blk.output
@@ -131,7 +127,8 @@ class Simulation:
         def run(t: float, x: np.ndarray) -> None:
             s = self.sig
             xs = (x[:, a] if scalar_state else x[:, a:b]) if state else None
-            res = output(t, tuple(s[i] for i in ins), xs, self.xd[xd], p)
+            u = (self.host[host_name],) if host_name is not None else tuple(s[i] for i in ins)
+            res = output(t, u, xs, self.xd[xd], p)
             if single:
                 s[outs[0]] = res
             else:

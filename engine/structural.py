@@ -8,7 +8,6 @@ from __future__ import annotations
 
 from typing import Any, Literal, Union
 
-import numpy as np
 from pydantic import Field
 
 from .block import Block, Port
@@ -41,15 +40,14 @@ class Inport(Block):
     def infer_shapes(self, in_shapes):
         return [tuple(self.params.shape)]
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
-        dtype = {"float": np.float64, "bool": np.bool_, "int": np.int64}[self.params.dtype]
-        p.value = np.array(np.broadcast_to(np.asarray(values["value"]), (n, *self.out_shapes[0])),
-                           dtype=dtype)
-        return p
+    def host_input(self):
+        return Port("value", dtype=self.params.dtype, shape=tuple(self.params.shape))
+
+    def host_default(self, p):
+        return p.value
 
     def output(self, t, u, x, xd, p):
-        return p.value
+        return u[0]
 
 
 @register

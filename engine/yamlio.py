@@ -10,6 +10,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import re
+
 import yaml
 
 from .errors import DiagramError, Location
@@ -47,12 +49,34 @@ class LocList(list):
         return self.loc
 
 
+class _Loader(yaml.SafeLoader):
+    """SafeLoader with YAML 1.2 booleans: only true/false are booleans, so a block named
+    'on' or a value 'no' stays a string (YAML 1.1 would turn them into booleans)."""
+
+
+_Loader.yaml_implicit_resolvers = {
+    first: [(tag, rx) for tag, rx in resolvers if tag not in (_CORE + "bool", _CORE + "float")]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_Loader.add_implicit_resolver(_CORE + "bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"),
+                              list("tTfF"))
+# YAML 1.2 floats: 1e-3 is a number (YAML 1.1 wants a dot: 1.0e-3)
+_Loader.add_implicit_resolver(
+    _CORE + "float",
+    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+                   |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+                   |[-+]?\.[0-9_]+(?:[eE][-+][0-9]+)?
+                   |[-+]?\.(?:inf|Inf|INF)
+                   |\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."))
+
+
 def _loc(mark: Any, file: str) -> Location:
     return Location(file, mark.line + 1, mark.column + 1)
 
 
 class _Builder:
-    def __init__(self, file: str, loader: yaml.SafeLoader) -> None:
+    def __init__(self, file: str, loader: _Loader) -> None:
         self.file = file
         self.loader = loader
         self.memo: dict[int, Any] = {}
@@ -129,7 +153,7 @@ def parse_yaml(text: str, file: str = "<diagram>") -> Any:
     if len(text.encode("utf-8", "surrogatepass")) > MAX_FILE_BYTES:
         raise DiagramError(f"file is larger than {MAX_FILE_BYTES} bytes", Location(file),
                            hint="diagrams are small; split large tables into separate files")
-    loader = yaml.SafeLoader(text)
+    loader = _Loader(text)
     try:
         node = loader.get_single_node()
         if node is None:

@@ -413,3 +413,14 @@ def test_family():
     for kind in ("Sum", "Gain", "Product", "Abs", "Sign", "Sqrt", "Power", "MinMax", "Saturation",
                  "DeadZone", "Bias"):
         assert B(kind, {"n": 2} if kind == "MinMax" else {}).cls.family == "arithmetic"
+
+
+# -- Norm ------------------------------------------------------------------------------------------
+
+def test_norm_of_vector_scalar_and_batch():
+    b = B("Norm", in_shapes=[(3,)])
+    assert b.out_shapes == [()]
+    assert b.output([3.0, 4.0, 12.0]) == 13.0
+    assert B("Norm").output(-2.5) == 2.5
+    B.batch_invariant("Norm", [{}, {}, {}], inputs=[[[1.0, 0.0]], [[0.6, 0.8]], [[-5.0, 12.0]]],
+                                   in_shapes=[(2,)])

@@ -138,3 +138,55 @@ def test_discrete_integrator_shapes():
         BlockUnderTest(DiscreteIntegrator, gain=[1.0, 2.0], in_shapes=[(3,)])
     with pytest.raises(ValidationError, match="matrix"):
         DiscreteIntegrator.Params(gain=[[1.0, 2.0]])
+
+
+# -- TrackHold -------------------------------------------------------------------------------------
+
+from blockrun.blocks.discrete import TrackHold  # noqa: E402
+
+
+def test_trackhold_tracks_then_holds_the_last_tracked_value():
+    b = BlockUnderTest(TrackHold, initial=-1.0)
+    assert b.dstate_shape == ()
+    assert b.output(5.0, False) == -1.0            # nothing tracked yet: initial
+    assert b.output(5.0, True) == 5.0               # tracking
+    held = b.update(5.0, True)                      # step with track true stores 5
+    assert held == 5.0
+    assert b.output(9.0, False, xd=held) == 5.0     # released: holds
+    assert b.update(9.0, False, xd=held) == 5.0
+    assert b.output(7.0, True, xd=held) == 7.0
+
+
+def test_trackhold_vector_with_scalar_track_and_batch():
+    b = BlockUnderTest(TrackHold, in_shapes=[(2,), ()], initial=[0.5, 0.25])
+    assert b.out_shapes == [(2,)]
+    np.testing.assert_array_equal(b.output([1.0, 2.0], False), [0.5, 0.25])
+    np.testing.assert_array_equal(b.output([1.0, 2.0], True), [1.0, 2.0])
+    BlockUnderTest.batch_invariant(TrackHold, [{"initial": 0.0}, {"initial": 1.0}, {"initial": 2.0}],
+                                   inputs=[[3.0, True], [4.0, False], [5.0, False]],
+                                   xd=[9.0, 8.0, 7.0])
+
+
+def test_trackhold_shape_errors():
+    with pytest.raises(ShapeError, match="initial"):
+        BlockUnderTest(TrackHold, in_shapes=[(3,), ()], initial=[1.0, 2.0])
+    with pytest.raises(ShapeError):
+        BlockUnderTest(TrackHold, in_shapes=[(3,), (2,)])
+    with pytest.raises(ValidationError, match="matrix"):
+        TrackHold.Params(initial=[[1.0]])
+
+
+def test_trackhold_in_a_diagram_latches_at_release():
+    from blockrun.engine import Simulation, compile, load_text
+    d = load_text("""
+blockrun: 1
+simulation: {t_end: 1.0, dt: 0.1, solver: euler}
+blocks:
+  clk: {type: Clock}
+  on:  {type: Compare, op: "<", constant: 0.45, inputs: [clk]}
+  th:  {type: TrackHold, initial: 0.0, inputs: [clk, on]}
+record: {th: th}
+""")
+    rec = Simulation(compile(d)).run()
+    # tracks t while t < 0.45, then holds the value at the last tracking step, t = 0.4
+    np.testing.assert_allclose(rec["th"], [0, 0.1, 0.2, 0.3, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4])

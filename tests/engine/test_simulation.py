@@ -127,7 +127,7 @@ def test_embedding_inports_and_outports(diagram_text):
     sim.set_input("u", -1.0)
     sim.step(2)
     assert sim.output("y") == pytest.approx(0.8)
-    with pytest.raises(KeyError, match="inports: u"):
+    with pytest.raises(KeyError, match="inputs: u"):
         sim.set_input("v", 1.0)
     with pytest.raises(ValueError, match="shape"):
         sim.set_input("u", [1.0, 2.0])
