@@ -1,7 +1,7 @@
 # expect: algebraic loop
 # expect: s.out -> g.in
 # expect: g.out -> s.in2
-# line: 8|9
+# line: 9|10
 blockrun: 1
 name: algebraic_loop
 blocks:

@@ -1,5 +1,5 @@
 # expect: a Constant block has no inputs
-# line: 8
+# line: 9
 blockrun: 1
 name: inputs_on_source
 blocks:

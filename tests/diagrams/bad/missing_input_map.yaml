@@ -1,5 +1,5 @@
 # expect: input 'in2' is not connected
-# line: 8
+# line: 10
 blockrun: 1
 name: missing_input_map
 blocks:

@@ -1,6 +1,6 @@
 # expect: params refer to each other in a cycle
 # expect: a -> b -> a
-# line: 6
+# line: 7
 blockrun: 1
 name: param_cycle
 params:

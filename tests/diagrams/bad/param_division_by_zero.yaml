@@ -1,4 +1,4 @@
-# expect: division by zero
+# expect: divide by zero
 # line: 7
 blockrun: 1
 name: param_division_by_zero

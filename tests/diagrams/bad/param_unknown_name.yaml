@@ -1,6 +1,6 @@
 # expect: unknown name 'zetta'
 # expect: did you mean 'zeta'
-# line: 7
+# line: 8
 blockrun: 1
 name: param_unknown_name
 params:

@@ -1,5 +1,5 @@
 # expect: unknown block 'gg'
-# line: 9
+# line: 10
 # hint: did you mean 'g'
 blockrun: 1
 name: record_unknown_signal

@@ -1,5 +1,5 @@
 # expect: sample time 0.0015 s is not a whole multiple
-# line: 9
+# line: 10
 blockrun: 1
 name: sample_time_not_multiple
 simulation: {t_end: 1.0, dt: 1.0e-3}

@@ -1,6 +1,6 @@
 # expect: vector of 3
 # expect: vector of 2
-# line: 13
+# line: 14
 blockrun: 1
 name: shape_mismatch_sum
 blocks:

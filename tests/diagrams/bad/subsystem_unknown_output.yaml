@@ -1,5 +1,5 @@
 # expect: subsystem 's' has no output or block 'yy'
-# line: 8
+# line: 9
 # hint: did you mean 'y'
 blockrun: 1
 name: subsystem_unknown_output

@@ -1,5 +1,5 @@
 # expect: subsystem 's' has no param 'kk'
-# line: 11
+# line: 12
 # hint: did you mean 'k'
 blockrun: 1
 name: subsystem_unknown_param

@@ -1,6 +1,6 @@
 # expect: input 'in' expects float
 # expect: is bool
-# line: 12
+# line: 13
 blockrun: 1
 name: type_mismatch_bool_into_float
 blocks:

@@ -1,6 +1,6 @@
 # expect: input 'in2' expects bool
 # expect: is float
-# line: 9
+# line: 10
 blockrun: 1
 name: type_mismatch_float_into_logic
 blocks:

@@ -1,5 +1,5 @@
 # expect: unknown parameter 'gian' for a Gain block
-# line: 9
+# line: 10
 # hint: did you mean 'gain'
 blockrun: 1
 name: unknown_block_param

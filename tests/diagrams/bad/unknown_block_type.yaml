@@ -1,5 +1,5 @@
 # expect: unknown block type 'Gian'
-# line: 7
+# line: 8
 # hint: did you mean 'Gain'
 blockrun: 1
 name: unknown_block_type

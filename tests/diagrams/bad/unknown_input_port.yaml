@@ -1,5 +1,5 @@
 # expect: unknown input port 'inn' on a Gain block
-# line: 10
+# line: 11
 # hint: did you mean 'in'
 blockrun: 1
 name: unknown_input_port

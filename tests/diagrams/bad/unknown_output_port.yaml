@@ -1,5 +1,5 @@
 # expect: block 'c' (Constant) has no output 'outt'
-# line: 7
+# line: 8
 # hint: did you mean 'c.out'
 blockrun: 1
 name: unknown_output_port

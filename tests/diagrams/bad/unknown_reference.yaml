@@ -1,5 +1,5 @@
 # expect: unknown block 'cc'
-# line: 11
+# line: 12
 # hint: did you mean 'c'
 blockrun: 1
 name: unknown_reference

@@ -1,5 +1,5 @@
 # expect: unknown key 'tend' in 'simulation'
-# line: 5
+# line: 6
 # hint: did you mean 't_end'
 blockrun: 1
 name: unknown_simulation_key

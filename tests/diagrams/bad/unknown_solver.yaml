@@ -1,5 +1,5 @@
 # expect: unknown solver 'rk5'
-# line: 5
+# line: 6
 # hint: did you mean 'rk4'
 blockrun: 1
 name: unknown_solver

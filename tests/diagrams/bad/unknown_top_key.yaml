@@ -1,5 +1,5 @@
 # expect: unknown key 'blokcs'
-# line: 5
+# line: 6
 # hint: did you mean 'blocks'
 blockrun: 1
 name: unknown_top_key

@@ -1,0 +1,117 @@
+"""The virtual remote controller of the paper's Figure 2: a Joystick with two sticks.
+
+A *source* gives the four raw stick values ``[left_x, left_y, right_x, right_y]``; the
+block then clips them to [-1, 1] and applies the dead band, the same for every source.
+Sources are small functions ``(t, u, p) -> (N, 4)`` in `SOURCES`; a new one (a gamepad, a
+network link) is a function and a name in the `source` Literal.
+"""
+from __future__ import annotations
+
+from typing import Any, Callable, Literal, Optional
+
+import numpy as np
+from pydantic import Field, field_validator, model_validator
+
+from blockrun.blocks.sources import _jump_edge
+from blockrun.engine import Block, Matrix, ParamsModel, Port, Scalar, register
+
+STICKS = ("left_x", "left_y", "right_x", "right_y")
+
+
+def _from_script(t: float, u: tuple, p: Any) -> np.ndarray:
+    """The row of the last script time <= t (the jump tolerance of `Step`), neutral before the first."""
+    k = np.count_nonzero(p.edges <= t, axis=1)                    # rows reached, (N,)
+    row = p.script[p.rows, np.maximum(k - 1, 0), 1:]              # (N, 4)
+    return np.where((k > 0)[:, None], row, 0.0)
+
+
+def _from_host(t: float, u: tuple, p: Any) -> np.ndarray:
+    """The value last set by ``Simulation.set_input(path, [lx, ly, rx, ry])``."""
+    return u[0]
+
+
+SOURCES: dict[str, Callable[[float, tuple, Any], np.ndarray]] = {"script": _from_script, "input": _from_host}
+
+
+class _JoystickParams(ParamsModel):
+    deadband: Scalar = Field(0.0, description="half-width of the dead band around neutral, "
+                                              "0 <= deadband < 1 [-]")
+    source: Literal["script", "input"] = Field(
+        "script", description="'script': the rows of `script`; 'input': set by the host with "
+                              "Simulation.set_input(path, [left_x, left_y, right_x, right_y])")
+    script: Optional[Matrix] = Field(
+        None, description="rows [t, left_x, left_y, right_x, right_y], t strictly increasing [s], "
+                          "values in [-1, 1]; required with source 'script' [s, -]")
+
+    @field_validator("deadband")
+    @classmethod
+    def _check_deadband(cls, v: float) -> float:
+        if not 0.0 <= v < 1.0:
+            raise ValueError(f"deadband must satisfy 0 <= deadband < 1, got {v}")
+        return v
+
+    @model_validator(mode="after")
+    def _check_script(self):
+        rows = self.script
+        if self.source != "script":
+            if rows is not None:
+                raise ValueError(f"script is only read with source 'script', not {self.source!r}: "
+                                 "remove it or set source: script")
+            return self
+        if not rows:
+            raise ValueError("source 'script' needs a script: a non-empty list of rows "
+                             "[t, left_x, left_y, right_x, right_y]")
+        for i, r in enumerate(rows):
+            if len(r) != 5:
+                raise ValueError(f"script row {i} has {len(r)} numbers; expected 5: "
+                                 "[t, left_x, left_y, right_x, right_y]")
+            if not np.isfinite(r[0]):
+                raise ValueError(f"script row {i}: time must be finite, got {r[0]}")
+            if not all(-1.0 <= v <= 1.0 for v in r[1:]):
+                raise ValueError(f"script row {i}: stick values must lie in [-1, 1], got {r[1:]}")
+            if i and not r[0] > rows[i - 1][0]:
+                raise ValueError(f"script times must be strictly increasing: row {i} has t = {r[0]}, "
+                                 f"row {i - 1} has t = {rows[i - 1][0]}")
+        return self
+
+
+@register
+class Joystick(Block):
+    """Two sticks of a remote controller, each axis in [-1, 1] (0 is neutral).
+
+    ``out = sign(v) * max(|v| - deadband, 0) / (1 - deadband)`` with ``v = clip(raw, -1, 1)``: the
+    dead band zeroes small deflections and the rescaling keeps the full range (|v| = 1 gives 1).
+    Sources of ``raw``: ``script`` holds the row of the last time <= t (jumps at step boundaries,
+    with `Step`'s rounding tolerance; neutral before the first row); ``input`` is host-driven: the
+    host sets ``[left_x, left_y, right_x, right_y]`` with ``Simulation.set_input(path, v)`` (neutral
+    until then) and values outside [-1, 1] are clipped (script values outside it are errors).
+    Both hold over the solver's stages (evaluated once per step at t_k).
+    Ports: no inputs -> ``left_x``, ``left_y``, ``right_x``, ``right_y`` (float, scalars) [-]. In the
+    paper the left stick commands the yaw rate (x) and the vertical velocity (y), the right stick
+    the desired angles theta_d (x) and phi_d (y); the scaling to physical units is the controller's.
+    """
+
+    family = "joystick"
+    outputs = tuple(Port(name, shape=()) for name in STICKS)
+    Params = _JoystickParams
+    holds_within_step = True
+
+    def host_input(self):
+        return Port("sticks", shape=(4,)) if self.params.source == "input" else None
+
+    def host_default(self, p):
+        return np.zeros(4)
+
+    def bind(self, values, n, dt):
+        p = super().bind(values, n, dt)
+        p.read = SOURCES[self.params.source]
+        if self.params.source == "script":
+            p.edges = _jump_edge(p.script[:, :, 0])  # (N, rows)
+            p.rows = np.arange(n)
+        p.scale = 1.0 / (1.0 - p.deadband[:, None])
+        return p
+
+    def output(self, t, u, x, xd, p):
+        v = np.clip(p.read(t, u, p), -1.0, 1.0)
+        out = np.sign(v) * np.maximum(np.abs(v) - p.deadband[:, None], 0.0) * p.scale
+        return tuple(out.T.copy())

@@ -1,0 +1,345 @@
+"""Quadcopter blocks: RotorForces, QuadcopterDynamics, ElectricMotor.
+
+The plant of the seed paper (section 2): rotor thrust and torques (eq. 3), the
+Newton-Euler equations with quadratic air drag (eqs. 5 and 7) and the rotor motors
+(eq. 8). Defaults are the paper's Table 1, in SI units (Omega_idle converted from rpm to
+rad/s, ERRATA 3). Symbols follow the paper: phi is the angle about X_B and theta the angle
+about Y_B (the paper calls theta "roll" and phi "pitch", the reverse of the usual names,
+ERRATA 2); psi is the yaw about Z. Rotor speeds are signed: rotors 1 and 3 spin with
+Omega > 0, rotors 2 and 4 with Omega < 0 (ERRATA 4); rotor i sits in the body frame at
+1: (+lx, +ly), 2: (-lx, +ly), 3: (-lx, -ly), 4: (+lx, -ly).
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Optional
+
+import numpy as np
+from pydantic import Field, field_validator
+
+from blockrun.engine import Array, Block, ParamsModel, Port, Scalar, ShapeError, Vector, register
+from blockrun.engine.block import broadcast, shape_text
+
+#: Table 1's idle speed, 3246 rpm, in rad/s (ERRATA 3).
+OMEGA_IDLE_DEFAULT = 3246.0 * 2.0 * math.pi / 60.0
+
+
+def rotor_forces(omega: np.ndarray, k: np.ndarray, b: np.ndarray, lx: np.ndarray,
+                 ly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Total thrust and body torques of the four rotors, eq. (3).
+
+    `omega` is ``(N, 4)`` signed rotor speeds [rad/s]; `k`, `b`, `lx`, `ly` are ``(N,)``.
+    Returns ``T`` ``(N,)`` [N] and ``(tau_phi, tau_theta, tau_psi)`` ``(N, 3)`` [N m].
+    """
+    sq = omega * omega
+    s1, s2, s3, s4 = sq[:, 0], sq[:, 1], sq[:, 2], sq[:, 3]
+    thrust = k * (s1 + s2 + s3 + s4)  # eq. (3)
+    tau_phi = k * ly * (s1 + s2 - s3 - s4)  # eq. (3)
+    tau_theta = k * lx * (-s1 + s2 + s3 - s4)  # eq. (3)
+    # eq. (3) written as the paper's sum of -sgn(Omega_i) b Omega_i^2 (section 2): it equals
+    # b(-O1^2 + O2^2 - O3^2 + O4^2) for the spin directions O1, O3 > 0, O2, O4 < 0 (ERRATA 4)
+    # and stays right if a rotor is driven the other way.
+    tau_psi = -b * np.sum(omega * np.abs(omega), axis=1)
+    return thrust, np.stack([tau_phi, tau_theta, tau_psi], axis=1)
+
+
+def motor_inertia(Ms: Any, tc: Any, Omega_idle: Any) -> Any:
+    """Rotor inertia ``I_m = Ms tc / Omega_idle`` [kg m^2] (text after eq. 8)."""
+    return Ms * tc / Omega_idle
+
+
+def _positive(name: str, v: float, unit: str) -> float:
+    if not (math.isfinite(v) and v > 0):
+        raise ValueError(f"{name} must be a finite number > 0 [{unit}], got {v}")
+    return v
+
+
+def _non_negative(name: str, v: float, unit: str) -> float:
+    if not (math.isfinite(v) and v >= 0):
+        raise ValueError(f"{name} must be a finite number >= 0 [{unit}], got {v}")
+    return v
+
+
+def _four_rotors(in_shapes) -> None:
+    shape = in_shapes[0]
+    if shape is not None and tuple(shape) != (4,):
+        raise ShapeError(f"omega is a {shape_text(tuple(shape))}; expected a vector of 4 rotor speeds",
+                         "omega", "use a Mux of the four rotor speeds [Omega_1, Omega_2, Omega_3, Omega_4]")
+
+
+# ----------------------------------------------------------------------------------------------
+
+
+class _RotorParams(ParamsModel):
+    k: Scalar = Field(1.9851e-4, description="lift constant, thrust of a rotor T_i = k Omega_i^2, > 0 [kg m]")
+    b: Scalar = Field(7.436e-6, description="rotor drag constant, reaction torque b Omega_i^2, >= 0 [kg m^2]")
+    lx: Scalar = Field(0.2, description="rotor position along X_B (rotors at +-lx), > 0 [m]")
+    ly: Scalar = Field(0.25, description="rotor position along Y_B (rotors at +-ly), > 0 [m]")
+
+    @field_validator("k", "lx", "ly")
+    @classmethod
+    def _pos(cls, v: float, info) -> float:
+        return _positive(info.field_name, v, {"k": "kg m"}.get(info.field_name, "m"))
+
+    @field_validator("b")
+    @classmethod
+    def _nonneg(cls, v: float) -> float:
+        return _non_negative("b", v, "kg m^2")
+
+
+@register
+class RotorForces(Block):
+    """Thrust and body torques of the four rotors from their signed speeds, eq. (3).
+
+    ``T = k sum_i Omega_i^2``,
+    ``tau_phi = k ly (O1^2 + O2^2 - O3^2 - O4^2)``,
+    ``tau_theta = k lx (-O1^2 + O2^2 + O3^2 - O4^2)``,
+    ``tau_psi = -b sum_i Omega_i |Omega_i|`` (= ``b (-O1^2 + O2^2 - O3^2 + O4^2)`` when
+    O1, O3 > 0 and O2, O4 < 0, the paper's spin directions; ERRATA 4).
+    Rotor positions in the body frame: 1 (+lx, +ly), 2 (-lx, +ly), 3 (-lx, -ly), 4 (+lx, -ly).
+    tau_phi acts about X_B, tau_theta about Y_B, tau_psi about Z_B.
+
+    Ports: ``omega`` (float, vector of 4: signed rotor speeds [rad/s]) -> ``thrust`` (float,
+    scalar [N]), ``torques`` (float, vector of 3: tau_phi, tau_theta, tau_psi [N m]).
+    Wire it to the same rotor speeds as a `QuadcopterDynamics` to record T and tau.
+    """
+
+    family = "quadcopter"
+    inputs = (Port("omega", shape=(4,), description="signed rotor speeds [rad/s]"),)
+    outputs = (Port("thrust", shape=()), Port("torques", shape=(3,)))
+    Params = _RotorParams
+
+    def infer_shapes(self, in_shapes):
+        _four_rotors(in_shapes)
+        return [(), (3,)]
+
+    def output(self, t, u, x, xd, p):
+        return rotor_forces(u[0], p.k, p.b, p.lx, p.ly)
+
+
+# ----------------------------------------------------------------------------------------------
+
+
+def _vec3(name: str, v: list, unit: str) -> list:
+    if len(v) != 3:
+        raise ValueError(f"{name} must be a vector of 3 values [{unit}], got {len(v)}")
+    return v
+
+
+class _DynamicsParams(_RotorParams):
+    m: Scalar = Field(5.0, description="mass, > 0 [kg]")
+    g: Scalar = Field(9.8, description="gravity acceleration, acting along -Z, >= 0 [m/s^2]")
+    Ix: Scalar = Field(0.078, description="moment of inertia about X_B, > 0 [kg m^2]")
+    Iy: Scalar = Field(0.078, description="moment of inertia about Y_B, > 0 [kg m^2]")
+    Iz: Scalar = Field(0.1367, description="moment of inertia about Z_B, > 0 [kg m^2]")
+    kd: Scalar = Field(0.1536, description="air drag coefficient, f_d = -kd |v| v, >= 0 [kg/m]")
+    position0: Vector = Field([0.0, 0.0, 0.0], description="initial position (x, y, z) [m]")
+    velocity0: Vector = Field([0.0, 0.0, 0.0], description="initial velocity (vx, vy, vz) [m/s]")
+    angles0: Vector = Field([0.0, 0.0, 0.0], description="initial angles (phi, theta, psi) [rad]")
+    rates0: Vector = Field([0.0, 0.0, 0.0],
+                           description="initial angle rates (phi_dot, theta_dot, psi_dot) [rad/s]")
+
+    @field_validator("m")
+    @classmethod
+    def _mass(cls, v: float) -> float:
+        return _positive("m", v, "kg")
+
+    @field_validator("Ix", "Iy", "Iz")
+    @classmethod
+    def _inertia(cls, v: float, info) -> float:
+        return _positive(info.field_name, v, "kg m^2")
+
+    @field_validator("g")
+    @classmethod
+    def _gravity(cls, v: float) -> float:
+        return _non_negative("g", v, "m/s^2")
+
+    @field_validator("kd")
+    @classmethod
+    def _drag(cls, v: float) -> float:
+        return _non_negative("kd", v, "kg/m")
+
+    @field_validator("position0", "velocity0", "angles0", "rates0")
+    @classmethod
+    def _three(cls, v: list, info) -> list:
+        unit = {"position0": "m", "velocity0": "m/s", "angles0": "rad", "rates0": "rad/s"}[info.field_name]
+        return _vec3(info.field_name, v, unit)
+
+
+@register
+class QuadcopterDynamics(Block):
+    """Rigid-body quadcopter driven by its four rotor speeds: eq. (7) with T, tau from eq. (3).
+
+    With R = Rz(psi) Ry(theta) Rx(phi) (the standard ZYX matrix; eq. (1) has typos, ERRATA 1),
+    the thrust R (0, 0, T) and the drag f_d = -kd |v| v (eq. 5):
+        m x'' = (s_psi s_phi + c_psi s_theta c_phi) T - kd |v| vx
+        m y'' = (-c_psi s_phi + s_psi s_theta c_phi) T - kd |v| vy
+        m z'' = -m g + c_theta c_phi T - kd |v| vz
+        Ix phi''   = (Iy - Iz) theta' psi' + tau_phi
+        Iy theta'' = (Iz - Ix) phi' psi' + tau_theta
+        Iz psi''   = (Ix - Iy) phi' theta' + tau_psi
+    and the small-angle kinematics of eq. (2): r' = v, eta' = omega_B, so the angle rates
+    (phi', theta', psi') are the state variables.
+
+    State (12 floats): [x, y, z, vx, vy, vz, phi, theta, psi, phi', theta', psi'].
+    Ports: ``omega`` (float, vector of 4: signed rotor speeds [rad/s]; no feedthrough) ->
+    ``position`` (float, vector of 3: x, y, z [m]), ``velocity`` (float, vector of 3 [m/s]),
+    ``angles`` (float, vector of 3: phi, theta, psi [rad]), ``rates`` (float, vector of 3:
+    phi', theta', psi' [rad/s]). Inertial frame: Z up, gravity along -Z.
+    The outputs read the state only (feedthrough False), so a controller that feeds rotor
+    speeds straight back (ideal motors) forms no algebraic loop; the thrust and torques
+    themselves are not outputs: wire a `RotorForces` block to the same rotor speeds to
+    record them.
+
+    Assumptions of the model (section 2): a rigid body with its centre of mass at O_B and a
+    diagonal inertia matrix; small-angle kinematics eta' = omega_B (eq. 2), used even though
+    tilts reach 30 degrees in the paper's manoeuvres; no ground contact (z may go negative);
+    no rotor reaction or gyroscopic torques (left out of eq. 7); angles: phi about X_B
+    (the paper's "pitch"), theta about Y_B (the paper's "roll"), psi about Z (ERRATA 2),
+    in radians. Rotor layout and spin directions as in `RotorForces` (ERRATA 4).
+    """
+
+    family = "quadcopter"
+    inputs = (Port("omega", shape=(4,), feedthrough=False, description="signed rotor speeds [rad/s]"),)
+    outputs = (Port("position", shape=(3,)), Port("velocity", shape=(3,)),
+               Port("angles", shape=(3,)), Port("rates", shape=(3,)))
+    Params = _DynamicsParams
+
+    def infer_shapes(self, in_shapes):
+        _four_rotors(in_shapes)
+        return [(3,), (3,), (3,), (3,)]
+
+    def fallback_shapes(self):
+        return [(3,), (3,), (3,), (3,)]
+
+    def state_shape(self):
+        return (12,)
+
+    def initial_state(self, p):
+        return np.concatenate([p.position0, p.velocity0, p.angles0, p.rates0], axis=1)
+
+    def output(self, t, u, x, xd, p):
+        return (np.array(x[:, 0:3]), np.array(x[:, 3:6]), np.array(x[:, 6:9]), np.array(x[:, 9:12]))
+
+    def derivative(self, t, u, x, xd, p):
+        vel = x[:, 3:6]
+        phi, theta, psi = x[:, 6], x[:, 7], x[:, 8]
+        dphi, dtheta, dpsi = x[:, 9], x[:, 10], x[:, 11]
+        thrust, tau = rotor_forces(u[0], p.k, p.b, p.lx, p.ly)  # eq. (3)
+        sphi, cphi = np.sin(phi), np.cos(phi)
+        sth, cth = np.sin(theta), np.cos(theta)
+        spsi, cpsi = np.sin(psi), np.cos(psi)
+        # third column of R = Rz(psi) Ry(theta) Rx(phi): the direction of the thrust, eq. (4)
+        axis = np.stack([spsi * sphi + cpsi * sth * cphi, -cpsi * sphi + spsi * sth * cphi, cth * cphi], axis=1)
+        drag = (p.kd * np.linalg.norm(vel, axis=1))[:, None] * vel  # eq. (5), with the sign below
+        gravity = np.stack([np.zeros_like(p.g), np.zeros_like(p.g), p.m * p.g], axis=1)
+        acc = (axis * thrust[:, None] - gravity - drag) / p.m[:, None]  # eq. (7), translation
+        ddphi = ((p.Iy - p.Iz) * dtheta * dpsi + tau[:, 0]) / p.Ix  # eq. (7)
+        ddtheta = ((p.Iz - p.Ix) * dphi * dpsi + tau[:, 1]) / p.Iy  # eq. (7)
+        ddpsi = ((p.Ix - p.Iy) * dphi * dtheta + tau[:, 2]) / p.Iz  # eq. (7)
+        # eq. (2): r' = v and eta' = omega_B (small angles)
+        return np.concatenate([vel, acc, x[:, 9:12], np.stack([ddphi, ddtheta, ddpsi], axis=1)], axis=1)
+
+
+# ----------------------------------------------------------------------------------------------
+
+
+class _MotorParams(ParamsModel):
+    Ms: Scalar = Field(200.0, description="motor starting torque, > 0 (cancels out of the dynamics) [N m]")
+    Omega_idle: Scalar = Field(OMEGA_IDLE_DEFAULT,
+                               description="idle speed at U = 1, > 0; Table 1's 3246 rpm, type rpm(3246) [rad/s]")
+    tc: Scalar = Field(0.1, description="motor time constant, > 0 [s]")
+    u_max: Optional[Scalar] = Field(None, description="voltage limit, U clipped to [-u_max, u_max] before "
+                                                      "eq. (8), > 0; no limit if omitted (as in the paper) [-]")
+    initial: Array = Field(0.0, description="initial rotor speed Omega(0) (scalar, or a vector) [rad/s]")
+
+    @field_validator("Ms")
+    @classmethod
+    def _torque(cls, v: float) -> float:
+        return _positive("Ms", v, "N m")
+
+    @field_validator("Omega_idle")
+    @classmethod
+    def _idle(cls, v: float) -> float:
+        return _positive("Omega_idle", v, "rad/s")
+
+    @field_validator("tc")
+    @classmethod
+    def _tc(cls, v: float) -> float:
+        return _positive("tc", v, "s")
+
+    @field_validator("u_max")
+    @classmethod
+    def _limit(cls, v: Optional[float]) -> Optional[float]:
+        return None if v is None else _positive("u_max", v, "normalized volts")
+
+    @field_validator("initial")
+    @classmethod
+    def _vec(cls, v: Any) -> Any:
+        if isinstance(v, list) and any(isinstance(e, list) for e in v):
+            raise ValueError("initial must be a number or a list of numbers (a vector) [rad/s], not a matrix")
+        return v
+
+
+@register
+class ElectricMotor(Block):
+    """DC motor driving a rotor, eq. (8): ``I_m dOmega/dt = Ms (U - Omega / Omega_idle)``.
+
+    With ``I_m = Ms tc / Omega_idle`` this is ``dOmega/dt = (Omega_idle U - Omega) / tc``: a
+    first-order lag with time constant tc whose steady state is ``Omega = Omega_idle U``.
+    Only Omega_idle and tc enter the dynamics; Ms cancels (ERRATA "motor values"). With
+    Table 1's values I_m = 200 * 0.1 / 339.92 = 0.0588 kg m^2, as the table says
+    (`motor_inertia`). The voltage U is normalized (U = 1 gives the idle speed) and signed:
+    rotors 2 and 4 run on negative voltage. If ``u_max`` is set, U is first clipped to
+    ``[-u_max, u_max]``; by default there is no limit, as in the paper.
+
+    Ports: ``voltage`` (float, scalar or vector; a vector of 4 drives four motors in one
+    block; no feedthrough) -> ``omega`` (float, the broadcast of ``voltage`` and ``initial``:
+    the rotor speed, the state [rad/s]). Units: Ms in N m, Omega_idle in rad/s (write
+    ``rpm(3246)`` in a diagram), tc in s, U in normalized volts [-].
+    Inside a feedback loop give ``initial`` the loop's shape (e.g. four speeds) so the
+    output shape is known.
+    """
+
+    family = "quadcopter"
+    inputs = (Port("voltage", feedthrough=False, description="normalized motor voltage [-]"),)
+    outputs = (Port("omega"),)
+    Params = _MotorParams
+    broadcast_params = ("Ms", "Omega_idle", "tc", "initial")
+
+    def infer_shapes(self, in_shapes):
+        v = in_shapes[0]
+        if v is None:
+            return [None]
+        init = self.param_shape("initial")
+        try:
+            return [broadcast(tuple(v), init)]
+        except ValueError:
+            raise ShapeError(f"voltage is a {shape_text(tuple(v))} but initial is a {shape_text(init)}",
+                             "voltage", "give initial the voltage's length, or a scalar") from None
+
+    def fallback_shapes(self):
+        return [self.param_shape("initial")]
+
+    def state_shape(self):
+        return self.out_shapes[0]
+
+    def initial_state(self, p):
+        return p.initial
+
+    def bind(self, values, n, dt):
+        p = super().bind(values, n, dt)
+        if p.u_max is not None:
+            rank = len(self.out_shapes[0]) if self.out_shapes else 0
+            p.u_max = p.u_max.reshape(p.u_max.shape + (1,) * rank)
+        return p
+
+    def output(self, t, u, x, xd, p):
+        return x
+
+    def derivative(self, t, u, x, xd, p):
+        volts = np.broadcast_to(u[0].reshape(u[0].shape + (1,) * (x.ndim - u[0].ndim)), x.shape)
+        if p.u_max is not None:
+            volts = np.clip(volts, -p.u_max, p.u_max)
+        i_m = motor_inertia(p.Ms, p.tc, p.Omega_idle)
+        return p.Ms * (volts - x / p.Omega_idle) / i_m  # eq. (8)

@@ -1,0 +1,485 @@
+"""The ``blockrun`` command line: run, validate, blocks, schema; files written; exit codes.
+
+Most tests call `blockrun.engine.cli.main` in-process (tmp_path for outputs, capsys for
+the streams); a few run the real console script to check exit codes of a process.
+"""
+from __future__ import annotations
+
+import json
+import math
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from blockrun.engine import Simulation, compile, load, registry
+from blockrun.engine.cli import main
+
+ROOT = Path(__file__).resolve().parents[2]
+MASS = ROOT / "diagrams" / "mass_spring.yaml"
+CONSOLE_SCRIPT = Path(sys.executable).parent / "blockrun"
+
+
+def read_csv(path: Path) -> tuple[list[str], list[list[float]]]:
+    lines = path.read_text().splitlines()
+    header = lines[0].split(",")
+    rows = [[float(v) for v in line.split(",")] for line in lines[1:]]
+    return header, rows
+
+
+def damped(t: np.ndarray, w: float, zeta: float) -> tuple[np.ndarray, np.ndarray]:
+    """x'' + 2 zeta w x' + w^2 x = 0 with x(0) = 1, v(0) = 0 (underdamped): x and v = x'."""
+    wd = w * math.sqrt(1.0 - zeta**2)
+    decay = np.exp(-zeta * w * t)
+    x = decay * (np.cos(wd * t) + zeta * w / wd * np.sin(wd * t))
+    v = -decay * (w**2 / wd) * np.sin(wd * t)
+    return x, v
+
+
+def run_cli(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    code = main(argv)
+    out, err = capsys.readouterr()
+    assert "Traceback" not in out + err
+    return code, out, err
+
+
+def write(tmp_path: Path, name: str, text: str) -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+# -- run ------------------------------------------------------------------------------------------
+
+
+def test_run_writes_signals_and_run_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "o"
+    code, stdout, err = run_cli(["run", str(MASS), "--out", str(out)], capsys)
+    assert code == 0, err
+    assert err == ""
+    assert "signals.csv" in stdout
+    header, rows = read_csv(out / "signals.csv")
+    assert header == ["time", "x", "v"]
+    assert len(rows) == 10001                       # t = 0, 0.001, ..., 10
+    assert (out / "signals.csv").read_text().splitlines()[1] == "0.0,1.0,0.0"
+    assert rows[-1][0] == 10000 * 1e-3               # time is k * dt, no accumulated drift
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "ok"
+    assert info["solver"] == "rk4"
+    assert info["dt"] == 1e-3
+    assert info["t_end"] == 10.0
+    assert info["rows"] == 10001
+    assert info["columns"] == ["time", "x", "v"]
+    assert info["params"] == pytest.approx({"w": 2.0, "zeta": 0.1, "c": 0.4}, rel=1e-15)
+    assert info["format"] == "csv"
+    assert not (out / "signals.npz").exists()
+
+
+def test_bare_diagram_argument_means_run_into_default_folder(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                            capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.chdir(tmp_path)
+    code, _, err = run_cli([str(MASS), "--quiet"], capsys)
+    assert code == 0, err
+    header, rows = read_csv(tmp_path / "out" / "mass_spring" / "signals.csv")
+    assert header == ["time", "x", "v"] and len(rows) == 10001
+    assert json.loads((tmp_path / "out" / "mass_spring" / "run.json").read_text())["status"] == "ok"
+
+
+def test_quiet_prints_nothing(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = run_cli(["run", str(MASS), "--out", str(tmp_path), "--quiet"], capsys)
+    assert (code, out, err) == (0, "", "")
+
+
+def test_csv_round_trips_exactly(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run_cli(["run", str(MASS), "--out", str(tmp_path), "-q"], capsys)
+    assert code == 0, err
+    _, rows = read_csv(tmp_path / "signals.csv")
+    table = np.array(rows)
+    rec = Simulation(compile(load(MASS))).run()
+    assert table.shape == (len(rec.time), 3)
+    assert np.array_equal(table[:, 0], rec.time)      # exact: 17 significant digits
+    assert np.array_equal(table[:, 1], rec["x"])
+    assert np.array_equal(table[:, 2], rec["v"])
+
+
+def test_t_end_dt_and_solver_options(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "euler"
+    code, _, err = run_cli(["run", str(MASS), "--t-end", "1", "--dt", "0.01", "--solver", "euler",
+                            "--out", str(out), "-q"], capsys)
+    assert code == 0, err
+    _, rows = read_csv(out / "signals.csv")
+    assert len(rows) == 101
+    assert [r[0] for r in rows] == [k * 0.01 for k in range(101)]
+    # one Euler step from x = 1, v = 0: x1 = x0 + dt v0 = 1, v1 = v0 + dt (-w^2 x0 - c v0) = -0.04
+    assert rows[1][1] == pytest.approx(1.0, abs=1e-15)
+    assert rows[1][2] == pytest.approx(-0.04, abs=1e-15)
+    # second step: x2 = 1 + 0.01 * -0.04 = 0.9996, v2 = -0.04 + 0.01 (-4 * 1 - 0.4 * -0.04) = -0.07984
+    assert rows[2][1] == pytest.approx(0.9996, abs=1e-15)
+    assert rows[2][2] == pytest.approx(-0.07984, abs=1e-15)
+    info = json.loads((out / "run.json").read_text())
+    assert (info["solver"], info["dt"], info["t_end"], info["rows"]) == ("euler", 0.01, 1.0, 101)
+    # the same run in memory, and it really is not RK4
+    rec = Simulation(compile(load(MASS), t_end=1.0, dt=0.01, solver="euler")).run()
+    assert np.array_equal(np.array(rows)[:, 1], rec["x"])
+    rk4 = Simulation(compile(load(MASS), t_end=1.0, dt=0.01)).run()
+    assert abs(rk4["x"][-1] - rec["x"][-1]) > 1e-4
+
+
+def test_set_param_changes_the_run_as_theory_says(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run_cli(["run", str(MASS), "--set", "w=3", "--out", str(tmp_path), "-q"], capsys)
+    assert code == 0, err
+    table = np.array(read_csv(tmp_path / "signals.csv")[1])
+    t = table[:, 0]
+    x, v = damped(t, w=3.0, zeta=0.1)   # c = 2 zeta w is re-evaluated with the new w
+    assert np.max(np.abs(table[:, 1] - x)) < 1e-8
+    assert np.max(np.abs(table[:, 2] - v)) < 1e-8
+    info = json.loads((tmp_path / "run.json").read_text())
+    assert info["params"]["w"] == 3.0
+    assert info["params"]["c"] == pytest.approx(0.6, rel=1e-15)
+    assert info["overrides"] == {"w": "3"}
+
+
+def test_set_expression_value(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run_cli(["run", str(MASS), "--set", "w=2 * 1.5", "--set", "zeta=0.05",
+                            "--out", str(tmp_path), "-q"], capsys)
+    assert code == 0, err
+    table = np.array(read_csv(tmp_path / "signals.csv")[1])
+    x, _ = damped(table[:, 0], w=3.0, zeta=0.05)
+    assert np.max(np.abs(table[:, 1] - x)) < 1e-8
+
+
+def test_set_block_parameter(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run_cli(["run", str(MASS), "--set", "kx.gain=-9", "--out", str(tmp_path), "-q"], capsys)
+    assert code == 0, err
+    table = np.array(read_csv(tmp_path / "signals.csv")[1])
+    # x'' = -9 x - c x' with c = 0.4 still: w = 3, zeta = c / (2 w) = 1/15
+    x, v = damped(table[:, 0], w=3.0, zeta=0.4 / 6.0)
+    assert np.max(np.abs(table[:, 1] - x)) < 1e-8
+    assert np.max(np.abs(table[:, 2] - v)) < 1e-8
+    assert json.loads((tmp_path / "run.json").read_text())["params"]["w"] == 2.0
+
+
+@pytest.mark.parametrize("argv, message, hint", [
+    (["--set", "ww=3"], "--set ww: the diagram has no param 'ww'", "did you mean 'w'?"),
+    (["--set", "kx.gian=-9"], "a Gain block has no parameter 'gian'", "did you mean 'kx.gain'?"),
+    (["--set", "kk.gain=-9"], "there is no block 'kk'", ""),
+], ids=["param", "block-param", "block"])
+def test_set_unknown_name(argv: list[str], message: str, hint: str, tmp_path: Path,
+                          capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = run_cli(["run", str(MASS), *argv, "--out", str(tmp_path)], capsys)
+    assert code == 2
+    lines = err.rstrip("\n").split("\n")
+    assert lines[0].startswith("<command line>: error: ") and message in lines[0], err
+    assert len(lines) <= 2
+    if hint:
+        assert len(lines) == 2 and lines[1].startswith("  hint: ") and hint in lines[1], err
+    assert not (tmp_path / "signals.csv").exists()
+
+
+@pytest.mark.parametrize("item", ["foo", "w=", "=3", "w"])
+def test_set_malformed(item: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run_cli(["run", str(MASS), "--set", item, "--out", str(tmp_path)], capsys)
+    assert code == 2
+    assert err.startswith("<command line>: error: ") and "expected NAME=VALUE" in err, err
+    assert not (tmp_path / "run.json").exists()
+
+
+def test_set_value_that_is_not_an_expression(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run_cli(["validate", str(MASS), "--set", "w=abc def"], capsys)
+    assert code == 2
+    assert err.startswith("<command line>: error: "), err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--dt", "abc"], "--dt 'abc' is not a number"),
+    (["--dt", "1 +"], "--dt '1 +' is not a number"),
+    (["--t-end", "ww"], "ww"),
+    (["--dt", "-0.01"], "dt must be positive"),
+    (["--t-end", "-1"], "t_end must be >= 0"),
+    (["--dt", "0.0015", "--t-end", "1"], ""),   # valid: only checks it runs (no sampled blocks)
+], ids=["dt-abc", "dt-syntax", "t_end-unknown-name", "dt-negative", "t_end-negative", "dt-valid"])
+def test_command_line_numbers(argv: list[str], message: str, tmp_path: Path,
+                              capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run_cli(["validate", str(MASS), *argv], capsys)
+    if not message:
+        assert code == 0, err
+        return
+    assert code == 2
+    assert err.startswith("<command line>: error: ") and message in err, err
+
+
+def test_out_is_an_existing_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """An --out that cannot be a folder is a usage error, reported before the run, not a traceback."""
+    blocker = tmp_path / "taken"
+    blocker.write_text("not a folder")
+    for out in (blocker, blocker / "sub"):
+        try:
+            code = main(["run", str(MASS), "--t-end", "0.01", "--out", str(out), "-q"])
+        except OSError as exc:
+            pytest.fail(f"--out {out}: main() raised {type(exc).__name__}: {exc}")
+        _, err = capsys.readouterr()
+        assert code == 2, err
+        assert err.startswith("<command line>: error: ") and str(out) in err, err
+        assert blocker.read_text() == "not a folder"
+
+
+@pytest.mark.parametrize("argv", [["--solver", "rk5"], ["--format", "xml"], ["--bogus"]])
+def test_bad_options_are_usage_errors(argv: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["run", str(MASS), "--out", str(tmp_path), *argv])
+    assert exc.value.code == 2
+    assert "usage:" in capsys.readouterr().err
+
+
+def test_no_command_prints_help_and_exits_2(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run_cli([], capsys)
+    assert code == 2
+    assert "usage:" in out and "validate" in out
+
+
+def test_npz_format(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run_cli(["run", str(MASS), "--format", "npz", "--out", str(tmp_path), "-q"], capsys)
+    assert code == 0, err
+    assert not (tmp_path / "signals.csv").exists()
+    rec = Simulation(compile(load(MASS))).run()
+    with np.load(tmp_path / "signals.npz") as z:
+        assert {"time", "x", "v"} <= set(z.files)
+        assert np.array_equal(z["time"], rec.time)
+        assert np.array_equal(np.asarray(z["x"]).reshape(-1), rec["x"])
+        assert np.array_equal(np.asarray(z["v"]).reshape(-1), rec["v"])
+        assert z["x"].shape[0] == 10001
+    assert json.loads((tmp_path / "run.json").read_text())["format"] == "npz"
+
+
+def test_vector_record_columns(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    d = write(tmp_path, "vec.yaml", """\
+blockrun: 1
+name: vec
+simulation: {t_end: 0.05, dt: 0.01}
+blocks:
+  a: {type: Constant, value: 1.5}
+  b: {type: Constant, value: [2.5, -3.0]}
+  m: {type: Mux, inputs: [a, b]}
+  k: {type: Clock}
+record:
+  m: m
+  t: k
+""")
+    code, _, err = run_cli(["run", str(d), "--out", str(tmp_path / "csv"), "-q"], capsys)
+    assert code == 0, err
+    header, rows = read_csv(tmp_path / "csv" / "signals.csv")
+    assert header == ["time", "m[0]", "m[1]", "m[2]", "t"]
+    assert len(rows) == 6
+    for k, row in enumerate(rows):
+        assert row == [k * 0.01, 1.5, 2.5, -3.0, k * 0.01]
+    code, _, err = run_cli(["run", str(d), "--format", "npz", "--out", str(tmp_path / "npz"), "-q"], capsys)
+    assert code == 0, err
+    with np.load(tmp_path / "npz" / "signals.npz") as z:
+        m = np.asarray(z["m"])
+        assert m.size == 18
+        assert np.array_equal(m.reshape(6, 3), np.tile([1.5, 2.5, -3.0], (6, 1)))
+
+
+# -- runtime faults ---------------------------------------------------------------------------------
+
+
+def test_runtime_fault_sqrt_of_negative(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    d = write(tmp_path, "fault.yaml", """\
+blockrun: 1
+name: fault
+simulation: {t_end: 1.0, dt: 0.01}
+blocks:
+  s: {type: Step, time: 0.5, before: 1.0, after: -1.0}
+  sq: {type: Sqrt, inputs: [s]}
+record:
+  root: sq
+""")
+    out = tmp_path / "o"
+    code, stdout, err = run_cli(["run", str(d), "--out", str(out)], capsys)
+    assert code == 1
+    first = err.splitlines()[0]
+    assert "sq.out" in first and "Sqrt" in first and "t = 0.5 s" in first, err
+    header, rows = read_csv(out / "signals.csv")
+    assert header == ["time", "root"]
+    assert len(rows) == 50                       # t = 0 .. 0.49, before the fault
+    assert rows[-1] == [49 * 0.01, 1.0]
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "failed"
+    assert "sq.out" in info["message"]
+    assert info["rows"] == 50
+
+
+def test_runtime_fault_division_by_zero(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    d = write(tmp_path, "div.yaml", """\
+blockrun: 1
+name: div
+simulation: {t_end: 1.0, dt: 0.01}
+blocks:
+  a: {type: Constant, value: 1.0}
+  z: {type: Constant, value: 0.0}
+  q: {type: Product, ops: "*/", inputs: [a, z]}
+record: [q]
+""")
+    code, _, err = run_cli(["run", str(d), "--out", str(tmp_path / "o")], capsys)
+    assert code == 1
+    assert "q.out" in err and "Product" in err and "t = 0 s" in err, err
+    header, rows = read_csv(tmp_path / "o" / "signals.csv")
+    assert header == ["time", "q"] and rows == []
+    assert json.loads((tmp_path / "o" / "run.json").read_text())["status"] == "failed"
+
+
+def test_runtime_fault_inside_subsystem_names_the_path(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    write(tmp_path, "root.yaml", """\
+blockrun: 1
+name: root
+blocks:
+  u: {type: Inport}
+  r: {type: Sqrt, inputs: [u]}
+  y: {type: Outport, inputs: [r]}
+""")
+    d = write(tmp_path, "top.yaml", """\
+blockrun: 1
+name: top
+simulation: {t_end: 0.1, dt: 0.01}
+blocks:
+  c: {type: Ramp, initial: 1.0, slope: -15.0}
+  s: {type: Subsystem, diagram: root.yaml, inputs: [c]}
+record: {y: s}
+""")
+    code, _, err = run_cli(["run", str(d), "--out", str(tmp_path / "o")], capsys)
+    assert code == 1
+    # 1 - 15 t < 0 from t = 0.07 on (t = 0.06 gives 0.1)
+    assert "s.r.out" in err and "t = 0.07 s" in err, err
+    _, rows = read_csv(tmp_path / "o" / "signals.csv")
+    assert len(rows) == 7
+    assert json.loads((tmp_path / "o" / "run.json").read_text())["status"] == "failed"
+
+
+# -- validate, missing files --------------------------------------------------------------------------
+
+
+def test_validate_ok(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = run_cli(["validate", str(MASS)], capsys)
+    assert code == 0 and err == ""
+    assert out.startswith(f"{MASS}: ok")
+
+
+def test_validate_does_not_write(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                 capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert run_cli(["validate", str(MASS)], capsys)[0] == 0
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("command", [["run"], ["validate"], []])
+def test_missing_diagram_file(command: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    missing = tmp_path / "nope.yaml"
+    code, out, err = run_cli([*command, str(missing), *(["--out", str(tmp_path / "o")] if command != ["validate"]
+                                                         else [])], capsys)
+    assert code == 2
+    assert err.startswith(f"{missing}: error: file not found"), err
+    assert len(err.rstrip("\n").split("\n")) <= 2
+    assert not (tmp_path / "o").exists()
+
+
+# -- blocks, schema ---------------------------------------------------------------------------------
+
+
+def test_blocks_lists_families_and_types(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run_cli(["blocks"], capsys)
+    assert code == 0
+    types = registry.all_types()
+    families = {cls.family for cls in types.values()}
+    assert {"arithmetic", "continuous", "discrete", "logic", "routing", "sources"} <= families
+    for fam in families:
+        assert re.search(rf"^{re.escape(fam)}:$", out, re.M), f"family {fam} not listed"
+    for name in types:
+        assert re.search(rf"^\s+{re.escape(name)}\b", out, re.M), f"type {name} not listed"
+
+
+def test_blocks_describes_one_type(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run_cli(["blocks", "Gain"], capsys)
+    assert code == 0
+    assert out.startswith("Gain")
+    inputs = out[out.index("Inputs:"):out.index("Outputs:")]
+    outputs = out[out.index("Outputs:"):out.index("Parameters:")]
+    params = out[out.index("Parameters:"):]
+    assert re.search(r"^\s+in\b", inputs, re.M)
+    assert re.search(r"^\s+out\b", outputs, re.M)
+    assert re.search(r"^\s+gain\b", params, re.M)
+
+
+@pytest.mark.parametrize("type_name", ["TransferFunction", "StateSpace"])
+def test_blocks_reference_shows_ports_of_blocks_with_required_params(
+        type_name: str, capsys: pytest.CaptureFixture[str]) -> None:
+    """Blocks whose ports depend on required params (num/den, A/B/C/D) still have an input and an output."""
+    code, out, _ = run_cli(["blocks", type_name], capsys)
+    assert code == 0
+    inputs = out[out.index("Inputs"):out.index("Outputs")]
+    outputs = out[out.index("Outputs"):out.index("Parameters")]
+    assert re.search(r"^\s+in\b", inputs, re.M), f"'blockrun blocks {type_name}' lists no input 'in':\n{out}"
+    assert re.search(r"^\s+out\b", outputs, re.M), f"'blockrun blocks {type_name}' lists no output 'out':\n{out}"
+    assert "inputs: [<signal>]" in out[out.index("Example:"):]
+
+
+def test_blocks_unknown_type_suggests(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = run_cli(["blocks", "Gian"], capsys)
+    assert code == 2 and out == ""
+    lines = err.rstrip("\n").split("\n")
+    assert lines[0] == "<command line>: error: unknown block type 'Gian'"
+    assert lines[1] == "  hint: did you mean 'Gain'?"
+
+
+def test_schema_is_json_covering_every_type(capsys: pytest.CaptureFixture[str]) -> None:
+    import jsonschema
+    import yaml
+
+    code, out, _ = run_cli(["schema"], capsys)
+    assert code == 0
+    schema = json.loads(out)
+    jsonschema.Draft202012Validator.check_schema(schema)
+    block = schema["$defs"]["block"]
+    branch_types = {b["if"]["properties"]["type"]["const"] for b in block["allOf"]}
+    assert branch_types == set(registry.all_types())
+    assert set(block["properties"]["type"]["enum"]) == set(registry.all_types())
+    validator = jsonschema.Draft202012Validator(schema)
+    good = yaml.safe_load(MASS.read_text())
+    assert list(validator.iter_errors(good)) == []
+    bad = dict(good, blocks=dict(good["blocks"], kx={"type": "Gain", "gian": 2.0, "inputs": ["x"]}))
+    assert list(validator.iter_errors(bad)) != []
+
+
+# -- real processes ----------------------------------------------------------------------------------
+
+
+def _child(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
+    exe = [str(CONSOLE_SCRIPT)] if CONSOLE_SCRIPT.exists() else [sys.executable, "-m", "blockrun.engine.cli"]
+    return subprocess.run([*exe, *args], cwd=cwd, capture_output=True, text=True, timeout=120)
+
+
+def test_process_exit_codes(tmp_path: Path) -> None:
+    r = _child(["run", str(MASS), "--t-end", "0.1", "--out", "o", "-q"], tmp_path)
+    assert (r.returncode, r.stderr) == (0, "")
+    assert (tmp_path / "o" / "signals.csv").exists()
+    write(tmp_path, "fault.yaml", "blockrun: 1\nsimulation: {t_end: 1.0, dt: 0.01}\nblocks:\n"
+                                  "  c: {type: Step, time: 0.05, before: 1.0, after: -1.0}\n"
+                                  "  r: {type: Sqrt, inputs: [c]}\nrecord: [r]\n")
+    r = _child(["fault.yaml", "--out", "f"], tmp_path)
+    assert r.returncode == 1 and "r.out" in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert json.loads((tmp_path / "f" / "run.json").read_text())["status"] == "failed"
+    assert len((tmp_path / "f" / "signals.csv").read_text().splitlines()) == 1 + 5
+    r = _child(["validate", "nope.yaml"], tmp_path)
+    assert r.returncode == 2 and r.stderr.startswith("nope.yaml: error: file not found"), r.stderr
+    r = _child(["blocks", "Gian"], tmp_path)
+    assert r.returncode == 2 and "did you mean 'Gain'?" in r.stderr
+    r = _child(["run", str(MASS), "--solver", "rk5"], tmp_path)
+    assert r.returncode == 2
+
+
+def test_module_entry_point(tmp_path: Path) -> None:
+    r = subprocess.run([sys.executable, "-m", "blockrun.engine.cli", "--version"], cwd=tmp_path,
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and r.stdout.startswith("blockrun ")

@@ -1,0 +1,26 @@
+"""The Python examples in docs/*.md run as written (from the repository root)."""
+from __future__ import annotations
+
+import os
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+EXAMPLES = [(doc.name, i, code) for doc in sorted((ROOT / "docs").glob("*.md"))
+            for i, code in enumerate(re.findall(r"```python\n(.*?)```", doc.read_text(), re.S))]
+
+
+def test_docs_have_examples():
+    assert any(name == "embedding.md" for name, _, _ in EXAMPLES)
+
+
+@pytest.mark.parametrize("name, index, code", EXAMPLES, ids=[f"{n}-{i}" for n, i, _ in EXAMPLES])
+def test_doc_example_runs(name, index, code, capsys):
+    cwd = os.getcwd()
+    os.chdir(ROOT)
+    try:
+        exec(compile(code, f"{name}[{index}]", "exec"), {"__name__": "__doc_example__"})
+    finally:
+        os.chdir(cwd)
