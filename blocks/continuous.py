@@ -253,6 +253,8 @@ class TransferFunction(Block):
     num and den may vary per batch instance (same lengths); ``initial`` is fixed for the batch.
     """
 
+    example = {"num": [1.0], "den": [1.0, 1.0]}
+
     family = "continuous"
     outputs = (Port("out", shape=()),)
     Params = _TFParams
@@ -359,6 +361,8 @@ class StateSpace(Block):
     feedthrough only when some entry of D is nonzero. Units: those of the matrices (A in 1/s).
     A, B and C may vary per batch instance (same sizes); D and ``initial`` are fixed for the batch.
     """
+
+    example = {"A": [[-1.0]], "B": [[1.0]], "C": [[1.0]]}
 
     family = "continuous"
     Params = _SSParams

@@ -96,6 +96,8 @@ class Expression(Block):
     reports as a runtime fault naming this block.
     """
 
+    example = {"expression": "k * a + b"}
+
     family = "expression"
     outputs = (Port("out"),)
     Params = _ExpressionParams

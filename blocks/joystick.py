@@ -91,6 +91,8 @@ class Joystick(Block):
     the desired angles theta_d (x) and phi_d (y); the scaling to physical units is the controller's.
     """
 
+    example = {"script": [[0.0, 0.0, 0.0, 0.0, 0.0], [1.0, 0.0, 0.5, 0.0, 0.0]]}
+
     family = "joystick"
     outputs = tuple(Port(name, shape=()) for name in STICKS)
     Params = _JoystickParams

@@ -163,6 +163,8 @@ class Selector(Block):
     scalar or vector). Units: elements keep their units.
     """
 
+    example = {"indices": [0, 2]}
+
     family = "routing"
     inputs = (Port("in"),)
     outputs = (Port("out"),)

@@ -211,6 +211,8 @@ class Timeline(Block):
     per batch instance (same lengths).
     """
 
+    example = {"times": [0.0, 1.0], "values": [0.0, 2.0]}
+
     family = "sources"
     outputs = (Port("out"),)
     Params = _TimelineParams

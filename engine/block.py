@@ -102,6 +102,8 @@ class Block:
     #: True for sources whose value may jump: evaluated once per step (at t_k) and held
     #: over the solver's intermediate stages.
     holds_within_step: ClassVar[bool] = False
+    #: Parameters for the reference's example when the defaults are not a valid block.
+    example: ClassVar[dict] = {}
     #: Set on structural blocks (Inport, Outport, Subsystem) handled by the engine itself.
     structural: ClassVar[bool] = False
 

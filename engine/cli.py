@@ -77,8 +77,20 @@ def _parse_sets(sets: Sequence[str]) -> dict[str, str]:
         if not eq or not name or not value.strip():
             raise DiagramError(f"--set {item!r}: expected NAME=VALUE", Location("<command line>"),
                                hint="for example --set k1_z=8 or --set kx.gain=-4")
-        out[name] = value.strip()
+        value = value.strip()
+        if value.startswith("["):  # a vector or matrix: YAML flow syntax, e.g. [1, 2, deg(30)]
+            from .yamlio import parse_yaml
+            parsed = parse_yaml(value, "<command line>")
+            if not isinstance(parsed, list):
+                raise DiagramError(f"--set {item!r}: expected a list like [1, 2, 3]", Location("<command line>"))
+            out[name] = _plain(parsed)
+        else:
+            out[name] = value
     return out
+
+
+def _plain(value: Any) -> Any:
+    return [_plain(v) for v in value] if isinstance(value, list) else value
 
 
 def _number(text: str | None, what: str) -> float | None:
@@ -86,9 +98,13 @@ def _number(text: str | None, what: str) -> float | None:
         return None
     from .expr import ExprError, evaluate, parse
     try:
-        return float(evaluate(parse(text), {}))
+        parsed = parse(text)
+        if parsed.names:
+            raise ExprError(f"unknown name '{sorted(parsed.names)[0]}'")
+        return float(evaluate(parsed, {}))
     except (ExprError, TypeError, ValueError):
-        raise DiagramError(f"{what} {text!r} is not a number", Location("<command line>")) from None
+        raise DiagramError(f"{what} {text!r} is not a number", Location("<command line>"),
+                           hint=f"for example {what} 0.01 (an expression such as 1/200 is fine)") from None
 
 
 def _versions() -> dict[str, str]:
@@ -122,6 +138,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .simulation import Simulation
     d, plan = _compile(args)
     out = Path(args.out) if args.out else Path("out") / plan.name
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise DiagramError(f"--out {out}: cannot create the output folder ({exc.strerror})",
+                           Location("<command line>"), hint="choose a folder path that is not a file") from None
     sim = Simulation(plan)
     rec = Recording(plan)
     status, message, code = "ok", "", EXIT_OK

@@ -132,7 +132,7 @@ class _Loader:
         if len(self.stack) >= MAX_INCLUDE_DEPTH:
             raise DiagramError(f"subsystems nest deeper than {MAX_INCLUDE_DEPTH} files", at or Location(shown),
                                hint="this limit (MAX_INCLUDE_DEPTH) guards against runaway includes")
-        data = read_yaml_file(path, shown)
+        data = read_yaml_file(path, shown, require_mapping=True)
         self.stack.append(key)
         try:
             d = self.build(data, shown, path, top=not self.stack[:-1])
@@ -296,10 +296,13 @@ class _Loader:
         try:
             return self.load_file(target, shown, spec.param_loc("diagram"))
         except DiagramError as exc:
-            if exc.message == "file not found" and exc.loc.line == 0:
-                raise DiagramError(f"subsystem file '{ref}' not found", spec.param_loc("diagram"),
-                                   path=spec.name,
-                                   hint=f"paths are relative to the including file (looked for {target})") from None
+            if exc.loc.line == 0 and exc.loc.file == shown:  # a file-level problem: point at the include
+                if exc.message == "file not found":
+                    raise DiagramError(f"subsystem file '{ref}' not found", spec.param_loc("diagram"),
+                                       path=spec.name, hint=f"paths are relative to the including file "
+                                                            f"(looked for {target})") from None
+                raise DiagramError(f"subsystem file '{ref}': {exc.message}", spec.param_loc("diagram"),
+                                   path=spec.name, hint=exc.hint) from None
             raise
 
 
@@ -316,7 +319,7 @@ def load(path: str | Path) -> Diagram:
 
 def load_text(text: str, file: str = "<diagram>", base_dir: str | Path | None = None) -> Diagram:
     """Load a diagram from YAML text; subsystem paths are relative to `base_dir` (default cwd)."""
-    data = parse_yaml(text, file)
+    data = parse_yaml(text, file, require_mapping=True)
     fake_path = Path(base_dir or Path.cwd()) / "__inline__.yaml"
     d = _Loader().build(data, file, fake_path, default_name="diagram")
     d.path = None if base_dir is None else fake_path

@@ -3,12 +3,14 @@ from __future__ import annotations
 
 import inspect
 import textwrap
-from typing import Any
+from types import UnionType
+from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
 from pydantic_core import PydanticUndefined
 
 from . import registry
 from .block import Block
+from .params import NumericMarker
 
 
 def _default(f: Any) -> str:
@@ -20,10 +22,35 @@ def _default(f: Any) -> str:
     return repr(v) if isinstance(v, str) else str(v)
 
 
+def _describe_type(ann: Any) -> str:
+    origin, args = get_origin(ann), get_args(ann)
+    if origin is Annotated:
+        base = args[0]
+        if any(isinstance(m, NumericMarker) for m in args[1:]):
+            if get_origin(base) in (Union, UnionType):
+                return "number or vector (or expression)"
+            depth = 0
+            while get_origin(base) is list:
+                depth, base = depth + 1, get_args(base)[0]
+            return ("number", "vector", "matrix")[min(depth, 2)] + " (or expression)"
+        return _describe_type(base)
+    if origin is Literal:
+        return "one of " + ", ".join(repr(a) for a in args)
+    if origin in (Union, UnionType):
+        parts = [a for a in args if a is not type(None)]
+        text = " or ".join(_describe_type(a) for a in parts)
+        return text + (" (optional)" if len(parts) < len(args) else "")
+    if origin is list:
+        return f"list of {_describe_type(args[0])}" if args else "list"
+    if origin is dict:
+        return "mapping"
+    return {int: "integer", float: "number", bool: "boolean", str: "string"}.get(ann, getattr(ann, "__name__", str(ann)))
+
+
 def _type_name(f: Any) -> str:
-    ann = f.annotation
-    text = getattr(ann, "__name__", None) or str(ann)
-    return text.replace("typing.", "")
+    if f.metadata:
+        return _describe_type(Annotated[(f.annotation, *f.metadata)])
+    return _describe_type(f.annotation)
 
 
 def _port_text(port: Any, is_input: bool) -> str:
@@ -34,12 +61,12 @@ def _port_text(port: Any, is_input: bool) -> str:
 
 
 def _example_ports(cls: type[Block]) -> tuple[tuple, tuple]:
-    """Ports of a default instance when one can be made (they may depend on params)."""
+    """Ports of the example instance (ports may depend on params)."""
     try:
-        inst = cls(cls.Params.model_validate({}))
-        return inst.input_ports(), inst.output_ports()
-    except Exception:  # required params: fall back to the class declaration
+        inst = cls(cls.Params.model_validate(dict(cls.example)))
+    except (ValueError, TypeError):  # pydantic's ValidationError is a ValueError
         return cls.inputs, cls.outputs
+    return inst.input_ports(), inst.output_ports()
 
 
 def block_reference(cls: type[Block]) -> str:
@@ -49,7 +76,7 @@ def block_reference(cls: type[Block]) -> str:
     lines += [f"  {_port_text(p, True)}" for p in ins]
     lines.append("Outputs:" if outs else "Outputs: none")
     lines += [f"  {_port_text(p, False)}" for p in outs]
-    fields = cls.Params.model_fields
+    fields = {n: f for n, f in cls.Params.model_fields.items() if not f.exclude}
     lines.append("Parameters:" if fields else "Parameters: none")
     for name, f in fields.items():
         lines.append(f"  {name}: {_type_name(f)} = {_default(f)}")
@@ -57,7 +84,9 @@ def block_reference(cls: type[Block]) -> str:
             lines.append(f"      {f.description}")
     lines += ["", "Example:", f"  my_{cls.type_name.lower()}:", f"    type: {cls.type_name}"]
     for name, f in fields.items():
-        if f.is_required():
+        if name in cls.example:
+            lines.append(f"    {name}: {cls.example[name]!r}".replace("'", '"'))
+        elif f.is_required():
             lines.append(f"    {name}: <{_type_name(f)}>")
     if ins:
         lines.append(f"    inputs: [{', '.join('<signal>' for _ in ins)}]")

@@ -146,7 +146,9 @@ class _Elaborator:
             model = spec.cls.Params.model_validate(raw, context={"scope": scope})
         except pydantic.ValidationError as exc:
             err = exc.errors()[0]
-            loc_path = tuple(err.get("loc", ()))
+            # keep field names and list indices; drop pydantic's union-branch labels
+            loc_path = tuple(part for i, part in enumerate(err.get("loc", ()))
+                             if isinstance(part, int) or (i == 0 and isinstance(part, str)))
             field_name = loc_path[0] if loc_path else ""
             loc = override_locs.get(field_name) or _value_loc(spec, loc_path)
             where = ".".join(str(p) for p in loc_path)

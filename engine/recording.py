@@ -57,7 +57,8 @@ class Recording:
                 c = np.stack([r[i][instance] for r in self._rows])
             else:
                 c = np.zeros((0, *shape))
-            parts.append(c.reshape(len(self._time), -1))
+            size = int(np.prod(shape)) if shape else 1
+            parts.append(c.reshape(len(self._time), size))
         return np.concatenate(parts, axis=1) if parts else np.zeros((0, 1))
 
 

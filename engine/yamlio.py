@@ -18,6 +18,8 @@ from .errors import DiagramError, Location
 
 MAX_FILE_BYTES = 5_000_000
 MAX_NESTING = 64
+#: Values a document may stand for once its aliases are expanded (guards "billion laughs").
+MAX_EXPANDED_VALUES = 1_000_000
 
 _CORE = "tag:yaml.org,2002:"
 _ALLOWED_SCALAR_TAGS = {_CORE + t for t in ("str", "int", "float", "bool", "null")}
@@ -80,6 +82,21 @@ class _Builder:
         self.file = file
         self.loader = loader
         self.memo: dict[int, Any] = {}
+        self.sizes: dict[int, int] = {}
+
+    def expanded_size(self, node: yaml.Node) -> int:
+        """How many scalars `node` stands for with every alias expanded (memoized)."""
+        key = id(node)
+        if key not in self.sizes:
+            self.sizes[key] = 0  # a recursive alias counts as nothing more
+            if isinstance(node, yaml.MappingNode):
+                total = sum(self.expanded_size(k) + self.expanded_size(v) for k, v in node.value)
+            elif isinstance(node, yaml.SequenceNode):
+                total = sum(self.expanded_size(v) for v in node.value)
+            else:
+                total = 1
+            self.sizes[key] = total
+        return self.sizes[key]
 
     def build(self, node: yaml.Node, depth: int = 0) -> Any:
         if depth > MAX_NESTING:
@@ -148,7 +165,7 @@ def _check_tags(node: yaml.Node, file: str, seen: set[int]) -> None:
             _check_tags(v, file, seen)
 
 
-def parse_yaml(text: str, file: str = "<diagram>") -> Any:
+def parse_yaml(text: str, file: str = "<diagram>", require_mapping: bool = False) -> Any:
     """Parse YAML text into LocDict/LocList/scalars, or raise a located DiagramError."""
     if len(text.encode("utf-8", "surrogatepass")) > MAX_FILE_BYTES:
         raise DiagramError(f"file is larger than {MAX_FILE_BYTES} bytes", Location(file),
@@ -160,13 +177,26 @@ def parse_yaml(text: str, file: str = "<diagram>") -> Any:
             raise DiagramError("the file is empty", Location(file, 1, 1),
                                hint="a diagram starts with 'blockrun: 1'")
         _check_tags(node, file, set())
-        return _Builder(file, loader).build(node)
+        builder = _Builder(file, loader)
+        if builder.expanded_size(node) > MAX_EXPANDED_VALUES:
+            raise DiagramError(f"the document's aliases expand to more than {MAX_EXPANDED_VALUES:,} values",
+                               _loc(node.start_mark, file),
+                               hint="YAML anchors and aliases (&a, *a) may repeat data, but not this much; "
+                                    "the limit is MAX_EXPANDED_VALUES")
+        if require_mapping and not isinstance(node, yaml.MappingNode):
+            raise DiagramError("a diagram must be a mapping (key: value lines), not "
+                               + ("a list" if isinstance(node, yaml.SequenceNode) else "a single value"),
+                               _loc(node.start_mark, file), hint="a diagram starts with 'blockrun: 1'")
+        return builder.build(node)
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         loc = _loc(mark, file) if mark is not None else Location(file)
         problem = exc.problem or exc.context or "invalid YAML"
         if "could not determine a constructor" in str(problem):
             problem = "unknown YAML tag"
+        if "'\\t'" in str(problem):
+            raise DiagramError("invalid YAML: tab characters cannot indent YAML", loc,
+                               hint="indent with spaces") from None
         raise DiagramError(f"invalid YAML: {problem}", loc,
                            hint="check indentation, colons and quotes near this place") from None
     except yaml.YAMLError as exc:
@@ -177,7 +207,7 @@ def parse_yaml(text: str, file: str = "<diagram>") -> Any:
         loader.dispose()
 
 
-def read_yaml_file(path: Path, shown: str | None = None) -> Any:
+def read_yaml_file(path: Path, shown: str | None = None, require_mapping: bool = False) -> Any:
     """Read and parse a YAML file; missing, unreadable or huge files give a DiagramError."""
     shown = shown or str(path)
     try:
@@ -198,4 +228,4 @@ def read_yaml_file(path: Path, shown: str | None = None) -> Any:
         raise DiagramError(f"file is not valid UTF-8 (byte {exc.start})", Location(shown)) from None
     except OSError as exc:
         raise DiagramError(f"cannot read file: {exc.strerror}", Location(shown)) from None
-    return parse_yaml(text, shown)
+    return parse_yaml(text, shown, require_mapping)
