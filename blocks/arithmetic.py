@@ -115,6 +115,24 @@ class Sum(_Elementwise):
             out = out + _lift(v, nd) if s == "+" else out - _lift(v, nd)
         return out
 
+    def emit_output(self, e, p):
+        signs = self.params.signs
+        if len(signs) == 1:
+            cells = e.u(0)
+            total = " + ".join(cells)
+            e.out(0, [f"({total})" if signs == "+" else f"(-({total}))"])
+            return
+        n = max(1 if not s else s[0] for s in self.in_shapes)
+        cols = [e.u(i) for i in range(len(signs))]
+        cells = []
+        for j in range(n):
+            terms = [c[j] if len(c) > 1 else c[0] for c in cols]
+            expr = terms[0] if signs[0] == "+" else f"(-{terms[0]})"
+            for s, term in zip(signs[1:], terms[1:]):
+                expr = f"{expr} {s} {term}"
+            cells.append(f"({expr})")
+        e.out(0, cells)
+
 
 class _GainParams(ParamsModel):
     gain: Array = Field(1.0, description="gain (scalar, or a vector of the input's length) [output unit / input unit]")
@@ -136,6 +154,11 @@ class Gain(_Elementwise):
 
     def output(self, t, u, x, xd, p):
         return p.gain * _lift(u[0], p.gain.ndim)
+
+    def emit_output(self, e, p):
+        g, x = e.c(p.gain), e.u(0)
+        n = max(len(g), len(x))
+        e.out(0, [f"({g[j % len(g)]} * {x[j % len(x)]})" for j in range(n)])
 
 
 class _ProductParams(ParamsModel):

@@ -110,6 +110,30 @@ class Integrator(Block):
     def project(self, x, p):
         return np.clip(x, p.lo, p.hi) if self.limited else x
 
+    # fused code: the same formulas, one cell per element
+    def emit_output(self, e, p):
+        lo, hi = e.c1(np.array([p.lo])), e.c1(np.array([p.hi]))
+        e.out(0, [e.clip(c, lo, hi) for c in e.x()] if self.limited else e.x())
+
+    def emit_derivative(self, e, p):
+        x, u = e.x(), e.u(0)
+        du = [u[j % len(u)] for j in range(len(x))]
+        if not self.limited:
+            e.dx(du)
+            return
+        lo, hi = e.c1(np.array([p.lo])), e.c1(np.array([p.hi]))
+        cells = []
+        for xj, uj in zip(x, du):
+            uj = e.let(uj)
+            blocked = (f"(({xj} >= {hi}) & ({uj} > 0)) | (({xj} <= {lo}) & ({uj} < 0))" if e.batch else
+                       f"(({xj} >= {hi} and {uj} > 0) or ({xj} <= {lo} and {uj} < 0))")
+            cells.append(e.where(blocked, "0.0", uj))
+        e.dx(cells)
+
+    def emit_project(self, e, p):
+        lo, hi = e.c1(np.array([p.lo])), e.c1(np.array([p.hi]))
+        e.project([e.clip(c, lo, hi) for c in e.x()])
+
 
 # ----------------------------------------------------------------------------------------------
 

@@ -22,4 +22,7 @@ def __getattr__(name: str):  # lazy: keeps `import blockrun.engine` light for bl
     if name == "Simulation":
         from .simulation import Simulation
         return Simulation
+    if name == "FusedSimulation":
+        from .fused import FusedSimulation
+        return FusedSimulation
     raise AttributeError(name)

@@ -6,6 +6,7 @@
     blockrun validate DIAGRAM.yaml [--set NAME=VALUE]...
     blockrun blocks [TYPE]
     blockrun schema
+    blockrun compile DIAGRAM.yaml --emit python    the generated fused step code
 
 Exit codes: 0 ok, 1 runtime failure, 2 invalid diagram or usage.
 """
@@ -26,7 +27,7 @@ from typing import Any, Sequence
 
 from .errors import DiagramError, Location, SimulationFault
 
-COMMANDS = ("run", "validate", "blocks", "schema")
+COMMANDS = ("run", "validate", "blocks", "schema", "compile")
 EXIT_OK, EXIT_RUNTIME, EXIT_USAGE = 0, 1, 2
 
 
@@ -57,6 +58,9 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--out", metavar="DIR", help="output folder (default out/<diagram name>/)")
     run.add_argument("--format", choices=("csv", "npz"), default="csv", help="signals file format")
     run.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
+    run.add_argument("--backend", choices=("fused", "interpreted"), default="fused",
+                     help="fused: generated straight-line code (default); interpreted: the reference "
+                          "interpreter, block by block")
 
     val = sub.add_parser("validate", help="check a diagram without running it")
     val.add_argument("diagram")
@@ -66,6 +70,13 @@ def _parser() -> argparse.ArgumentParser:
     blk.add_argument("type", nargs="?", help="a block type, e.g. Gain")
 
     sub.add_parser("schema", help="print the JSON Schema of the diagram format")
+
+    comp = sub.add_parser("compile", help="show the fused step code generated for a diagram")
+    comp.add_argument("diagram")
+    overrides(comp)
+    comp.add_argument("--emit", choices=("python",), default="python", help="what to print")
+    comp.add_argument("--batch", type=int, default=1, metavar="N",
+                      help="generate the batch (numpy) code for N instances")
     return ap
 
 
@@ -135,7 +146,6 @@ class _Interrupted(Exception):
 
 def cmd_run(args: argparse.Namespace) -> int:
     from .recording import Recording, write_csv, write_json, write_npz
-    from .simulation import Simulation
     d, plan = _compile(args)
     out = Path(args.out) if args.out else Path("out") / plan.name
     try:
@@ -143,7 +153,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise DiagramError(f"--out {out}: cannot create the output folder ({exc.strerror})",
                            Location("<command line>"), hint="choose a folder path that is not a file") from None
-    sim = Simulation(plan)
+    if args.backend == "fused":
+        from .fused import FusedSimulation
+        sim: Any = FusedSimulation(plan)
+    else:
+        from .simulation import Simulation
+        sim = Simulation(plan)
     rec = Recording(plan)
     status, message, code = "ok", "", EXIT_OK
     started = datetime.now(timezone.utc).isoformat(timespec="seconds")
@@ -171,6 +186,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         "status": status, "message": message, "started": started,
         "t_end": plan.t_end, "t_final": rec.time[-1] if len(rec) else None,
         "steps": sim.k, "dt": plan.dt, "solver": plan.solver.name, "batch": plan.n,
+        "backend": args.backend,
         "params": {k: v for k, v in plan.params[0].items()}, "overrides": dict(plan.overrides[0]),
         "columns": rec.header(), "rows": len(rec), "format": args.format,
         "wall_time_s": round(wall, 6), "versions": _versions(), "platform": platform.platform(),
@@ -201,6 +217,19 @@ def cmd_blocks(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_compile(args: argparse.Namespace) -> int:
+    from .codegen import generate
+    from .compiler import compile
+    from .diagram import load
+    if args.batch < 1:
+        raise DiagramError("--batch must be at least 1", Location("<command line>"))
+    plan = compile(load(args.diagram), params=_parse_sets(args.sets), t_end=_number(args.t_end, "--t-end"),
+                   dt=_number(args.dt, "--dt"), solver=args.solver,
+                   batch=args.batch if args.batch > 1 else None)
+    print(generate(plan).source, end="")
+    return EXIT_OK
+
+
 def cmd_schema(args: argparse.Namespace) -> int:
     from .schema import diagram_schema
     print(json.dumps(diagram_schema(), indent=2))
@@ -215,7 +244,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         _parser().print_help()
         return EXIT_USAGE
-    handler = {"run": cmd_run, "validate": cmd_validate, "blocks": cmd_blocks, "schema": cmd_schema}
+    handler = {"run": cmd_run, "validate": cmd_validate, "blocks": cmd_blocks, "schema": cmd_schema,
+               "compile": cmd_compile}
     try:
         return handler[args.command](args)
     except DiagramError as exc:
