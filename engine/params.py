@@ -90,7 +90,7 @@ Scalar = Annotated[float, BeforeValidator(_reject_bool), NUMERIC, WithJsonSchema
 Vector = Annotated[list[float], BeforeValidator(_reject_bool), NUMERIC, WithJsonSchema(_vec_schema)]
 Matrix = Annotated[list[list[float]], BeforeValidator(_reject_bool), NUMERIC, WithJsonSchema(_mat_schema)]
 Array = Annotated[Union[float, list[float], list[list[float]]], BeforeValidator(_reject_bool), NUMERIC,
-                  WithJsonSchema({"anyOf": [_num_schema, {"type": "array", "items": _vec_schema}]})]
+                  WithJsonSchema({"anyOf": [_num_schema, _vec_schema, _mat_schema]})]
 Integer = Annotated[int, BeforeValidator(_evaluate),
                     WithJsonSchema({"anyOf": [{"type": "integer"}, _EXPR_SCHEMA]})]
 Boolean = Annotated[bool, BeforeValidator(_evaluate), WithJsonSchema({"type": "boolean"})]
