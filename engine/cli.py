@@ -176,6 +176,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     finally:
         signal.signal(signal.SIGTERM, old)
     wall = time.perf_counter() - t0
+    previous = _previous_status(out / "run.json")
     if args.format == "csv":
         write_csv(rec, out / "signals.csv")
     else:
@@ -195,12 +196,22 @@ def cmd_run(args: argparse.Namespace) -> int:
     if status != "ok":
         print(message, file=sys.stderr)
         print(f"note: kept the {len(rec)} samples recorded up to t = {sim.t:.9g} s in {out}/", file=sys.stderr)
+        if previous == "ok":
+            print(f"note: this replaced the results of an earlier successful run in {out}/",
+                  file=sys.stderr)
     elif not args.quiet:
         rate = sim.k / wall if wall > 0 else float("inf")
         print(f"{plan.name}: {sim.k} steps to t = {sim.t:g} s in {wall:.3f} s "
               f"({rate:,.0f} steps/s, {plan.t_end / wall if wall > 0 else float('inf'):,.1f}x real time); "
               f"wrote {out}/signals.{args.format}")
     return code
+
+
+def _previous_status(path: Path) -> str | None:
+    try:
+        return json.loads(path.read_text()).get("status")
+    except (OSError, ValueError, AttributeError):
+        return None
 
 
 def cmd_blocks(args: argparse.Namespace) -> int:
