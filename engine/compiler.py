@@ -103,13 +103,13 @@ class Plan:
     outports: dict = field(repr=False)     # name -> signal id
     params: tuple = field(repr=False)      # evaluated top-level params, one dict per instance
     overrides: tuple = field(repr=False)
+    names: dict = field(repr=False, default_factory=dict)  # signal name -> id (incl. subsystem outputs)
 
     def signal_id(self, name: str) -> int:
-        """Signal id of 'block.port' or 'block' (single output)."""
-        for s in self.signals:
-            if s.name == name or (s.block == name and sum(1 for o in self.signals if o.block == name) == 1):
-                return s.id
-        raise KeyError(name)
+        """Signal id of 'block.port', 'block' (a single output) or a subsystem output 'sub.out'."""
+        if name in self.names:
+            return self.names[name]
+        raise KeyError(f"no signal named {name!r}")
 
 
 def _compat(src: str, dst: str) -> bool:
@@ -437,6 +437,13 @@ def compile(diagram: Diagram, *, params: dict[str, Any] | None = None,
     x0 = np.concatenate(x0_parts, axis=1) if x0_parts else np.zeros((n, 0))
     outports = {fb.path: sig_of[fb.inputs[0]] for fb in blocks if fb.top_port and fb.spec.type == "Outport"}
     record = tuple((col, sig_of[ep]) for col, ep, _ in el0.record)
+    names = {s.name: s.id for s in signals}
+    for blk in {s.block for s in signals}:
+        ids = [s.id for s in signals if s.block == blk]
+        if len(ids) == 1:
+            names.setdefault(blk, ids[0])
+    for alias, ep in el0.aliases.items():
+        names.setdefault(alias, sig_of[ep])
     return Plan(
         name=diagram.name, diagram=diagram, nodes=nodes, major=nodes,
         minor=tuple(nd for nd in nodes if nd.period == 0),
@@ -445,7 +452,7 @@ def compile(diagram: Diagram, *, params: dict[str, Any] | None = None,
         projecting=tuple(nd for nd in nodes if nd.x_shape is not None and nd.block.has_project),
         signals=tuple(signals), nx=x_pos, x0=x0, xd0=tuple(xd0), n=n, dt=dt_v, t_end=t_v,
         n_steps=n_steps, solver=SOLVERS[sol], record=record, inports=host, outports=outports,
-        params=tuple(el.params for el in els), overrides=tuple(instances))
+        params=tuple(el.params for el in els), overrides=tuple(instances), names=names)
 
 
 def compile_file(path: str, **kw: Any) -> Plan:

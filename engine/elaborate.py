@@ -38,6 +38,7 @@ class Elaborated:
     record: list[tuple[str, Endpoint, Location]]
     params: dict[str, Any]          # evaluated top-level params
     scope: Scope
+    aliases: dict[str, Endpoint] = field(default_factory=dict)  # 'sub.out' -> the real endpoint
 
 
 def _pydantic_message(err: dict) -> str:
@@ -316,4 +317,8 @@ def elaborate(d: Diagram, overrides: dict[str, Any] | None = None) -> Elaborated
         raise DiagramError(f"--set {key}: there is no block '{head}'", Location("<command line>"),
                            hint="blocks: " + ", ".join(sorted(b.path for b in el.blocks))[:400])
     record = [(col, el.endpoint(top, ref), ref.loc) for col, ref in d.record]
-    return Elaborated(el.blocks, record, values, scope)
+    aliases = {}
+    for (path, port), (lvl, ref) in el.aliases.items():
+        if not path.endswith("." + port):  # a subsystem output, e.g. controller.vertical.thrust
+            aliases[f"{path}.{port}"] = el.endpoint(lvl, ref)
+    return Elaborated(el.blocks, record, values, scope, aliases)
