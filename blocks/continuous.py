@@ -25,6 +25,35 @@ def _fit(a: np.ndarray, shape: tuple) -> np.ndarray:
     return np.array(np.broadcast_to(_pad(a, len(shape)), shape), dtype=np.float64)
 
 
+def _cycle(cells: list, n: int) -> list:
+    """n cells from `cells`, a single cell repeated (the fused code's broadcast of a scalar)."""
+    return [cells[j % len(cells)] for j in range(n)]
+
+
+def _dot(coeffs: list, cells: list) -> str:
+    """Fused-code sum of coeffs[j] * cells[j], left to right, as a plain loop would add them.
+
+    Literal zero coefficients are left out and literal ones (or minus ones) multiply by
+    nothing: equal for finite states up to the sign of a zero (x + 0.0 * y == x).
+    """
+    expr = ""
+    for c, v in zip(coeffs, cells):
+        if c in ("0.0", "(-0.0)"):
+            continue
+        neg = c == "(-1.0)"
+        term = v if c in ("1.0", "(-1.0)") else f"{c} * {v}"
+        if not expr:
+            expr = f"-{term}" if neg else term
+        else:
+            expr = f"{expr} {'-' if neg else '+'} {term}"
+    return expr or "0.0"
+
+
+def _signal(e: Any, p: Any, cell: str) -> str:
+    """An output cell; a row of zero coefficients gives the literal 0.0, an (N,) array in a batch."""
+    return f"np.zeros({p.batch_size})" if e.batch and cell == "(0.0)" else cell
+
+
 def _scalar_or_vector(value: Any, name: str) -> Any:
     if isinstance(value, list) and any(isinstance(v, list) for v in value):
         raise ValueError(f"{name} must be a number or a list of numbers (a vector), not a matrix")
@@ -181,6 +210,19 @@ class Derivative(Block):
         uk = u[0].reshape(p.batch_size, -1)
         return np.concatenate([uk, np.full((p.batch_size, 1), float(t))], axis=1)
 
+    def emit_output(self, e, p):
+        u, xd = e.u(0), e.xd()
+        h = e.let(f"{e.t} - {xd[-1]}")
+        if e.batch:
+            ok = e.let(f"{h} > 0")
+            d = e.let(f"np.where({ok}, {h}, 1.0)")
+            e.out(0, [f"np.where({ok}, ({uj} - {vj}) / {d}, 0.0)" for uj, vj in zip(u, xd)])
+        else:  # the division only where h > 0 (NaN before the first sample compares False)
+            e.out(0, [f"(({uj} - {vj}) / {h} if {h} > 0 else 0.0)" for uj, vj in zip(u, xd)])
+
+    def emit_update(self, e, p):
+        e.next_xd(e.u(0) + [e.t])
+
 
 # ----------------------------------------------------------------------------------------------
 
@@ -232,6 +274,14 @@ class FirstOrderLag(Block):
 
     def derivative(self, t, u, x, xd, p):
         return (p.gain * _pad(u[0], x.ndim) - x) / p.time_constant
+
+    def emit_output(self, e, p):
+        e.out(0, e.x())
+
+    def emit_derivative(self, e, p):
+        x = e.x()
+        gain, u, tau = _cycle(e.c(p.gain), len(x)), _cycle(e.u(0), len(x)), e.c1(p.time_constant)
+        e.dx([f"({g} * {uj} - {xj}) / {tau}" for g, uj, xj in zip(gain, u, x)])
 
 
 # ----------------------------------------------------------------------------------------------
@@ -332,6 +382,24 @@ class TransferFunction(Block):
 
     def derivative(self, t, u, x, xd, p):
         return np.einsum("kij,kj->ki", p.A, x) + p.B * u[0][:, None]
+
+    # fused code: the canonical form unrolled (rows 2.. of A are a shift: dx_i = x_{i-1});
+    # more than two terms are added left to right, einsum may add them in another order
+    def emit_output(self, e, p):
+        y = _dot(e.c(p.C), e.x())
+        if p.feedthrough:
+            y = f"{y} + {e.c1(p.D)} * {e.u(0)[0]}"
+        e.out(0, [_signal(e, p, f"({y})")])
+
+    def emit_derivative(self, e, p):
+        x, u = e.x(), e.u(0)
+        n = len(x)
+        a, b = e.c(p.A), e.c(p.B)
+        cells = []
+        for i in range(n):
+            ax, bu = _dot(a[i * n:(i + 1) * n], x), _dot(b[i:i + 1], u)
+            cells.append(ax if bu == "0.0" else f"({ax} + {bu})")
+        e.dx(cells)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -442,3 +510,25 @@ class StateSpace(Block):
 
     def derivative(self, t, u, x, xd, p):
         return np.einsum("kij,kj->ki", p.A, x) + np.einsum("kim,km->ki", p.B, u[0].reshape(p.batch_size, -1))
+
+    # fused code: the matrix products unrolled, each row's sum added left to right (einsum
+    # may add more than two terms in another order)
+    @staticmethod
+    def _rows(e, x: list, m: list, u: list | None, mu: list | None) -> list:
+        n, k = len(x), len(u or ())
+        rows = len(m) // n
+        cells = []
+        for i in range(rows):
+            y = _dot(m[i * n:(i + 1) * n], x)
+            if u is not None:
+                yu = _dot(mu[i * k:(i + 1) * k], u)
+                y = y if yu == "0.0" else f"({y}) + ({yu})"
+            cells.append(f"({y})")
+        return cells
+
+    def emit_output(self, e, p):
+        u = e.u(0) if p.feedthrough else None
+        e.out(0, [_signal(e, p, y) for y in self._rows(e, e.x(), e.c(p.C), u, e.c(p.D))])
+
+    def emit_derivative(self, e, p):
+        e.dx(self._rows(e, e.x(), e.c(p.A), e.u(0), e.c(p.B)))

@@ -12,7 +12,7 @@ from typing import Any, Callable, Literal, Optional
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
-from blockrun.blocks.sources import _jump_edge
+from blockrun.blocks.sources import _jump_edge, batch_cells, count_le, pick
 from blockrun.engine import Block, Matrix, ParamsModel, Port, Scalar, register
 
 STICKS = ("left_x", "left_y", "right_x", "right_y")
@@ -117,3 +117,17 @@ class Joystick(Block):
         v = np.clip(p.read(t, u, p), -1.0, 1.0)
         out = np.sign(v) * np.maximum(np.abs(v) - p.deadband[:, None], 0.0) * p.scale
         return tuple(out.T.copy())
+
+    def emit_output(self, e, p):
+        # A script takes one of len(script) + 1 values (neutral, then each row): tabulate the
+        # outputs with the numpy formula and select by the count of script times <= t.
+        # (source 'input' is a host input: the engine always calls `output` for it.)
+        if self.params.source != "script" or not np.all(p.edges == p.edges[:1]):
+            return NotImplemented
+        raw = np.concatenate([np.zeros((p.batch_size, 1, 4)), p.script[:, :, 1:]], axis=1)
+        v = np.clip(raw, -1.0, 1.0)
+        table = np.sign(v) * np.maximum(np.abs(v) - p.deadband[:, None, None], 0.0) * p.scale[:, :, None]
+        k = e.let(count_le(e.c(p.edges[:1]), e.t))
+        cells = e.c(table)  # cell of (row, stick) at row * 4 + stick
+        for j in range(4):
+            e.out(j, batch_cells(e, p, [pick(cells[j::4], k)]))

@@ -171,6 +171,22 @@ class _Sensor(Block):
             out = out + std * gaussian_noise(p.seed_col, j, np.arange(first_element, first_element + 3))
         return out
 
+    def _emit_measure(self, e, cells: list, bias) -> list:
+        """Fused-code ``true + bias`` of a noise-free sensor (noisy ones use the numpy method).
+
+        A literal zero bias is left out, so an ideal sensor is a pass-through (it differs from
+        ``true + 0.0`` only for a true value of -0.0, which the addition turns into +0.0).
+        """
+        b = e.c(bias)
+        if all(c in ("0.0", "(-0.0)") for c in b):
+            return list(cells)
+        return [f"({c} + {b[j % len(b)]})" for j, c in enumerate(cells)]
+
+    def emit_output(self, e, p):
+        if p.noisy:
+            return NotImplemented
+        e.out(0, self._emit_measure(e, e.u(0), p.bias))
+
 
 # -- the sensors ------------------------------------------------------------------------------------
 
@@ -241,6 +257,28 @@ class PositionSensor(_Sensor):
     def update(self, t, u, x, xd, p):
         pos = self._measure(t, u[0], p.noise_std, p.bias, p)  # the same draw as output's: pure in (seed, j)
         return np.concatenate([pos, np.ones((p.batch_size, 1))], axis=1)
+
+    def emit_output(self, e, p):
+        if p.noisy:
+            return NotImplemented
+        pos = self._emit_measure(e, e.u(0), p.bias)
+        if not self._differentiate():
+            e.out(0, pos)
+            e.out(1, self._emit_measure(e, e.u(1), p.velocity_bias))
+            return
+        pos = [q if q.isidentifier() else e.let(q) for q in pos]  # read twice
+        e.out(0, pos)
+        xd, ts = e.xd(), e.c1(np.array([p.Ts]))
+        if e.batch:
+            have = e.let(f"{xd[3]} > 0.5")
+            e.out(1, [f"np.where({have}, ({q} - {r}) / {ts}, 0.0)" for q, r in zip(pos, xd)])
+        else:
+            e.out(1, [f"(({q} - {r}) / {ts} if {xd[3]} > 0.5 else 0.0)" for q, r in zip(pos, xd)])
+
+    def emit_update(self, e, p):
+        if p.noisy:
+            return NotImplemented
+        e.next_xd(self._emit_measure(e, e.u(0), p.bias) + ["1.0"])
 
 
 @register

@@ -29,6 +29,66 @@ def _jump_edge(times: np.ndarray) -> np.ndarray:
     return times - JUMP_TOL * np.maximum(1.0, np.abs(times))
 
 
+def _cycle(cells: list, n: int) -> list:
+    """n cells from `cells`, a single cell repeated (the fused code's broadcast of a scalar)."""
+    return [cells[j % len(cells)] for j in range(n)]
+
+
+def _size(shape) -> int:
+    return int(np.prod(shape)) if shape else 1
+
+
+def _uniform(arr) -> bool:
+    """True when a bound param array (N, ...) is the same for every batch instance."""
+    a = np.asarray(arr)
+    return bool(np.all(a == a[:1]))
+
+
+def _uniform_elements(arr, n: int) -> list:
+    """For each of n output elements: is param `arr` the same in every batch instance there?
+
+    `arr` is (N,), (N, 1) or (N, n) (one value per element, or one for all), or a table
+    (N, rows, n) whose last axis is the element.
+    """
+    a = np.asarray(arr)
+    a = a.reshape(a.shape[0], -1 if a.ndim > 2 else 1, a.shape[-1] if a.ndim > 1 else 1)
+    return [bool(np.all(a[:, :, j % a.shape[2]] == a[:1, :, j % a.shape[2]])) for j in range(n)]
+
+
+def batch_cells(e, p, cells: list, *params) -> list:
+    """Source cells as (N,) arrays in batch mode where they are made of literals and t only.
+
+    Where the params of an element are the same for every instance its expression is a
+    Python number; numpy's output is an (N,) array, and so every signal cell of a batch
+    stays an array (the numpy methods of other blocks get arrays built from them). Without
+    params every cell is wrapped (np.full also copies an (N,) array).
+    """
+    if not e.batch:
+        return cells
+    flags = [_uniform_elements(a, len(cells)) for a in params]
+    return [f"np.full({p.batch_size}, {c})" if all(f[j] for f in flags) else c for j, c in enumerate(cells)]
+
+
+def count_le(edges: list, t: str) -> str:
+    """Fused-code expression for the number of sorted literal `edges` that are <= t.
+
+    A balanced binary search written out as nested conditionals (the generated code has no
+    helper functions), equal to ``np.searchsorted(edges, t, side="right")``. The result is a
+    Python int in both modes, since t is a float and the edges literals.
+    """
+    def node(lo: int, hi: int) -> str:  # the count lies in [lo, hi]
+        if lo == hi:
+            return str(lo)
+        mid = (lo + hi) // 2
+        return f"({node(lo, mid)} if {t} < {edges[mid]} else {node(mid + 1, hi)})"
+    return node(0, len(edges))
+
+
+def pick(cells: list, k: str) -> str:
+    """Fused-code expression selecting cell k (an int expression) of `cells`."""
+    return f"({', '.join(cells)},)[{k}]"
+
+
 def _scalar_or_vector(value):
     """Signals are scalars or vectors: reject matrices and empty lists."""
     if isinstance(value, list):
@@ -63,6 +123,9 @@ class Constant(Block):
     def output(self, t, u, x, xd, p):
         return p.value
 
+    def emit_output(self, e, p):
+        e.out(0, batch_cells(e, p, e.c(p.value), p.value))
+
 
 class _StepParams(ParamsModel):
     time: Scalar = Field(1.0, description="time of the jump [s]")
@@ -95,6 +158,25 @@ class Step(Block):
     def output(self, t, u, x, xd, p):
         return np.where(t >= p.edge, p.after, p.before)
 
+    def emit_output(self, e, p):
+        n = _size(self.out_shapes[0])
+        after, before = _cycle(e.c(p.after), n), _cycle(e.c(p.before), n)
+        on = f"{e.t} >= {e.c1(p.edge)}"
+        on = on if n == 1 else e.let(on)
+        if not e.batch:
+            e.out(0, [f"({a} if {on} else {b})" for a, b in zip(after, before)])
+            return
+        # batch: with a common edge the condition is a Python bool (t is a float)
+        ua, ub = _uniform_elements(p.after, n), _uniform_elements(p.before, n)
+        cells = []
+        for a, b, fa, fb in zip(after, before, ua, ub):
+            if _uniform(p.edge) and fa == fb:
+                cell = f"({a} if {on} else {b})"
+                cells.append(f"np.full({p.batch_size}, {cell})" if fa else cell)
+            else:
+                cells.append(e.where(on, a, b))
+        e.out(0, cells)
+
 
 class _RampParams(ParamsModel):
     slope: Signal = Field(1.0, description="rate of rise after `start`, a number or a vector [unit/s]")
@@ -117,6 +199,15 @@ class Ramp(Block):
 
     def output(self, t, u, x, xd, p):
         return p.initial + p.slope * np.maximum(t - p.start, 0.0)
+
+    def emit_output(self, e, p):
+        n = _size(self.out_shapes[0])
+        slope, initial = _cycle(e.c(p.slope), n), _cycle(e.c(p.initial), n)
+        d = e.let(f"{e.t} - {e.c1(p.start)}")
+        r = e.let(f"({d} if {d} >= 0.0 else 0.0)" if not e.batch or _uniform(p.start) else
+                  f"np.maximum({d}, 0.0)")
+        cells = [f"({i} + {k} * {r})" for i, k in zip(initial, slope)]
+        e.out(0, batch_cells(e, p, cells, p.slope, p.start, p.initial))
 
 
 class _SineParams(ParamsModel):
@@ -143,6 +234,16 @@ class Sine(Block):
     def output(self, t, u, x, xd, p):
         return p.bias + p.amplitude * np.sin(2.0 * np.pi * p.frequency * t + p.phase)
 
+    def emit_output(self, e, p):
+        n = _size(self.out_shapes[0])
+        amp, bias = _cycle(e.c(p.amplitude), n), _cycle(e.c(p.bias), n)
+        two_pi = e.c1(np.array([2.0 * np.pi]))
+        # same association as numpy's: ((2 pi f) t) + phase
+        s = f"{e.f('sin')}({two_pi} * {e.c1(p.frequency)} * {e.t} + {e.c1(p.phase)})"
+        s = s if n == 1 else e.let(s)
+        cells = [f"({b} + {a} * {s})" for a, b in zip(amp, bias)]
+        e.out(0, batch_cells(e, p, cells, p.amplitude, p.frequency, p.phase, p.bias))
+
 
 @register
 class Clock(Block):
@@ -156,6 +257,9 @@ class Clock(Block):
 
     def output(self, t, u, x, xd, p):
         return np.full(p.batch_size, t)
+
+    def emit_output(self, e, p):
+        e.out(0, batch_cells(e, p, [e.t]))
 
 
 def _rows(value, info):
@@ -250,3 +354,25 @@ class Timeline(Block):
         if v0.ndim > 1:
             w = w[:, None]
         return v0 + w * (p.values[p.rows, hi] - v0)
+
+    def emit_output(self, e, p):
+        if not p.shared:  # breakpoints that vary per instance: the numpy method
+            return NotImplemented
+        n_t = p.times.shape[1]
+        k = e.let(count_le(e.c(p.edges[:1]), e.t))
+        # tables over k = 0..n_t (the count of breakpoints <= t), as the numpy method indexes;
+        # in batch mode some entries may be literals, so the selected cell is made an array
+        ks = np.arange(n_t + 1)
+        lo, hi = np.maximum(ks - 1, 0), np.minimum(ks, p.last)
+        vals = p.values.reshape(p.batch_size, n_t, -1)
+        m = vals.shape[2]
+        v0 = e.c(vals[:, lo, :])  # cell of (k, j) at k * m + j
+        if self.holds_within_step:
+            e.out(0, batch_cells(e, p, [pick(v0[j::m], k) for j in range(m)]))
+            return
+        t0 = e.c(p.times[:1, lo])
+        span = e.c(p.times[:1, hi] - p.times[:1, lo])  # the same subtraction as at run time
+        dv = e.c(vals[:, hi, :] - vals[:, lo, :])
+        w = e.let(f"(({e.t} - {pick(t0, k)}) / {pick(span, k)} if 0 < {k} < {n_t} else 0.0)")
+        cells = [f"({pick(v0[j::m], k)} + {w} * {pick(dv[j::m], k)})" for j in range(m)]
+        e.out(0, batch_cells(e, p, cells))

@@ -227,10 +227,12 @@ class _Generator:
 
     def array_of(self, cells: Sequence[str], shape: tuple | None, dtype: str = "float") -> str:
         dt = {"float": "np.float64", "bool": "np.bool_", "int": "np.int64"}.get(dtype, "np.float64")
-        if self.batch:
+        if self.batch:  # cells may be literals (uniform over the batch): broadcast them to (N,)
+            n = self.plan.n
             if not shape:
-                return f"np.asarray({cells[0]}, dtype={dt})"
-            return f"np.stack(({', '.join(cells)},), axis=1).astype({dt}, copy=False)"
+                return f"np.broadcast_to(np.asarray({cells[0]}, dtype={dt}), ({n},))"
+            cols = ", ".join(f"np.broadcast_to({c}, ({n},))" for c in cells)
+            return f"np.stack(({cols},), axis=1).astype({dt}, copy=False)"
         if not shape:
             return f"np.array(({cells[0]},), dtype={dt})"
         return f"np.array((({', '.join(cells)},),), dtype={dt})"

@@ -116,22 +116,17 @@ class FusedSimulation:
     # -- stepping -----------------------------------------------------------------------------------
 
     def step(self, n: int = 1) -> None:
-        for _ in range(n):
-            self._one_step(None)
-
-    def _one_step(self, rec: Recording | None) -> tuple | None:
-        """One step; returns the recorded row at t_k (before the step)."""
-        t = self.k * self.plan.dt
-        try:
-            with np.errstate(all="ignore"):
-                X, row = self.code.step(t, self.k, self.X, self.XD, self.H, self.HOST)
-        except (ArithmeticError, ValueError):
-            # math raises where numpy gives NaN/Inf: let the interpreter do this step and report
-            self._interpreted_step(rec)
-            return None
-        self.X = list(X)
-        self.k += 1
-        return row
+        """Advance `n` steps of dt (faults surface at the next `run` or `check_finite`)."""
+        step, dt = self.code.step, self.plan.dt
+        with np.errstate(all="ignore"):
+            for _ in range(n):
+                try:
+                    X, _ = step(self.k * dt, self.k, self.X, self.XD, self.H, self.HOST)
+                except (ArithmeticError, ValueError):
+                    # math raises where numpy gives NaN/Inf: the interpreter repeats the step
+                    self._interpreted_step()
+                self.X = list(X)
+                self.k += 1
 
     def _reference(self) -> Simulation:
         """An interpreter positioned exactly where this simulation is."""
@@ -158,13 +153,14 @@ class FusedSimulation:
             ref._valid = False
         return ref
 
-    def _interpreted_step(self, rec: Recording | None) -> None:
+    def _interpreted_step(self) -> None:
+        """Repeat the current step with the interpreter, which raises the located fault."""
         ref = self._reference()
-        if rec is not None:
-            ref._check_and_record(Recording(self.plan))  # raises if the fault is already at t_k
+        ref._ensure_major()
+        ref._check_and_record(Recording(self.plan))  # raises if the fault is already at t_k
         ref._advance()
         ref._ensure_major()
-        ref._check_and_record(Recording(self.plan))  # raises SimulationFault naming the block
+        ref._check_and_record(Recording(self.plan))  # raises if it appears during the step
         raise SimulationFault("a math error in the fused code that the interpreter did not reproduce",
                               t=self.t, step=self.k,
                               hint="run with --backend interpreted and report this as a bug")
@@ -173,69 +169,118 @@ class FusedSimulation:
         if not np.isfinite(self.x).all():
             self._reference().check_finite()
 
+    #: Steps between checks for NaN/Inf (a fault is then located exactly by replaying the chunk).
+    CHUNK = 1000
+
     def run(self, t_end: float | None = None, *, record_every: int = 1,
             recording: Recording | None = None,
             progress: Callable[[int, int], None] | None = None) -> Recording:
+        """Step to `t_end`, recording every `record_every` steps; API as `Simulation.run`.
+
+        Rows are collected as tuples and converted once per chunk of steps; after each chunk
+        the recorded values and the state are checked for NaN/Inf, and a fault found there is
+        located exactly by replaying the chunk step by step (with the interpreter for the
+        faulty step)."""
         plan = self.plan
         end = plan.n_steps if t_end is None else int(np.floor(t_end / plan.dt + 1e-9))
         rec = recording if recording is not None else Recording(plan)
         every = max(1, int(record_every))
-        shapes = [plan.signals[sid] for _, sid in plan.record]
-        offsets = []
-        pos = 0
-        for s in shapes:
-            offsets.append((pos, pos + s.size, s.shape))
-            pos += s.size
-        n = plan.n
-        batch = self.code.batch
-
-        def append(t: float, row: tuple) -> None:
-            if batch:
-                vals = [np.stack([np.broadcast_to(np.asarray(c, dtype=float), (n,)) for c in row[a:b]], axis=1)
-                        .reshape((n, *shape)) for a, b, shape in offsets]
-            else:
-                vals = [np.array(row[a:b], dtype=float).reshape((1, *shape)) for a, b, shape in offsets]
-            rec.append(t, vals)
-
-        def finite(values: Any) -> bool:
-            if batch:
-                return all(np.isfinite(np.asarray(v, dtype=float)).all() for v in values)
-            total = float(sum(values)) if values else 0.0
-            return total - total == 0.0 or all(np.isfinite(np.asarray(values, dtype=float)))
-
-        step, dt = self.code.step, plan.dt
-        X, XD, H, HOST = self.X, self.XD, self.H, self.HOST
-        k = self.k
-        if k >= end:
-            self._record_now(append)
-            return rec
         with np.errstate(all="ignore"):
-            k, X = self._loop(k, end, X, XD, H, HOST, step, dt, every, append, finite, rec, progress)
-        self.X, self.k = list(X), k
-        self._record_now(append)
+            while self.k < end:
+                stop = min(end, self.k + self.CHUNK)
+                start_snap = self.snapshot()
+                times: list[float] = []
+                rows: list[tuple] = []
+                try:
+                    self._chunk(stop, every, times, rows, progress, end)
+                except (ArithmeticError, ValueError):
+                    rows_ok = self._replay(start_snap, stop, every, progress, end)
+                    self._store(rec, *rows_ok)
+                    self._interpreted_step()
+                except BaseException:  # an interrupt: keep every row recorded so far
+                    self._store(rec, times, rows)
+                    raise
+                if not (self._finite_rows(rows) and self._finite_state()):
+                    rows_ok = self._replay(start_snap, stop, every, progress, end)
+                    self._store(rec, *rows_ok)
+                    self._interpreted_step()
+                self._store(rec, times, rows)
+            row = self.code.record_now(self.t, self.k, self.X, self.XD, self.H, self.HOST)
+            if not self._finite_rows([row]):
+                self._interpreted_fault_now()
+            self._store(rec, [self.t], [row])
         return rec
 
-    def _loop(self, k, end, X, XD, H, HOST, step, dt, every, append, finite, rec, progress):
-        while k < end:
-            t = k * dt
-            try:
-                Xn, row = step(t, k, X, XD, H, HOST)
-            except (ArithmeticError, ValueError):
-                self.X, self.k = list(X), k
-                self._interpreted_step(rec)
-                raise  # unreachable: _interpreted_step always raises
-            if not (finite(row) and finite(Xn)):
-                self.X, self.k = list(X), k
-                self._interpreted_step(rec)
-            if k % every == 0:
-                append(t, row)
-            X = Xn
-            k += 1
-            if progress is not None:
-                progress(k, end)
-        return k, X
+    def _chunk(self, stop: int, every: int, times: list, rows: list, progress: Any, end: int) -> None:
+        step, dt = self.code.step, self.plan.dt
+        X, XD, H, HOST, k = self.X, self.XD, self.H, self.HOST, self.k
+        try:
+            while k < stop:
+                t = k * dt
+                X, row = step(t, k, X, XD, H, HOST)
+                if k % every == 0:
+                    times.append(t)
+                    rows.append(row)
+                k += 1
+                if progress is not None:
+                    progress(k, end)
+        finally:
+            self.X, self.k = list(X), k
 
-    def _record_now(self, append: Callable) -> None:
-        with np.errstate(all="ignore"):
-            row = self.code.record_now(self.t, self.k, self.X, self.XD, self.H, self.HOST)
-        append(self.t, row)
+    def _replay(self, snap: tuple, stop: int, every: int, progress: Any, end: int) -> tuple[list, list]:
+        """Re-run a chunk one checked step at a time; stop before the first faulty step."""
+        self.restore(snap)
+        times: list[float] = []
+        rows: list[tuple] = []
+        step, dt = self.code.step, self.plan.dt
+        while self.k < stop:
+            t = self.k * dt
+            saved = self.snapshot()
+            try:
+                X, row = step(t, self.k, self.X, self.XD, self.H, self.HOST)
+            except (ArithmeticError, ValueError):
+                self.restore(saved)
+                return times, rows
+            if not (self._finite_rows([row]) and self._finite_cells(X)):
+                self.restore(saved)
+                return times, rows
+            if self.k % every == 0:
+                times.append(t)
+                rows.append(row)
+            self.X = list(X)
+            self.k += 1
+        return times, rows
+
+    def _interpreted_fault_now(self) -> None:
+        ref = self._reference()
+        ref._ensure_major()
+        ref._check_and_record(Recording(self.plan))
+
+    def _finite_cells(self, cells: Any) -> bool:
+        if not cells:
+            return True
+        if self.code.batch:
+            return all(np.isfinite(np.asarray(c, dtype=float)).all() for c in cells)
+        total = float(sum(cells))
+        return total - total == 0.0 or bool(np.isfinite(np.asarray(cells, dtype=float)).all())
+
+    def _finite_state(self) -> bool:
+        return self._finite_cells(self.X)
+
+    def _finite_rows(self, rows: list) -> bool:
+        if not rows or not rows[0]:
+            return True
+        if self.code.batch:
+            return all(self._finite_cells(r) for r in rows)
+        return bool(np.isfinite(np.asarray(rows, dtype=float)).all())
+
+    def _store(self, rec: Recording, times: list, rows: list) -> None:
+        if not times:
+            return
+        n = self.plan.n
+        if self.code.batch:
+            table = np.stack([np.stack([np.broadcast_to(np.asarray(c, dtype=float), (n,)) for c in r], axis=1)
+                              if r else np.zeros((n, 0)) for r in rows])
+        else:
+            table = np.asarray(rows, dtype=float).reshape(len(rows), 1, -1)
+        rec.extend(times, table)

@@ -11,32 +11,76 @@ import numpy as np
 
 
 class Recording:
-    """The diagram's `record` columns over time: ``time`` (T,), each column (T, N, *shape)."""
+    """The diagram's `record` columns over time: ``time`` (T,), each column (T, N, *shape).
+
+    Rows are stored as one float table per chunk, (T, N, C) with C the total number of
+    recorded elements, so that recording costs little per step and converting is done once.
+    """
 
     def __init__(self, plan: Any) -> None:
         self.names = [name for name, _ in plan.record]
         self.shapes = [plan.signals[sid].shape for _, sid in plan.record]
         self.n = plan.n
-        self._time: list[float] = []
-        self._rows: list[list[np.ndarray]] = []
+        sizes = [int(np.prod(s)) if s else 1 for s in self.shapes]
+        self._slices = []
+        pos = 0
+        for size in sizes:
+            self._slices.append((pos, pos + size))
+            pos += size
+        self.width = pos
+        self._times: list[np.ndarray] = []
+        self._chunks: list[np.ndarray] = []
+        self._pend_t: list[float] = []
+        self._pend: list[np.ndarray] = []
+        self._count = 0
 
     def append(self, t: float, row: list[np.ndarray]) -> None:
-        self._time.append(t)
-        self._rows.append([np.array(v, dtype=float) for v in row])
+        """One row: a list of arrays (N, *shape), one per column."""
+        n = self.n
+        flat = (np.concatenate([np.asarray(v, dtype=float).reshape(n, -1) for v in row], axis=1)
+                if row else np.zeros((n, 0)))
+        self._pend_t.append(t)
+        self._pend.append(flat)
+        self._count += 1
+
+    def extend(self, times: Any, table: np.ndarray) -> None:
+        """Many rows at once: times (T,) and a table (T, N, C)."""
+        times = np.asarray(times, dtype=float)
+        if not len(times):
+            return
+        self._flush()
+        self._times.append(times)
+        self._chunks.append(np.asarray(table, dtype=float).reshape(len(times), self.n, self.width))
+        self._count += len(times)
+
+    def _flush(self) -> None:
+        if self._pend:
+            self._times.append(np.array(self._pend_t, dtype=float))
+            self._chunks.append(np.stack(self._pend))
+            self._pend_t, self._pend = [], []
+
+    def _data(self) -> tuple[np.ndarray, np.ndarray]:
+        self._flush()
+        if len(self._chunks) > 1:
+            self._times = [np.concatenate(self._times)]
+            self._chunks = [np.concatenate(self._chunks)]
+        if not self._chunks:
+            return np.zeros(0), np.zeros((0, self.n, self.width))
+        return self._times[0], self._chunks[0]
 
     def __len__(self) -> int:
-        return len(self._time)
+        return self._count
 
     @property
     def time(self) -> np.ndarray:
-        return np.array(self._time, dtype=float)
+        return self._data()[0].copy()
 
     def column(self, name: str) -> np.ndarray:
         """Array (T, N, *shape) of one recorded column."""
         i = self.names.index(name)
-        if not self._rows:
-            return np.zeros((0, self.n, *self.shapes[i]))
-        return np.stack([r[i] for r in self._rows])
+        a, b = self._slices[i]
+        data = self._data()[1]
+        return data[:, :, a:b].reshape((len(data), self.n, *self.shapes[i])).copy()
 
     def __getitem__(self, name: str) -> np.ndarray:
         """Column without the batch axis when N = 1: (T,) or (T, n)."""
@@ -51,15 +95,8 @@ class Recording:
 
     def table(self, instance: int = 0) -> np.ndarray:
         """2-D array: time, then every column element, for one batch instance."""
-        parts = [self.time[:, None]]
-        for i, shape in enumerate(self.shapes):
-            if self._rows:
-                c = np.stack([r[i][instance] for r in self._rows])
-            else:
-                c = np.zeros((0, *shape))
-            size = int(np.prod(shape)) if shape else 1
-            parts.append(c.reshape(len(self._time), size))
-        return np.concatenate(parts, axis=1) if parts else np.zeros((0, 1))
+        times, data = self._data()
+        return np.concatenate([times[:, None], data[:, instance, :]], axis=1)
 
 
 def _atomic_write(path: Path, write: Any, binary: bool = False) -> None:

@@ -1,0 +1,79 @@
+"""Workload 3: quad_fl.yaml as a batch, `compile(load(...), batch=N)` stepped by FusedSimulation.
+
+N = 1, 100 and 10,000 identical instances (fewer steps for the large batch), reported as
+CPU time per simulation-step, i.e. CPU time / (N * steps), against the hand-written batched
+numpy baseline (`quad_baseline.run_numpy`, state (18, N)) at the same N. Every instance's
+final z and psi are checked against the scalar Python baseline after the same steps.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from . import quad_baseline as qb
+from .common import QUAD_FL, Row, cpu_time, per_step, ratio
+
+WORKLOAD = "batch"
+TITLE = "3. quad_fl.yaml batched (N instances step together)"
+ABOUT = ("CPU time per simulation-step = CPU time / (N x steps), median of 3 runs; `vs numpy` is "
+         "against the hand-written batched numpy baseline at the same N. `error` is the largest "
+         "|dz| or |dpsi| over the N instances at the end of the run against the scalar Python "
+         "baseline. `x real time` is simulated instance-seconds per CPU second.")
+COLUMNS = ["system", "N", "steps", "CPU us/step", "vs numpy", "x real time", "error", "note"]
+
+DT = qb.DT
+STEPS = {1: 2_000, 100: 1_000, 10_000: 200}
+QUICK = {1: 100, 100: 50, 10_000: 10}
+
+
+def _final_error(z: np.ndarray, psi: np.ndarray, steps: int) -> float:
+    s = qb.run_python(steps)
+    return float(max(np.max(np.abs(z - s[2])), np.max(np.abs(psi - s[8]))))
+
+
+def run(quick: bool) -> list[Row]:
+    from blockrun.engine import FusedSimulation, compile, load
+
+    plan_steps = QUICK if quick else STEPS
+    diagram = load(QUAD_FL)
+    rows: list[Row] = []
+    for n, steps in plan_steps.items():
+        t0 = time.process_time()
+        sim = FusedSimulation(compile(diagram, batch=n))
+        build = time.process_time() - t0
+
+        def run_batch():
+            sim.reset()
+            return sim.run(steps * DT)
+        cpu, rec = cpu_time(run_batch)
+        z, psi = rec.column("z")[-1], rec.column("psi")[-1]
+        rows.append(Row(WORKLOAD, "blockrun fused", instances=n, steps=steps, cpu_s_per_step=cpu / (n * steps),
+                        error=_final_error(z, psi, steps), error_what=f"at {steps * DT:g} s",
+                        note=f"FusedSimulation.run (records 21 signals); compile + codegen {build:.2f} s CPU"))
+        if n == max(plan_steps):
+            def step_batch():
+                sim.reset()
+                sim.step(steps)
+            cpu, _ = cpu_time(step_batch)
+            rows.append(Row(WORKLOAD, "blockrun fused, step()", instances=n, steps=steps,
+                            cpu_s_per_step=cpu / (n * steps), note="no recording"))
+        del sim, rec
+    for n, steps in plan_steps.items():
+        if n == 1:
+            continue  # a batch of one is the scalar baseline's job (workload 2)
+        cpu, S = cpu_time(lambda: qb.run_numpy(steps, n))
+        rows.append(Row(WORKLOAD, "numpy (hand-written, batched)", instances=n, steps=steps,
+                        cpu_s_per_step=cpu / (n * steps), error=_final_error(S[2], S[8], steps),
+                        error_what=f"at {steps * DT:g} s", note="quad_baseline.run_numpy, state (18, N)"))
+    for r in rows:
+        r.vs_numpy = ratio(r.cpu_s_per_step, per_step(rows, "numpy (hand-written, batched)", r.instances))
+        r.x_real_time = ratio(DT, r.cpu_s_per_step)
+    return rows
+
+
+def targets(rows: list[Row]) -> list[tuple[str, str, bool | None]]:
+    n = max(r.instances for r in rows)
+    r = ratio(per_step(rows, "blockrun fused", n), per_step(rows, "numpy (hand-written, batched)", n))
+    return [(f"batch: N = {n:,} fused <= 1.5x the hand-written batched numpy per simulation-step",
+             "" if r is None else f"{r:.2f}x", None if r is None else r <= 1.5)]
