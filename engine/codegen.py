@@ -194,6 +194,34 @@ class _Generator:
             self.host_slices[name] = (pos, pos + n)
             pos += n
         self.n_host = pos
+        self.producer = {sid: nd for nd in plan.nodes for sid in nd.outs}
+
+    def live(self, sinks: set[int], continuous_only: bool = False) -> set[int]:
+        """Indices of the nodes whose outputs `sinks` (signal ids) depend on at this time,
+        through direct-feedthrough inputs: everything else need not be computed."""
+        live: set[int] = set()
+        todo = list(sinks)
+        while todo:
+            nd = self.producer[todo.pop()]
+            if nd.index in live or (continuous_only and nd.period != 0):
+                continue
+            live.add(nd.index)
+            for port, sid in zip(nd.block.input_ports(), nd.ins):
+                if port.feedthrough or nd.kind == "host":
+                    todo.append(sid)
+        return live
+
+    def state_sinks(self) -> set[int]:
+        sinks: set[int] = set()
+        for nd in self.plan.stateful:
+            sinks.update(nd.ins)
+        return sinks
+
+    def update_sinks(self) -> set[int]:
+        sinks: set[int] = set()
+        for nd in self.plan.discrete:
+            sinks.update(nd.ins)
+        return sinks
 
     # -- bookkeeping ---------------------------------------------------------------------------
 
@@ -330,9 +358,9 @@ class _Generator:
     def x_cells(self, nd: Node, xs: Sequence[str]) -> list[str]:
         return list(xs[nd.x_start:nd.x_stop]) if nd.x_shape is not None else []
 
-    def major_pass(self, xs: Sequence[str]) -> None:
+    def major_pass(self, xs: Sequence[str], live: set[int] | None = None) -> None:
         for nd in self.plan.major:
-            if nd.kind == "outport":
+            if nd.kind == "outport" or (live is not None and nd.index not in live):
                 continue
             if nd.period <= 1:
                 self.emit(f"# {nd.path} ({nd.type})")
@@ -353,9 +381,9 @@ class _Generator:
                     self.emit(f"{name} = H[{self.held[sid] + j}]")
             self.indent -= 1
 
-    def minor_pass(self, xs: Sequence[str], t: str) -> None:
+    def minor_pass(self, xs: Sequence[str], t: str, live: set[int] | None = None) -> None:
         for nd in self.plan.minor:
-            if nd.kind == "outport":
+            if nd.kind == "outport" or (live is not None and nd.index not in live):
                 continue
             self.emit(f"# {nd.path} ({nd.type})")
             self.emit_outputs(nd, self.x_cells(nd, xs), t)
@@ -390,9 +418,14 @@ class _Generator:
             self.indent = 1
             self.emit(f"{', '.join(xs)}{',' if nx else ''} = X" if nx else "pass")
 
+        record_sids = {sid for _, sid in plan.record}
+        # sampled blocks always run at their hits: observe() reads their held outputs later
+        held = {sid for nd in plan.major if nd.period > 1 for sid in nd.outs}
+        live_step = self.live(record_sids | held | self.state_sinks() | self.update_sinks())
+        live_minor = self.live(self.state_sinks(), continuous_only=True)
         # step
         header("step")
-        self.major_pass(xs)
+        self.major_pass(xs, live_step)
         rec = self.record_cells()
         self.emit(f"rec = ({', '.join(rec)}{',' if rec else ''})")
         # discrete updates from the signals at t_k
@@ -428,7 +461,7 @@ class _Generator:
                     self.emit(f"y{i} = x{i}{terms}")
                 ts = f"_t{s}"
                 self.emit(f"{ts} = t + {_lit(tab.c[s] * h)}")
-                self.minor_pass(ys, ts)
+                self.minor_pass(ys, ts, live_minor)
                 ks.append(self.derivatives(ys, ts, s))
             new = [f"n{i}" for i in range(nx)]
             for i in range(nx):
@@ -449,7 +482,7 @@ class _Generator:
 
         # record_now
         header("record_now")
-        self.major_pass(xs)
+        self.major_pass(xs, self.live(record_sids | held))
         self.emit(f"return ({', '.join(rec)}{',' if rec else ''})")
         out.append(f"def record_now({head}):\n" + "\n".join(self.lines))
 
