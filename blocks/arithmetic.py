@@ -7,6 +7,7 @@ negative number ``nan``, and the engine reports them as runtime faults.
 """
 from __future__ import annotations
 
+import re
 from functools import reduce
 from typing import Literal
 
@@ -38,6 +39,98 @@ def _collapse(a: np.ndarray) -> np.ndarray:
 def _at_most_vector(name: str, value) -> None:
     if np.ndim(value) > 1:
         raise ValueError(f"{name} must be a number or a list of numbers, not a matrix")
+
+
+# -- fused code helpers (see engine/codegen.py: a cell is the expression of one signal element) --
+
+def _count(shape) -> int:
+    return int(np.prod(shape)) if shape else 1
+
+
+def _at(cells: list, j: int) -> str:
+    """Cell j of a broadcast operand: a scalar's one cell serves every element."""
+    return cells[j] if len(cells) > 1 else cells[0]
+
+
+_SIMPLE = re.compile(r"[A-Za-z_]\w*(\[\d+\])?|\(?-?(\d+(\.\d*)?(e[+-]?\d+)?|_inf)\)?")
+
+
+def cheap(cell: str) -> bool:
+    """True when a cell is a name or a literal: it may be written several times."""
+    return _SIMPLE.fullmatch(cell) is not None
+
+
+def named(e, cell: str) -> str:
+    """`cell` itself when it is cheap to repeat, else a fresh local holding its value."""
+    return cell if cheap(cell) else e.let(cell)
+
+
+def fused_minimum(e, a: str, b: str, a1: str | None = None, b1: str | None = None) -> str:
+    """``np.minimum(a, b)`` in fused code; `a` and `b` must be cheap to repeat (see `named`).
+
+    In scalar mode a NaN in either operand gives NaN, as numpy's (``Emitter.minimum`` keeps
+    `b` when `a` is NaN). `a1`, `b1`: what to write where each operand is evaluated first
+    (e.g. an assignment expression ``(_v1 := ...)`` whose name is `a`); default `a`, `b`.
+    """
+    if e.batch:
+        return e.minimum(a1 or a, b1 or b)
+    return f"({a} if {a1 or a} <= {b1 or b} or {a} != {a} else {b})"
+
+
+def fused_maximum(e, a: str, b: str, a1: str | None = None, b1: str | None = None) -> str:
+    """``np.maximum(a, b)`` in fused code, NaN-propagating like numpy (see `fused_minimum`)."""
+    if e.batch:
+        return e.maximum(a1 or a, b1 or b)
+    return f"({a} if {a1 or a} >= {b1 or b} or {a} != {a} else {b})"
+
+
+def fused_sign(e, a: str, a1: str | None = None) -> str:
+    """``np.sign(a)`` in fused code (`a` cheap to repeat, `a1` its first evaluation as in
+    `fused_minimum`): -1.0, 0.0 or 1.0; ``sign(-0.0)`` is 0.0 and NaN stays NaN."""
+    if e.batch:
+        return f"np.sign({a1 or a})"
+    return f"(1.0 if {a1 or a} > 0.0 else (-1.0 if {a} < 0.0 else (0.0 if {a} == 0.0 else {a})))"
+
+
+def pairwise_sum(cells: list) -> str:
+    """Fused-code sum of `cells` in the order of numpy's ``sum`` along an axis (its pairwise
+    summation: in order below 8 terms, else 8 interleaved partial sums, combined as a tree)."""
+    n = len(cells)
+    if n < 8:
+        return " + ".join(cells)
+    if n > 128:  # numpy's PW_BLOCKSIZE: split in two, the first part a multiple of 8
+        half = n // 2 - (n // 2) % 8
+        return f"({pairwise_sum(cells[:half])}) + ({pairwise_sum(cells[half:])})"
+    body = n - n % 8
+    r = [" + ".join(cells[j:body:8]) for j in range(8)]
+    tree = f"(((({r[0]}) + ({r[1]})) + (({r[2]}) + ({r[3]}))) + ((({r[4]}) + ({r[5]})) + (({r[6]}) + ({r[7]}))))"
+    return " + ".join([tree] + cells[body:])
+
+
+#: Exponents numpy's power loop computes by a shortcut (square, sqrt, reciprocal) when the
+#: exponent is a scalar (stride 0), instead of its general pow(): the results can differ by an ulp.
+POWER_SHORTCUTS = (2.0, 0.5, -1.0)
+
+
+def scalar_power(base: str, exponent: float | None, exp_cell: str, base1: str | None = None) -> str:
+    """Scalar-mode ``base ** exponent``; `exponent` is its value when known at generation time,
+    else None (then `exp_cell` is used). `base` is cheap to repeat, `base1` its first
+    evaluation (as in `fused_minimum`).
+
+    Python's ``**`` on a negative float with a fractional exponent returns a complex number:
+    math.pow raises instead (as math.sqrt does), which sends the step to the interpreter.
+    """
+    first = base1 or base
+    if exponent is not None and float(exponent).is_integer() and abs(exponent) <= 64:
+        k = int(exponent)
+        if k == 2:
+            return f"({first} * {base})"
+        if k == -1:
+            return f"(1.0 / {first})"
+        return f"({first} ** {k})"
+    if exponent == 0.5:
+        return f"math.sqrt({first})"
+    return f"math.pow({first}, {exp_cell})"
 
 
 class _Elementwise(Block):
@@ -119,7 +212,7 @@ class Sum(_Elementwise):
         signs = self.params.signs
         if len(signs) == 1:
             cells = e.u(0)
-            total = " + ".join(cells)
+            total = pairwise_sum(cells)
             e.out(0, [f"({total})" if signs == "+" else f"(-({total}))"])
             return
         n = max(1 if not s else s[0] for s in self.in_shapes)
@@ -208,6 +301,21 @@ class Product(_Elementwise):
             out = out * _lift(v, nd) if op == "*" else out / _lift(v, nd)
         return out
 
+    def emit_output(self, e, p):
+        ops = self.params.ops
+        if len(ops) == 1:  # numpy's prod multiplies the elements in order
+            prod = " * ".join(e.u(0))
+            e.out(0, [f"({prod})" if ops == "*" else f"(1.0 / ({prod}))"])
+            return
+        cols = [e.u(i) for i in range(len(ops))]
+        cells = []
+        for j in range(_count(self.out_shapes[0])):
+            expr = _at(cols[0], j) if ops[0] == "*" else f"1.0 / {_at(cols[0], j)}"
+            for op, c in zip(ops[1:], cols[1:]):
+                expr = f"{expr} {op} {_at(c, j)}"
+            cells.append(f"({expr})")
+        e.out(0, cells)
+
 
 class _NoParams(ParamsModel):
     pass
@@ -228,6 +336,9 @@ class Abs(_Elementwise):
     def output(self, t, u, x, xd, p):
         return np.abs(u[0])
 
+    def emit_output(self, e, p):
+        e.out(0, [f"{e.f('abs')}({c})" for c in e.u(0)])
+
 
 @register
 class Sign(_Elementwise):
@@ -243,6 +354,9 @@ class Sign(_Elementwise):
 
     def output(self, t, u, x, xd, p):
         return np.sign(u[0])
+
+    def emit_output(self, e, p):
+        e.out(0, [fused_sign(e, named(e, c)) for c in e.u(0)])
 
 
 @register
@@ -263,6 +377,9 @@ class Sqrt(_Elementwise):
 
     def output(self, t, u, x, xd, p):
         return np.sqrt(u[0])
+
+    def emit_output(self, e, p):
+        e.out(0, [f"{e.f('sqrt')}({c})" for c in e.u(0)])
 
 
 class _PowerParams(ParamsModel):
@@ -287,6 +404,18 @@ class Power(_Elementwise):
 
     def output(self, t, u, x, xd, p):
         return np.power(_lift(u[0], p.exponent.ndim), p.exponent)
+
+    def emit_output(self, e, p):
+        x, k = e.u(0), e.c1(p.exponent)
+        n = _count(self.out_shapes[0])
+        values = p.exponent.reshape(-1)
+        if not e.batch:
+            e.out(0, [scalar_power(named(e, _at(x, j)), float(values[0]), k) for j in range(n)])
+            return
+        if np.all(values == values[0]) and values[0] in POWER_SHORTCUTS:
+            # numpy takes the shortcut for a scalar exponent only, and the bound one is an (N, ...) array
+            k = e.let(f"np.full({p.batch_size}, {k})")
+        e.out(0, [f"np.power({_at(x, j)}, {k})" for j in range(n)])
 
 
 class _MinMaxParams(ParamsModel):
@@ -331,6 +460,21 @@ class MinMax(_Elementwise):
         nd = max(v.ndim for v in u)
         return reduce(np.minimum if is_min else np.maximum, [_lift(v, nd) for v in u])
 
+    def emit_output(self, e, p):
+        pick = fused_minimum if self.params.function == "min" else fused_maximum
+
+        def extremum(cells: list) -> str:
+            out = cells[0]
+            for c in cells[1:]:
+                out = pick(e, out, c) if e.batch else pick(e, named(e, out), named(e, c))
+            return out
+
+        if self.params.n == 1:
+            e.out(0, [extremum(e.u(0))])
+            return
+        cols = [e.u(i) for i in range(self.params.n)]
+        e.out(0, [extremum([_at(c, j) for c in cols]) for j in range(_count(self.out_shapes[0]))])
+
 
 def _check_bounds(lower, upper) -> None:
     _at_most_vector("lower", lower)
@@ -370,6 +514,10 @@ class Saturation(_Elementwise):
     def output(self, t, u, x, xd, p):
         return np.clip(_lift(u[0], p.lower.ndim), p.lower, p.upper)
 
+    def emit_output(self, e, p):
+        x, lo, hi = e.u(0), e.c(p.lower), e.c(p.upper)
+        e.out(0, [e.clip(named(e, _at(x, j)), _at(lo, j), _at(hi, j)) for j in range(_count(self.out_shapes[0]))])
+
 
 class _DeadZoneParams(ParamsModel):
     lower: Array = Field(-0.5, description="start of the dead zone (scalar or vector) [unit of in]")
@@ -401,6 +549,14 @@ class DeadZone(_Elementwise):
         v = _lift(u[0], p.lower.ndim)
         return v - np.clip(v, p.lower, p.upper)
 
+    def emit_output(self, e, p):
+        x, lo, hi = e.u(0), e.c(p.lower), e.c(p.upper)
+        cells = []
+        for j in range(_count(self.out_shapes[0])):
+            v = named(e, _at(x, j))
+            cells.append(f"({v} - {e.clip(v, _at(lo, j), _at(hi, j))})")
+        e.out(0, cells)
+
 
 class _BiasParams(ParamsModel):
     bias: Array = Field(0.0, description="offset added to the input (scalar or vector) [unit of in]")
@@ -429,6 +585,10 @@ class Bias(_Elementwise):
     def output(self, t, u, x, xd, p):
         return _lift(u[0], p.bias.ndim) + p.bias
 
+    def emit_output(self, e, p):
+        x, b = e.u(0), e.c(p.bias)
+        e.out(0, [f"({_at(x, j)} + {_at(b, j)})" for j in range(_count(self.out_shapes[0]))])
+
 
 @register
 class Norm(Block):
@@ -445,3 +605,14 @@ class Norm(Block):
     def output(self, t, u, x, xd, p):
         v = u[0]
         return np.abs(v) if v.ndim == 1 else np.sqrt(np.einsum("ki,ki->k", v, v))
+
+    def emit_output(self, e, p):
+        x = e.u(0)
+        if not self.in_shapes[0]:
+            e.out(0, [f"{e.f('abs')}({x[0]})"])
+        elif e.batch:  # the same einsum on the same (N, n) layout: its SIMD summation order included
+            v = e.let(f"np.stack(({', '.join(x)},), axis=1)")
+            e.out(0, [f'np.sqrt(np.einsum("ki,ki->k", {v}, {v}))'])
+        else:
+            # in order; einsum's vectorised sum may round differently (by an ulp) for n >= 3
+            e.out(0, [f"math.sqrt({' + '.join(f'{c} * {c}' for c in x)})"])

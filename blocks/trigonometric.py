@@ -18,6 +18,13 @@ class _Unary(Block):
     family = "trigonometric"
     inputs = (Port("in"),)
     outputs = (Port("out"),)
+    #: the function's name for the fused code (`Emitter.f`): math.* in scalar mode, numpy's in batch
+    fused_name = ""
+
+    def emit_output(self, e, p):
+        # math.sin/cos agree with numpy bitwise; math.tan/asin/acos/atan may differ by an ulp
+        f = e.f(self.fused_name)
+        e.out(0, [f"{f}({c})" for c in e.u(0)])
 
 
 @register
@@ -26,6 +33,8 @@ class Sin(_Unary):
 
     Ports: ``in`` (float, scalar or vector) [rad] -> ``out`` (float, same shape) [1].
     """
+
+    fused_name = "sin"
 
     def output(self, t, u, x, xd, p):
         return np.sin(u[0])
@@ -37,6 +46,8 @@ class Cos(_Unary):
 
     Ports: ``in`` (float, scalar or vector) [rad] -> ``out`` (float, same shape) [1].
     """
+
+    fused_name = "cos"
 
     def output(self, t, u, x, xd, p):
         return np.cos(u[0])
@@ -50,6 +61,8 @@ class Tan(_Unary):
     Near ``pi/2 + k*pi`` the output is very large (finite in floating point).
     """
 
+    fused_name = "tan"
+
     def output(self, t, u, x, xd, p):
         return np.tan(u[0])
 
@@ -61,6 +74,8 @@ class Asin(_Unary):
     Ports: ``in`` (float, scalar or vector) [1] -> ``out`` (float, same shape) [rad].
     An input outside [-1, 1] gives NaN (a runtime fault), never a silent clip.
     """
+
+    fused_name = "asin"
 
     def output(self, t, u, x, xd, p):
         return np.arcsin(u[0])
@@ -74,6 +89,8 @@ class Acos(_Unary):
     An input outside [-1, 1] gives NaN (a runtime fault), never a silent clip.
     """
 
+    fused_name = "acos"
+
     def output(self, t, u, x, xd, p):
         return np.arccos(u[0])
 
@@ -84,6 +101,8 @@ class Atan(_Unary):
 
     Ports: ``in`` (float, scalar or vector) [1] -> ``out`` (float, same shape) [rad].
     """
+
+    fused_name = "atan"
 
     def output(self, t, u, x, xd, p):
         return np.arctan(u[0])
@@ -107,3 +126,8 @@ class Atan2(Block):
         if y.ndim != xx.ndim:  # a scalar (N,) against a vector (N, n): align on the batch axis
             y, xx = (y[:, None], xx) if y.ndim < xx.ndim else (y, xx[:, None])
         return np.arctan2(y, xx)
+
+    def emit_output(self, e, p):
+        y, x = e.u(0), e.u(1)
+        f = e.f("atan2")
+        e.out(0, [f"{f}({y[j % len(y)]}, {x[j % len(x)]})" for j in range(max(len(y), len(x)))])

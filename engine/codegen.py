@@ -111,10 +111,12 @@ class Emitter:
         return f"np.where({cond}, {a}, {b})" if self.batch else f"({a} if {cond} else {b})"
 
     def minimum(self, a: str, b: str) -> str:
-        return f"np.minimum({a}, {b})" if self.batch else f"({a} if {a} <= {b} else {b})"
+        """Like np.minimum: NaN if either is NaN (`a` and `b` should be names or literals)."""
+        return f"np.minimum({a}, {b})" if self.batch else f"({a} if ({a} <= {b} or {a} != {a}) else {b})"
 
     def maximum(self, a: str, b: str) -> str:
-        return f"np.maximum({a}, {b})" if self.batch else f"({a} if {a} >= {b} else {b})"
+        """Like np.maximum: NaN if either is NaN (`a` and `b` should be names or literals)."""
+        return f"np.maximum({a}, {b})" if self.batch else f"({a} if ({a} >= {b} or {a} != {a}) else {b})"
 
     def clip(self, v: str, lo: str, hi: str) -> str:
         if self.batch:
@@ -511,6 +513,7 @@ class FusedCode:
     n_held: int
     host_slices: dict
     xd_slices: dict
+    held: dict          # signal id -> offset of its cells in H (sampled blocks)
     sha256: str
 
 
@@ -523,5 +526,5 @@ def generate(plan: Plan, batch: bool | None = None) -> FusedCode:
     code = compile(source, f"<blockrun fused {plan.name}>", "exec")
     exec(code, namespace)  # our own generated source, from checked blocks and numeric literals
     return FusedCode(source, namespace["step"], namespace["record_now"], namespace["observe"], batch,
-                     gen.n_xd, gen.n_held, gen.host_slices, gen.xd_slices,
+                     gen.n_xd, gen.n_held, gen.host_slices, gen.xd_slices, dict(gen.held),
                      hashlib.sha256(source.encode()).hexdigest())

@@ -123,8 +123,9 @@ class FusedSimulation:
                 try:
                     X, _ = step(self.k * dt, self.k, self.X, self.XD, self.H, self.HOST)
                 except (ArithmeticError, ValueError):
-                    # math raises where numpy gives NaN/Inf: the interpreter repeats the step
+                    # math raises where numpy gives NaN/Inf: the interpreter does this step
                     self._interpreted_step()
+                    continue
                 self.X = list(X)
                 self.k += 1
 
@@ -149,21 +150,42 @@ class FusedSimulation:
                 dtype = {"float": np.float64, "bool": np.bool_, "int": np.int64}.get(s.dtype, np.float64)
                 ref.sig[s.id] = self._array(list(cells[s.id]), s.shape, dtype)
             ref._valid = True
-        else:  # held outputs come from H; recompute the rest
+        else:  # held outputs of sampled blocks come from H; the interpreter recomputes the rest
+            for nd in plan.major:
+                if nd.period > 1:
+                    for sid in nd.outs:
+                        s = plan.signals[sid]
+                        start = self.code.held[sid]
+                        ref.sig[sid] = self._array(list(self.H[start:start + s.size]), s.shape)
             ref._valid = False
         return ref
 
-    def _interpreted_step(self) -> None:
-        """Repeat the current step with the interpreter, which raises the located fault."""
+    def _interpreted_step(self, rec: Recording | None = None, every: int = 1) -> None:
+        """Do the current step with the interpreter: it raises the located fault if there is
+        one; otherwise (a math error only in a value nothing uses, where numpy would have given
+        NaN/Inf) this simulation takes the interpreter's result and carries on."""
         ref = self._reference()
         ref._ensure_major()
-        ref._check_and_record(Recording(self.plan))  # raises if the fault is already at t_k
+        keep = rec if rec is not None and self.k % every == 0 else Recording(self.plan)
+        ref._check_and_record(keep)  # raises if the fault is already at t_k
         ref._advance()
         ref._ensure_major()
         ref._check_and_record(Recording(self.plan))  # raises if it appears during the step
-        raise SimulationFault("a math error in the fused code that the interpreter did not reproduce",
-                              t=self.t, step=self.k,
-                              hint="run with --backend interpreted and report this as a bug")
+        self._adopt(ref)
+
+    def _adopt(self, ref: Simulation) -> None:
+        """Take over the interpreter's state (after one step it did for us)."""
+        plan = self.plan
+        self.k = ref.k
+        self.X = self._cells(ref.x)
+        for idx, (a, b) in self.code.xd_slices.items():
+            self.XD[a:b] = self._cells(ref.xd[idx].reshape(plan.n, -1))
+        for nd in plan.major:
+            if nd.period > 1:
+                for sid in nd.outs:
+                    start = self.code.held[sid]
+                    cells = self._cells(np.asarray(ref.sig[sid], dtype=float).reshape(plan.n, -1))
+                    self.H[start:start + len(cells)] = cells
 
     def check_finite(self) -> None:
         if not np.isfinite(self.x).all():
@@ -194,21 +216,27 @@ class FusedSimulation:
                 try:
                     self._chunk(stop, every, times, rows, progress, end)
                 except (ArithmeticError, ValueError):
-                    rows_ok = self._replay(start_snap, stop, every, progress, end)
-                    self._store(rec, *rows_ok)
-                    self._interpreted_step()
+                    self._store(rec, *self._replay(start_snap, stop, every, progress, end))
+                    self._interpreted_step(rec, every)
+                    continue
                 except BaseException:  # an interrupt: keep every row recorded so far
                     self._store(rec, times, rows)
                     raise
                 if not (self._finite_rows(rows) and self._finite_state()):
-                    rows_ok = self._replay(start_snap, stop, every, progress, end)
-                    self._store(rec, *rows_ok)
-                    self._interpreted_step()
+                    self._store(rec, *self._replay(start_snap, stop, every, progress, end))
+                    self._interpreted_step(rec, every)
+                    continue
                 self._store(rec, times, rows)
-            row = self.code.record_now(self.t, self.k, self.X, self.XD, self.H, self.HOST)
-            if not self._finite_rows([row]):
-                self._interpreted_fault_now()
-            self._store(rec, [self.t], [row])
+            try:
+                row = self.code.record_now(self.t, self.k, self.X, self.XD, self.H, self.HOST)
+            except (ArithmeticError, ValueError):
+                row = None
+            if row is None or not self._finite_rows([row]):
+                ref = self._reference()
+                ref._ensure_major()
+                ref._check_and_record(rec)  # records the interpreter's row, or raises the fault
+            else:
+                self._store(rec, [self.t], [row])
         return rec
 
     def _chunk(self, stop: int, every: int, times: list, rows: list, progress: Any, end: int) -> None:
@@ -250,11 +278,6 @@ class FusedSimulation:
             self.X = list(X)
             self.k += 1
         return times, rows
-
-    def _interpreted_fault_now(self) -> None:
-        ref = self._reference()
-        ref._ensure_major()
-        ref._check_and_record(Recording(self.plan))
 
     def _finite_cells(self, cells: Any) -> bool:
         if not cells:

@@ -145,3 +145,26 @@ def test_unused_blocks_are_not_computed_but_can_still_be_observed(diagram_text):
         ref.step(n)
         for name in ("side.out", "z.out", "zz.out"):
             assert fused.signal(name) == pytest.approx(ref.signal(name), abs=1e-15), (name, fused.t)
+
+
+def test_math_error_in_an_unused_value_does_not_stop_the_fused_run(diagram_text):
+    """The interpreter carries on with a NaN nobody records; so must the fused backend."""
+    d = diagram_text("""
+    blockrun: 1
+    simulation: {t_end: 0.1, dt: 0.01}
+    blocks:
+      r:   {type: Ramp, slope: -1.0, start: 0.05, initial: 0.0}
+      q:   {type: Sqrt, inputs: [r]}
+      sel: {type: Switch, inputs: [q, never, zero]}      # never selects the NaN
+      never: {type: Compare, op: ">", constant: 1.0, inputs: [r]}
+      zero: {type: Constant, value: 0.0}
+      y:   {type: Integrator, inputs: [one]}
+      one: {type: Constant, value: 1.0}
+    record: {y: y, sel: sel}
+    """)
+    plan = compile(d)
+    assert "math.sqrt" in generate(plan).source    # scalar code raises at r < 0 ...
+    ref = Simulation(plan).run()
+    fused = FusedSimulation(plan).run()             # ... and the interpreter takes those steps
+    np.testing.assert_array_equal(ref.table(), fused.table())
+    assert ref["sel"].max() == 0.0
