@@ -14,7 +14,8 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
-from blockrun.engine import Array, Block, Integer, ParamsModel, Port, Scalar, ShapeError, register
+from blockrun.engine import Array, Block, ParamsModel, Port, PortCount, Scalar, ShapeError, register
+from blockrun.engine.params import check_port_count
 from blockrun.engine.block import shape_text
 
 
@@ -171,6 +172,7 @@ class _SumParams(ParamsModel):
     def _check(cls, v: str) -> str:
         if not v or set(v) - {"+", "-"}:
             raise ValueError(f"signs must be a non-empty string of '+' and '-' (one per input), got {v!r}")
+        check_port_count(len(v), "the number of signs")
         return v
 
 
@@ -262,6 +264,7 @@ class _ProductParams(ParamsModel):
     def _check(cls, v: str) -> str:
         if not v or set(v) - {"*", "/"}:
             raise ValueError(f"ops must be a non-empty string of '*' and '/' (one per input), got {v!r}")
+        check_port_count(len(v), "the number of ops")
         return v
 
 
@@ -420,7 +423,7 @@ class Power(_Elementwise):
 
 class _MinMaxParams(ParamsModel):
     function: Literal["min", "max"] = Field("min", description="'min' or 'max' [-]")
-    n: Integer = Field(2, description="number of inputs; 1 reduces the elements of a single vector input [-]")
+    n: PortCount = Field(2, description="number of inputs; 1 reduces the elements of a single vector input [-]")
 
     @field_validator("n")
     @classmethod

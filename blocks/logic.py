@@ -12,7 +12,7 @@ from typing import Annotated, Literal, Optional
 import numpy as np
 from pydantic import BeforeValidator, Field, WithJsonSchema, model_validator
 
-from blockrun.engine import Block, Integer, ParamsModel, Port, register
+from blockrun.engine import Block, ParamsModel, Port, PortCount, register
 from blockrun.engine.params import NUMERIC, _num_schema, _reject_bool
 
 
@@ -95,7 +95,7 @@ _LOGIC = {"and": np.logical_and, "or": np.logical_or, "xor": np.logical_xor}
 
 class _LogicParams(ParamsModel):
     op: Literal["and", "or", "xor", "not"] = Field("and", description="logical operator")
-    n: Integer = Field(2, description="number of inputs (at least 2); 'not' has exactly one input")
+    n: PortCount = Field(2, description="number of inputs (at least 2); 'not' has exactly one input")
 
     @model_validator(mode="after")
     def _check(self):

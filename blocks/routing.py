@@ -10,7 +10,7 @@ from typing import Optional, Union
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
-from blockrun.engine import Block, Integer, ParamsModel, Port, ShapeError, register
+from blockrun.engine import Block, Integer, ParamsModel, Port, PortCount, ShapeError, register
 from blockrun.engine.block import shape_text
 
 
@@ -25,7 +25,7 @@ def _at_least_one(name: str, v: int) -> int:
 
 
 class _MuxParams(ParamsModel):
-    n: Integer = Field(2, description="number of inputs [-]")
+    n: PortCount = Field(2, description="number of inputs [-]")
 
     @field_validator("n")
     @classmethod
@@ -66,8 +66,8 @@ class Mux(Block):
 
 
 class _DemuxParams(ParamsModel):
-    n: Integer = Field(2, description="number of equal pieces (ignored when sizes is given) [-]")
-    sizes: Optional[list[Integer]] = Field(None, description="sizes of consecutive pieces, e.g. [3, 1] [-]")
+    n: PortCount = Field(2, description="number of equal pieces (ignored when sizes is given) [-]")
+    sizes: Optional[list[PortCount]] = Field(None, max_length=1000, description="sizes of consecutive pieces, e.g. [3, 1] [-]")
 
     @model_validator(mode="after")
     def _check(self):

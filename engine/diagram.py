@@ -18,14 +18,20 @@ from .errors import DiagramError, Location
 from .yamlio import LocDict, LocList, parse_yaml, read_yaml_file
 
 FORMAT_VERSION = 1
-TOP_KEYS = ("blockrun", "name", "description", "params", "simulation", "blocks", "record")
+TOP_KEYS = ("blockrun", "name", "description", "params", "simulation", "blocks", "record", "plots")
 SIM_KEYS = ("t_end", "dt", "solver")
+PLOT_KINDS = ("time", "xy", "xyz")
+PLOT_KEYS = {"time": ("kind", "title", "panels"), "xy": ("kind", "title", "x", "y", "unit"),
+             "xyz": ("kind", "title", "x", "y", "z", "unit")}
+PANEL_KEYS = ("signals", "commanded", "label", "unit")
 SOLVERS = ("euler", "heun", "rk4")
 BLOCK_KEYS = ("type", "inputs")
 MAX_BLOCKS = 10_000
 MAX_INCLUDE_DEPTH = 16
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _REF = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
+_FIGURE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_\-]*$")
+_ELEMENT = re.compile(r"^(.*)\[([0-9]+)\]$")
 
 
 def _near(word: str, options: Any) -> str:
@@ -60,6 +66,34 @@ class BlockSpec:
 
 
 @dataclass
+class PanelSpec:
+    """One panel of a time plot: record columns drawn against time on one axis.
+
+    ``commanded[i]``, if given, is the set point of ``signals[i]`` (drawn dashed in its colour)."""
+
+    signals: list[str]
+    commanded: list[str]
+    label: str
+    unit: str
+    loc: Location
+    signal_locs: dict[str, Location] = field(default_factory=dict)
+
+
+@dataclass
+class PlotSpec:
+    """One entry of a diagram's ``plots`` section: one figure (``time``, ``xy`` or ``xyz``)."""
+
+    name: str
+    kind: str
+    title: str
+    loc: Location
+    panels: list[PanelSpec] = field(default_factory=list)     # kind 'time'
+    axes: dict[str, str] = field(default_factory=dict)        # kind 'xy'/'xyz': 'x', 'y', 'z' -> column
+    unit: str = ""                                            # kind 'xy'/'xyz'
+    signal_locs: dict[str, Location] = field(default_factory=dict)
+
+
+@dataclass
 class Diagram:
     """A loaded, structurally checked diagram (and, through its blocks, its subsystems)."""
 
@@ -74,6 +108,7 @@ class Diagram:
     loc: Location
     source_text: str = ""
     includes: list[str] = field(default_factory=list)
+    plots: dict[str, PlotSpec] = field(default_factory=dict)
 
     def sim_value(self, key: str, default: Any) -> Any:
         return self.simulation.get(key, default)
@@ -116,6 +151,107 @@ def _ref(value: Any, loc: Location, what: str) -> Ref:
                            f"not {value!r}", loc,
                            hint="a reference names a block, optionally followed by '.port'")
     return Ref(value.strip(), loc)
+
+
+def _plot_signal(value: Any, loc: Location, columns: list[str], what: str) -> str:
+    """A record column name, or 'column[i]' for one element of a vector column."""
+    if not isinstance(value, str) or not value.strip():
+        raise DiagramError(f"{what} must be the name of a 'record' column, not {_kind(value)}", loc)
+    name = value.strip()
+    m = _ELEMENT.match(name)
+    base = m.group(1) if m and name not in columns else name
+    if base not in columns:
+        near = _near(base, columns)
+        raise DiagramError(f"{what}: '{name}' is not a 'record' column", loc,
+                           hint=near or ("record columns: " + ", ".join(columns) if columns else
+                                         "plots draw recorded signals: add it to 'record'"))
+    return name
+
+
+def _plots(raw: Any, loc: Location, columns: list[str]) -> dict[str, PlotSpec]:
+    raw = _expect_mapping(raw, loc, "'plots'", hint="write one 'figure_name: {panels: [...]}' entry per figure")
+    plots: dict[str, PlotSpec] = {}
+    for fname, fdata in raw.items():
+        floc = raw.key_loc(fname)
+        if not isinstance(fname, str) or not _FIGURE.match(fname):
+            raise DiagramError(f"plot name {fname!r} may contain only letters, digits, '_' and '-'", floc,
+                               hint="the name is the figure's file name (position -> position.png)")
+        fdata = _expect_mapping(fdata, raw.loc_of(fname), f"plot '{fname}'",
+                                hint="write {panels: [{signals: [...], label: ..., unit: ...}]}")
+        kind = fdata.get("kind", "time")
+        if kind not in PLOT_KINDS:
+            raise DiagramError(f"plot '{fname}': unknown kind {kind!r}", fdata.loc_of("kind"),
+                               hint=_near(kind, PLOT_KINDS) or "kinds: " + ", ".join(PLOT_KINDS))
+        _check_keys(fdata, PLOT_KEYS[kind], f"plot '{fname}' (kind {kind})")
+        title = fdata.get("title", "")
+        if not isinstance(title, str):
+            raise DiagramError(f"plot '{fname}': 'title' must be a string", fdata.loc_of("title"))
+        spec = PlotSpec(name=fname, kind=kind, title=title.strip(), loc=floc)
+        if kind == "time":
+            if "panels" not in fdata:
+                raise DiagramError(f"plot '{fname}' has no 'panels'", fdata.loc,
+                                   hint="add 'panels: [{signals: [z, z_d], label: altitude, unit: m}]'")
+            panels = fdata["panels"]
+            if not isinstance(panels, LocList) or not panels:
+                raise DiagramError(f"plot '{fname}': 'panels' must be a non-empty list", fdata.loc_of("panels"),
+                                   hint="one entry per panel, stacked on a shared time axis")
+            for i, pdata in enumerate(panels):
+                spec.panels.append(_panel(pdata, panels.loc_of(i), columns, f"plot '{fname}', panel {i + 1}"))
+        else:
+            for axis in kind:
+                if axis not in fdata:
+                    raise DiagramError(f"plot '{fname}' (kind {kind}) needs '{axis}:' (a record column)",
+                                       fdata.loc, hint=f"for example {axis}: {axis}")
+                spec.axes[axis] = _plot_signal(fdata[axis], fdata.loc_of(axis), columns,
+                                               f"plot '{fname}': '{axis}'")
+                spec.signal_locs[spec.axes[axis]] = fdata.loc_of(axis)
+            spec.unit = _unit(fdata, f"plot '{fname}'")
+        plots[fname] = spec
+    return plots
+
+
+def _unit(d: LocDict, what: str) -> str:
+    if "unit" not in d:
+        raise DiagramError(f"{what} needs 'unit:' (shown on the axis)", d.loc,
+                           hint="for example unit: m, or unit: deg (radians converted), or unit: '-'")
+    unit = d["unit"]
+    if not isinstance(unit, str) or not unit.strip():
+        raise DiagramError(f"{what}: 'unit' must be a non-empty string", d.loc_of("unit"),
+                           hint="quote units YAML would read otherwise, e.g. unit: '-'")
+    return unit.strip()
+
+
+def _panel(pdata: Any, loc: Location, columns: list[str], what: str) -> PanelSpec:
+    pdata = _expect_mapping(pdata, loc, what, hint="write {signals: [z, z_d], label: altitude, unit: m}")
+    _check_keys(pdata, PANEL_KEYS, what)
+    names: dict[str, list[str]] = {}
+    locs: dict[str, Location] = {}
+    for key in ("signals", "commanded"):
+        value = pdata.get(key, None)
+        if value is None:
+            names[key] = []
+            continue
+        items = [value] if isinstance(value, str) else value
+        if not isinstance(items, list) or not items:
+            raise DiagramError(f"{what}: '{key}' must be a record column or a non-empty list of them",
+                               pdata.loc_of(key))
+        out = []
+        for j, item in enumerate(items):
+            iloc = items.loc_of(j) if isinstance(items, LocList) else pdata.loc_of(key)
+            out.append(_plot_signal(item, iloc, columns, f"{what}: '{key}'"))
+            locs.setdefault(out[-1], iloc)
+        names[key] = out
+    if not names["signals"]:
+        raise DiagramError(f"{what} has no 'signals'", pdata.loc, hint="add 'signals: [<record column>, ...]'")
+    if names["commanded"] and len(names["commanded"]) != len(names["signals"]):
+        raise DiagramError(f"{what}: 'commanded' has {len(names['commanded'])} entries but 'signals' has "
+                           f"{len(names['signals'])}", pdata.loc_of("commanded"),
+                           hint="commanded[i] is the set point of signals[i]: give one per signal")
+    label = pdata.get("label", ", ".join(names["signals"]))
+    if not isinstance(label, str) or not label.strip():
+        raise DiagramError(f"{what}: 'label' must be a non-empty string", pdata.loc_of("label"))
+    return PanelSpec(signals=names["signals"], commanded=names["commanded"], label=label.strip(),
+                     unit=_unit(pdata, what), loc=loc, signal_locs=locs)
 
 
 class _Loader:
@@ -221,8 +357,9 @@ class _Loader:
                 if col in seen:
                     raise DiagramError(f"record column '{col}' appears twice", r.loc)
                 seen[col] = r.loc
+        plots = _plots(data["plots"], data.loc_of("plots"), [c for c, _ in record]) if "plots" in data else {}
         return Diagram(file=file, path=path, name=name.strip(), description=description, params=params,
-                       simulation=sim, blocks=blocks, record=record, loc=data.loc)
+                       simulation=sim, blocks=blocks, record=record, loc=data.loc, plots=plots)
 
     def block(self, bname: Any, bdata: Any, parent: LocDict, file: str, path: Path | None) -> BlockSpec:
         loc = parent.key_loc(bname)

@@ -248,3 +248,6 @@ def evaluate(expr: Expr, env: Mapping[str, Any]) -> Any:
         raise ExprError(f"cannot evaluate '{expr.source}': {exc}") from None
     except ValueError as exc:  # e.g. shapes that do not broadcast
         raise ExprError(f"cannot evaluate '{expr.source}': {exc}") from None
+    except TypeError as exc:  # e.g. arithmetic on a boolean: -true
+        raise ExprError(f"cannot evaluate '{expr.source}': {exc}".split(", use ")[0],
+                        hint="booleans (true/false) take 'not', 'and', 'or'; use 1 and 0 for numbers") from None

@@ -17,7 +17,7 @@ import difflib
 from typing import Annotated, Any, Mapping, Union, get_args
 
 import numpy as np
-from pydantic import BaseModel, BeforeValidator, ConfigDict, ValidationInfo, WithJsonSchema
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, ValidationInfo, WithJsonSchema
 
 from . import expr as _expr
 from .errors import DiagramError, Location
@@ -94,6 +94,23 @@ Array = Annotated[Union[float, list[float], list[list[float]]], BeforeValidator(
 Integer = Annotated[int, BeforeValidator(_evaluate),
                     WithJsonSchema({"anyOf": [{"type": "integer"}, _EXPR_SCHEMA]})]
 Boolean = Annotated[bool, BeforeValidator(_evaluate), WithJsonSchema({"type": "boolean"})]
+
+#: Upper bound on the number of ports a parameter may create (Mux n, Sum signs, ...).
+MAX_PORTS = 1000
+
+
+def check_port_count(n: int, what: str = "the number of ports") -> int:
+    """Raise ValueError unless 1 <= n <= MAX_PORTS (guards against a huge n eating memory)."""
+    if n < 1:
+        raise ValueError(f"{what} must be at least 1, got {n}")
+    if n > MAX_PORTS:
+        raise ValueError(f"{what} is {n}; at most {MAX_PORTS} ports are allowed (MAX_PORTS)")
+    return n
+
+
+PortCount = Annotated[int, BeforeValidator(_evaluate), AfterValidator(check_port_count),
+                      WithJsonSchema({"anyOf": [{"type": "integer", "minimum": 1, "maximum": MAX_PORTS},
+                                                _EXPR_SCHEMA]})]
 
 
 class ParamsModel(BaseModel):

@@ -170,8 +170,9 @@ def parse_yaml(text: str, file: str = "<diagram>", require_mapping: bool = False
     if len(text.encode("utf-8", "surrogatepass")) > MAX_FILE_BYTES:
         raise DiagramError(f"file is larger than {MAX_FILE_BYTES} bytes", Location(file),
                            hint="diagrams are small; split large tables into separate files")
-    loader = _Loader(text)
+    loader = None
     try:
+        loader = _Loader(text)
         node = loader.get_single_node()
         if node is None:
             raise DiagramError("the file is empty", Location(file, 1, 1),
@@ -199,12 +200,20 @@ def parse_yaml(text: str, file: str = "<diagram>", require_mapping: bool = False
                                hint="indent with spaces") from None
         raise DiagramError(f"invalid YAML: {problem}", loc,
                            hint="check indentation, colons and quotes near this place") from None
+    except yaml.reader.ReaderError as exc:
+        before = text[:exc.position]
+        loc = Location(file, before.count("\n") + 1, len(before) - (before.rfind("\n") + 1) + 1)
+        raise DiagramError(f"invalid YAML: the character {exc.character!r} (U+{ord(exc.character):04X}) is "
+                           "not allowed in a YAML file" if isinstance(exc.character, str) else
+                           f"invalid YAML: {exc.reason}", loc,
+                           hint="remove the control character; diagrams are plain text") from None
     except yaml.YAMLError as exc:
         raise DiagramError(f"invalid YAML: {exc}", Location(file)) from None
     except RecursionError:
         raise DiagramError("the document nests too deeply", Location(file)) from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
 
 
 def read_yaml_file(path: Path, shown: str | None = None, require_mapping: bool = False) -> Any:

@@ -152,7 +152,7 @@ def test_logic_batch():
 
 @pytest.mark.parametrize("params, message", [
     ({"op": "and", "n": 1}, "n >= 2"),
-    ({"op": "or", "n": 0}, "n >= 2"),
+    ({"op": "or", "n": 0}, "at least 1"),
     ({"op": "not", "n": 3}, "exactly one input"),
     ({"op": "nand"}, "op"),
     ({"n": 2.5}, "n"),

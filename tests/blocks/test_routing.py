@@ -53,7 +53,7 @@ def test_mux_batched():
 
 @pytest.mark.parametrize("n", [0, -1])
 def test_mux_rejects_n_below_one(n):
-    with pytest.raises(ValidationError, match="n must be"):
+    with pytest.raises(ValidationError, match="at least 1"):
         B("Mux", n=n)
 
 

@@ -1,0 +1,569 @@
+"""`NumbaSimulation`: the fused scalar step code compiled to machine code with numba.
+
+The optional ``fast`` extra. The generator of `blockrun.engine.codegen` writes the same
+straight-line scalar code as for `FusedSimulation`, with three changes so that numba can
+compile it in nopython mode: the state lives in float64 arrays (X continuous, XD discrete,
+H held outputs of sampled blocks, HOST host inputs) updated in place; the recorded signals
+of a step are written into a row of a preallocated float64 table; and a compiled loop
+``run_chunk(k0, k1, dt, X, XD, H, HOST, rows, every)`` steps k0..k1-1, so that a run does
+no Python work per step. Bool signals are stored as 0.0/1.0 in those arrays.
+
+The generated module is written to ``$XDG_CACHE_HOME/blockrun/numba/<sha256>.py`` (default
+``~/.cache/blockrun/numba``) and imported from there, so that numba's on-disk cache
+(``cache=True``, keyed on that file) spares a second process the compile time.
+
+Numeric faults: compiled with ``error_model="numpy"``, math functions and divisions give
+NaN/Inf instead of raising. After each chunk the recorded rows and the state are checked;
+if anything is NaN or Inf the chunk is replayed from its start by `FusedSimulation`, whose
+interpreter hand-over reports the fault exactly as the reference interpreter would.
+
+Only diagrams whose every block has a code emitter can be compiled (numba cannot call the
+blocks' numpy methods): otherwise, and for batches (N > 1) or without numba installed,
+`NumbaSimulation` raises `BackendUnavailable`, naming the blocks.
+
+numba is imported only when a `NumbaSimulation` is created.
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from .codegen import Emitter, FusedCode, _Generator, _lit, generate
+from .compiler import Node, Plan
+from .recording import Recording
+from .structural import Inport
+
+_DTYPES = {"float": np.float64, "bool": np.bool_, "int": np.int64}
+_VEC = "float64[::1]"
+_STEP_SIG = f"void(float64, int64, {_VEC}, {_VEC}, {_VEC}, {_VEC}, {_VEC})"
+_CHUNK_SIG = f"int64(int64, int64, float64, {_VEC}, {_VEC}, {_VEC}, {_VEC}, float64[:, ::1], int64)"
+
+
+class BackendUnavailable(RuntimeError):
+    """The numba backend cannot run this plan (what is missing is in the message)."""
+
+    def __init__(self, message: str, blocks: Sequence[str] = ()) -> None:
+        super().__init__(message)
+        self.blocks = tuple(blocks)
+
+
+# -- code generation --------------------------------------------------------------------------------
+
+
+class _NumbaGenerator(_Generator):
+    """The scalar generator, writing array-indexed state and row writes instead of tuples."""
+
+    def __init__(self, plan: Plan) -> None:
+        super().__init__(plan, batch=False)
+        self.unsupported: dict[str, str] = {}   # block path -> "Type (what, ...)"
+        self._missing: dict[str, list[str]] = {}
+        self.sig_offsets: dict[int, int] = {}
+        pos = 0
+        for s in plan.signals:
+            self.sig_offsets[s.id] = pos
+            pos += s.size
+        self.n_sig = pos
+
+    @staticmethod
+    def _typed(cell: str, dtype: str) -> str:
+        """A float64 array element read back as a cell of the signal's dtype."""
+        if dtype == "bool":
+            return f"({cell} != 0.0)"
+        if dtype == "int":
+            return f"int({cell})"
+        return cell
+
+    def _missing_emitter(self, nd: Node, what: str) -> None:
+        whats = self._missing.setdefault(nd.path, [])
+        if what not in whats:
+            whats.append(what)
+        self.unsupported[nd.path] = f"{nd.type} ({', '.join(whats)})"
+
+    def emit_call(self, nd: Node, what: str, x_names: Sequence[str], t: str) -> dict[str, list[str]]:
+        if nd.kind == "host" and what == "output":
+            h = self.plan.inports.get(nd.path)
+            if isinstance(nd.block, Inport) and h is not None:
+                a, b = self.host_slices[nd.path]
+                return {"out0": [self._typed(f"HOST[{j}]", h.dtype) for j in range(a, b)]}
+            self._missing_emitter(nd, "host input")
+            return self._placeholder(nd, what, x_names)
+        method = getattr(nd.block, f"emit_{what}", None)
+        if method is not None:
+            e = Emitter(self, nd, x_names, t, what)
+            if method(e, nd.p) is not NotImplemented:
+                return e.results
+        self._missing_emitter(nd, what)
+        return self._placeholder(nd, what, x_names)
+
+    def _placeholder(self, nd: Node, what: str, x_names: Sequence[str]) -> dict[str, list[str]]:
+        """Cells standing in for a block without an emitter (the code is never compiled)."""
+        if what == "output":
+            return {f"out{j}": ["_nan"] * self.plan.signals[sid].size for j, sid in enumerate(nd.outs)}
+        if what == "project":
+            return {"project": list(x_names)}
+        return {"dx" if what == "derivative" else "xd": ["_nan"]}
+
+    def major_pass(self, xs: Sequence[str], live: set[int] | None = None) -> None:
+        # as the base class, with held outputs of sampled blocks read back with their dtype
+        for nd in self.plan.major:
+            if nd.kind == "outport" or (live is not None and nd.index not in live):
+                continue
+            if nd.period <= 1:
+                self.emit(f"# {nd.path} ({nd.type})")
+                self.emit_outputs(nd, self.x_cells(nd, xs), "t")
+                continue
+            self.emit(f"# {nd.path} ({nd.type}), sampled every {nd.period} steps")
+            self.emit(f"if k % {nd.period} == 0:")
+            self.indent += 1
+            self.emit_outputs(nd, self.x_cells(nd, xs), "t")
+            for sid in nd.outs:
+                for j, name in enumerate(self.sig_names[sid]):
+                    self.emit(f"H[{self.held[sid] + j}] = {name}")
+            self.indent -= 1
+            self.emit("else:")
+            self.indent += 1
+            for sid in nd.outs:
+                dtype = self.plan.signals[sid].dtype
+                for j, name in enumerate(self.sig_names[sid]):
+                    self.emit(f"{name} = {self._typed(f'H[{self.held[sid] + j}]', dtype)}")
+            self.indent -= 1
+
+    def _header(self, xs: Sequence[str]) -> None:
+        self.lines = []
+        self.indent = 1
+        for i, name in enumerate(xs):
+            self.emit(f"{name} = X[{i}]")
+
+    def generate_module(self) -> str:
+        """Source of a module defining the compiled `step`, `observe` and `run_chunk`."""
+        plan = self.plan
+        nx = plan.nx
+        xs = [f"x{i}" for i in range(nx)]
+        record_sids = {sid for _, sid in plan.record}
+        held = {sid for nd in plan.major if nd.period > 1 for sid in nd.outs}
+        live_step = self.live(record_sids | held | self.state_sinks() | self.update_sinks())
+        live_minor = self.live(self.state_sinks(), continuous_only=True)
+
+        # step: outputs at t_k, the recorded row into R, discrete updates, the solver stages
+        self._header(xs)
+        self.major_pass(xs, live_step)
+        for j, cell in enumerate(self.record_cells()):
+            self.emit(f"R[{j}] = {cell}")
+        pending = []
+        for nd in plan.discrete:
+            a, b = self.xd_slices[nd.index]
+            if nd.period > 1:
+                self.emit(f"if k % {nd.period} == 0:")
+                self.indent += 1
+            cells = self.emit_call(nd, "update", self.x_cells(nd, xs), "t")["xd"]
+            if len(cells) == 1 and b - a > 1:
+                cells = cells * (b - a)
+            names = [f"nxd{j}" for j in range(a, b)]
+            for name, cell in zip(names, cells):
+                self.emit(f"{name} = {cell}")
+            if nd.period > 1:
+                self.indent -= 1
+                self.emit("else:")
+                self.indent += 1
+                for j, name in zip(range(a, b), names):
+                    self.emit(f"{name} = XD[{j}]")
+                self.indent -= 1
+            pending += list(zip(range(a, b), names))
+        if nx:
+            tab = plan.solver
+            h = plan.dt
+            ks = [self.derivatives(xs, "t", 0)]
+            for s in range(1, len(tab.c)):
+                for i in range(nx):
+                    terms = "".join(f" + {_lit(h * aij)} * {ks[j][i]}" for j, aij in enumerate(tab.a[s]) if aij)
+                    self.emit(f"y{i} = x{i}{terms}")
+                ts = f"_t{s}"
+                self.emit(f"{ts} = t + {_lit(tab.c[s] * h)}")
+                ys = [f"y{i}" for i in range(nx)]
+                self.minor_pass(ys, ts, live_minor)
+                ks.append(self.derivatives(ys, ts, s))
+            new = [f"n{i}" for i in range(nx)]
+            for i in range(nx):
+                terms = "".join(f" + {_lit(h * bi)} * {ks[j][i]}" for j, bi in enumerate(tab.b))
+                self.emit(f"n{i} = x{i}{terms}")
+            for nd in plan.projecting:
+                res = self.emit_call(nd, "project", new[nd.x_start:nd.x_stop], "t")
+                for name, cell in zip(new[nd.x_start:nd.x_stop], res["project"]):
+                    if name != cell:
+                        self.emit(f"{name} = {cell}")
+            for i, name in enumerate(new):
+                self.emit(f"X[{i}] = {name}")
+        for j, name in pending:
+            self.emit(f"XD[{j}] = {name}")
+        self.emit("return")
+        step = "\n".join(self.lines)
+
+        # observe: every signal at t_k, into S
+        self._header(xs)
+        self.major_pass(xs)
+        for s in plan.signals:
+            for j, name in enumerate(self.sig_names[s.id]):
+                self.emit(f"S[{self.sig_offsets[s.id] + j}] = {name}")
+        self.emit("return")
+        observe = "\n".join(self.lines)
+
+        return f'''# generated by blockrun for diagram {plan.name!r}, numba mode (float64 state arrays)
+import math
+
+import numpy as np
+from numba import njit
+
+_nan = math.nan
+_inf = math.inf
+
+
+@njit("{_STEP_SIG}", cache=True, error_model="numpy")
+def step(t, k, X, XD, H, HOST, R):
+{step}
+
+
+@njit("{_STEP_SIG}", cache=True, error_model="numpy")
+def observe(t, k, X, XD, H, HOST, S):
+{observe}
+
+
+@njit("{_CHUNK_SIG}", cache=True, error_model="numpy")
+def run_chunk(k0, k1, dt, X, XD, H, HOST, rows, every):
+    """Steps k0 .. k1 - 1; rows[r] gets the recorded signals of the r-th step with
+    k % every == 0 (every <= 0: record nothing). Returns the number of rows written."""
+    scratch = np.empty(rows.shape[1])
+    r = 0
+    for k in range(k0, k1):
+        t = k * dt
+        if every > 0 and k % every == 0 and r < rows.shape[0]:
+            step(t, k, X, XD, H, HOST, rows[r])
+            r += 1
+        else:
+            step(t, k, X, XD, H, HOST, scratch)
+    return r
+'''
+
+
+# -- the compiled module and its on-disk cache -------------------------------------------------------
+
+
+def cache_dir() -> Path:
+    """Where generated modules and numba's cache live: $XDG_CACHE_HOME/blockrun/numba."""
+    base = os.environ.get("XDG_CACHE_HOME", "")
+    root = Path(base) if base and os.path.isabs(base) else Path.home() / ".cache"
+    return root / "blockrun" / "numba"
+
+
+@dataclass(frozen=True)
+class NumbaCode:
+    """A compiled numba module for one plan, and the layout of its arrays."""
+
+    source: str
+    path: Path
+    sha256: str
+    step: Callable
+    observe: Callable
+    run_chunk: Callable
+    n_xd: int
+    n_held: int
+    n_sig: int
+    width: int              # recorded cells per row
+    host_slices: dict
+    xd_slices: dict
+    held: dict              # signal id -> offset of its cells in H
+    sig_offsets: dict       # signal id -> offset of its cells in observe's S
+    batch: bool = False     # always scalar code (as FusedCode.batch)
+
+
+_MODULES: dict[str, ModuleType] = {}
+
+
+def _write_source(directory: Path, sha: str, source: str) -> Path:
+    """The module file (written once: rewriting it would invalidate numba's cache)."""
+    path = directory / f"br_{sha}.py"
+    try:
+        if path.read_text(encoding="utf-8") == source:
+            return path
+    except (OSError, UnicodeDecodeError):
+        pass
+    directory.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=directory)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(source)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+    return path
+
+
+def _import(path: Path, sha: str) -> ModuleType:
+    name = f"_blockrun_numba_{sha[:24]}"
+    spec = importlib.util.spec_from_file_location(name, path)
+    if spec is None or spec.loader is None:
+        raise BackendUnavailable(f"cannot import the generated module {path}")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    try:
+        spec.loader.exec_module(module)  # compiles (or loads from numba's cache) the functions
+    except BaseException:
+        sys.modules.pop(name, None)
+        raise
+    return module
+
+
+def compile_numba(plan: Plan, directory: Path | None = None) -> NumbaCode:
+    """Generate, write and compile the numba module of `plan` (raises `BackendUnavailable`)."""
+    if plan.n != 1:
+        raise BackendUnavailable(f"the numba backend runs one instance (N = 1); this plan is a batch of "
+                                 f"{plan.n}: use the fused backend for batches")
+    try:
+        import numba  # noqa: F401  (the optional `fast` extra)
+    except ImportError:
+        raise BackendUnavailable("the numba backend needs numba: pip install 'blockrun[fast]'") from None
+    from numba.core.errors import NumbaError
+
+    gen = _NumbaGenerator(plan)
+    source = gen.generate_module()
+    if gen.unsupported:
+        listed = ", ".join(f"{path} ({what})" for path, what in gen.unsupported.items())
+        raise BackendUnavailable(
+            f"the numba backend cannot compile diagram {plan.name!r}: no code emitter for "
+            f"{listed}", blocks=list(gen.unsupported))
+    sha = hashlib.sha256(source.encode()).hexdigest()
+    module = _MODULES.get(sha)
+    if module is None:
+        where = directory if directory is not None else cache_dir()
+        try:
+            path = _write_source(where, sha, source)
+        except OSError:  # an unwritable cache: numba then keeps its cache in its own place
+            path = _write_source(Path(tempfile.gettempdir()) / f"blockrun-numba-{os.getuid()}", sha, source)
+        try:
+            module = _import(path, sha)
+        except NumbaError as exc:
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise BackendUnavailable(f"numba cannot compile the code of diagram {plan.name!r} ({path}): "
+                                     f"{first}") from exc
+        _MODULES[sha] = module
+    else:
+        path = Path(module.__file__)
+    return NumbaCode(source, path, sha, module.step, module.observe, module.run_chunk, gen.n_xd,
+                     gen.n_held, gen.n_sig, len(gen.record_cells()), dict(gen.host_slices),
+                     dict(gen.xd_slices), dict(gen.held), dict(gen.sig_offsets))
+
+
+# -- the simulation ------------------------------------------------------------------------------------
+
+
+class NumbaSimulation:
+    """Steps a `Plan` with numba-compiled fused code. API as `Simulation` (N = 1 only)."""
+
+    backend = "numba"
+
+    #: Steps per compiled chunk: between chunks, the rows and state are checked for NaN/Inf,
+    #: `progress` is called and an interrupt (Ctrl-C) can take effect.
+    CHUNK = 10_000
+
+    def __init__(self, plan: Plan, code: NumbaCode | None = None, *, cache: Path | None = None) -> None:
+        self.plan = plan
+        self.code = code or compile_numba(plan, cache)
+        self._fused_code: FusedCode | None = None
+        self.reset()
+
+    # -- state ----------------------------------------------------------------------------------------
+
+    def reset(self) -> None:
+        p, c = self.plan, self.code
+        self.k = 0
+        self.X = np.array(p.x0, dtype=np.float64).reshape(-1)
+        self.XD = np.zeros(c.n_xd)
+        for idx, (a, b) in c.xd_slices.items():
+            self.XD[a:b] = np.asarray(p.xd0[idx], dtype=np.float64).reshape(-1)
+        self.H = np.zeros(c.n_held)
+        host = [np.asarray(h.default, dtype=np.float64).reshape(-1) for h in p.inports.values()]
+        self.HOST = np.concatenate(host) if host else np.zeros(0)
+        self._S: np.ndarray | None = None  # observe()'s signals at the current state
+
+    @property
+    def t(self) -> float:
+        return self.k * self.plan.dt
+
+    @property
+    def x(self) -> np.ndarray:
+        return self.X.reshape(1, self.plan.nx).copy()
+
+    def snapshot(self) -> tuple:
+        return (self.k, self.X.copy(), self.XD.copy(), self.H.copy(), self.HOST.copy())
+
+    def restore(self, snap: tuple) -> None:
+        k, X, XD, H, HOST = snap
+        self.k = k
+        self.X, self.XD, self.H, self.HOST = X.copy(), XD.copy(), H.copy(), HOST.copy()
+        self._S = None
+
+    # -- host I/O -------------------------------------------------------------------------------------
+
+    def set_input(self, name: str, value: Any) -> None:
+        if name not in self.plan.inports:
+            raise KeyError(f"no host input named {name!r}; inputs: {', '.join(self.plan.inports) or 'none'}")
+        h = self.plan.inports[name]
+        try:
+            arr = np.broadcast_to(np.asarray(value, dtype=_DTYPES[h.dtype]), h.shape)
+        except ValueError:
+            raise ValueError(f"input {name!r} takes shape {h.shape} (per instance), got {np.shape(value)}") from None
+        a, b = self.code.host_slices[name]
+        self.HOST[a:b] = arr.reshape(-1)
+        self._S = None
+
+    def _signals(self) -> np.ndarray:
+        if self._S is None:
+            S = np.empty(self.code.n_sig)
+            self.code.observe(self.t, self.k, self.X, self.XD, self.H, self.HOST, S)
+            self._S = S
+        return self._S
+
+    def _value(self, sid: int) -> Any:
+        s = self.plan.signals[sid]
+        a = self.code.sig_offsets[sid]
+        cells = self._signals()[a:a + s.size]
+        v = cells.astype(_DTYPES.get(s.dtype, np.float64)).reshape((1, *s.shape))
+        return v[0].copy()
+
+    def output(self, name: str) -> Any:
+        if name not in self.plan.outports:
+            raise KeyError(f"no top-level Outport named {name!r}; outports: "
+                           f"{', '.join(self.plan.outports) or 'none'}")
+        return self._value(self.plan.outports[name])
+
+    def signal(self, name: str) -> Any:
+        return self._value(self.plan.signal_id(name))
+
+    # -- stepping ---------------------------------------------------------------------------------------
+
+    def step(self, n: int = 1) -> None:
+        """Advance `n` steps of dt (faults surface at the next `run` or `check_finite`)."""
+        if n <= 0:
+            return
+        rows = np.zeros((0, self.code.width))
+        self.code.run_chunk(self.k, self.k + int(n), self.plan.dt, self.X, self.XD, self.H, self.HOST, rows, 0)
+        self.k += int(n)
+        self._S = None
+
+    def check_finite(self) -> None:
+        if not np.isfinite(self.X).all():
+            self._fused().check_finite()
+
+    def run(self, t_end: float | None = None, *, record_every: int = 1,
+            recording: Recording | None = None,
+            progress: Callable[[int, int], None] | None = None) -> Recording:
+        """Step to `t_end`, recording every `record_every` steps; API as `FusedSimulation.run`
+        (the same rows: each step k with k % record_every == 0, and the end).
+
+        The steps run in compiled chunks of `CHUNK` (`progress` is called after each one);
+        a chunk whose rows or final state hold a NaN or Inf is replayed from its start by
+        `FusedSimulation`, which raises the located `SimulationFault` (rows recorded before the
+        faulty step stay in the recording)."""
+        plan, code = self.plan, self.code
+        end = plan.n_steps if t_end is None else int(np.floor(t_end / plan.dt + 1e-9))
+        rec = recording if recording is not None else Recording(plan)
+        every = max(1, int(record_every))
+        dt = plan.dt
+        while self.k < end:
+            k0 = self.k
+            stop = min(end, k0 + self.CHUNK)
+            snap = self.snapshot()
+            ks = np.arange(k0 + (-k0) % every, stop, every)
+            rows = np.empty((len(ks), code.width))
+            done = False
+            try:
+                code.run_chunk(k0, stop, dt, self.X, self.XD, self.H, self.HOST, rows, every)
+                done = True
+                self.k, self._S = stop, None
+            except BaseException:  # an interrupt: the state as at the start of the chunk
+                if not done:
+                    self.restore(snap)
+                raise
+            if np.isfinite(rows).all() and np.isfinite(self.X).all():
+                rec.extend(ks * dt, rows.reshape(len(ks), 1, code.width))
+            else:
+                self.restore(snap)
+                self._replay_fused(rec, stop, every, end)
+            if progress is not None:
+                progress(self.k, end)
+        row = self._signals()[self._record_index()]
+        if np.isfinite(row).all():
+            rec.extend([self.t], row.reshape(1, 1, -1))
+        else:
+            ref = self._fused()._reference()
+            ref._ensure_major()
+            ref._check_and_record(rec)  # records the interpreter's row, or raises the fault
+        return rec
+
+    def _record_index(self) -> np.ndarray:
+        idx: list[int] = []
+        for _, sid in self.plan.record:
+            a = self.code.sig_offsets[sid]
+            idx += range(a, a + self.plan.signals[sid].size)
+        return np.array(idx, dtype=np.intp)
+
+    # -- hand-over to FusedSimulation (faults) ------------------------------------------------------------
+
+    def _fused(self) -> Any:
+        """A `FusedSimulation` positioned exactly where this simulation is."""
+        from .fused import FusedSimulation
+
+        if self._fused_code is None:
+            self._fused_code = generate(self.plan, batch=False)
+        fused = FusedSimulation(self.plan, self._fused_code)
+        plan, code = self.plan, self.code
+        fused.k = self.k
+        fused.X = self.X.tolist()
+        xd = self.XD.tolist()
+        for idx, (a, b) in code.xd_slices.items():
+            if plan.xd0[idx].dtype.kind == "b":
+                xd[a:b] = [bool(v) for v in xd[a:b]]
+        fused.XD = xd
+        held = self.H.tolist()
+        for sid, start in code.held.items():
+            s = plan.signals[sid]
+            if s.dtype == "bool":
+                held[start:start + s.size] = [bool(v) for v in held[start:start + s.size]]
+        fused.H = held
+        host = self.HOST.tolist()
+        for name, h in plan.inports.items():
+            a, b = code.host_slices[name]
+            if h.dtype != "float":
+                host[a:b] = [_DTYPES[h.dtype](v).item() for v in host[a:b]]
+        fused.HOST = host
+        return fused
+
+    def _adopt(self, fused: Any) -> None:
+        self.k = fused.k
+        self.X = np.array(fused.X, dtype=np.float64).reshape(-1)
+        self.XD = np.array(fused.XD, dtype=np.float64).reshape(-1)
+        self.H = np.array(fused.H, dtype=np.float64).reshape(-1)
+        self._S = None
+
+    def _replay_fused(self, rec: Recording, stop: int, every: int, end: int) -> None:
+        """Run steps k .. stop - 1 with `FusedSimulation` (whose interpreter hand-over raises
+        the located fault), then take its state over."""
+        fused = self._fused()
+        while fused.k < stop:
+            times, rows = fused._replay(fused.snapshot(), stop, every, None, end)
+            fused._store(rec, times, rows)
+            if fused.k < stop:
+                fused._interpreted_step(rec, every)  # raises the fault, if it is one
+        self._adopt(fused)
