@@ -111,3 +111,36 @@ record:
   psi_d: controller.psi_d
   phi_d: controller.phi_d
   theta_d: controller.theta_d
+plots:                    # blockrun quad_fl.yaml --plot, or blockrun plot out/quad_fl
+  position:
+    title: position and set points
+    panels:
+      - {signals: [z], commanded: [z_d], label: altitude z, unit: m}
+      - {signals: [x, y], label: horizontal position, unit: m}
+  attitude:
+    title: attitude and desired angles
+    panels:
+      - {signals: [phi], commanded: [phi_d], label: phi (about X_B), unit: deg}
+      - {signals: [theta], commanded: [theta_d], label: theta (about Y_B), unit: deg}
+      - {signals: [psi], commanded: [psi_d], label: psi (yaw), unit: deg}
+  rotor_speeds:
+    title: rotor speeds (rotors 1, 3 spin positive, 2, 4 negative)
+    panels:
+      - {signals: [omega1, omega2, omega3, omega4], label: rotor speed, unit: rad/s}
+  voltages:
+    title: motor voltages, eq. (18)
+    panels:
+      - {signals: [u1, u2, u3, u4], label: normalized voltage U, unit: "-"}
+  top_view:
+    title: top view of the horizontal path
+    kind: xy
+    x: x
+    y: y
+    unit: m
+  trajectory:
+    title: 3-D trajectory
+    kind: xyz
+    x: x
+    y: y
+    z: z
+    unit: m

@@ -2,11 +2,13 @@
 
     blockrun DIAGRAM.yaml [options]     same as 'blockrun run'
     blockrun run DIAGRAM.yaml [--t-end T] [--dt DT] [--solver S] [--set NAME=VALUE]...
-                 [--out DIR] [--format csv|npz] [--quiet]
+                 [--out DIR] [--format csv|npz] [--plot] [--plot-format png|svg|pdf] [--quiet]
     blockrun validate DIAGRAM.yaml [--set NAME=VALUE]...
     blockrun blocks [TYPE]
     blockrun schema
     blockrun compile DIAGRAM.yaml --emit python    the generated fused step code
+    blockrun plot OUTDIR [--format png|svg|pdf] [--out DIR] [--diagram FILE]   figures of a run
+    blockrun graph DIAGRAM.yaml -o FILE [--format svg|png|dot|mermaid] [--expand]   its picture
 
 Exit codes: 0 ok, 1 runtime failure, 2 invalid diagram or usage.
 """
@@ -27,7 +29,7 @@ from typing import Any, Sequence
 
 from .errors import DiagramError, Location, SimulationFault
 
-COMMANDS = ("run", "validate", "blocks", "schema", "compile")
+COMMANDS = ("run", "validate", "blocks", "schema", "compile", "plot", "graph")
 EXIT_OK, EXIT_RUNTIME, EXIT_USAGE = 0, 1, 2
 
 
@@ -57,7 +59,13 @@ def _parser() -> argparse.ArgumentParser:
     overrides(run)
     run.add_argument("--out", metavar="DIR", help="output folder (default out/<diagram name>/)")
     run.add_argument("--format", choices=("csv", "npz"), default="csv", help="signals file format")
-    run.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
+    run.add_argument("--plot", action="store_true",
+                     help="after the run, draw the diagram's plots (or every recorded signal) into the "
+                          "output folder (needs matplotlib: pip install 'blockrun[plot]')")
+    run.add_argument("--plot-format", dest="plot_format", choices=("png", "svg", "pdf"), default="png",
+                     help="figure file format for --plot (default png)")
+    run.add_argument("--quiet", "-q", action="store_true",
+                     help="print nothing but errors (no summary, no progress bar)")
     run.add_argument("--backend", choices=("fused", "interpreted"), default="fused",
                      help="fused: generated straight-line code (default); interpreted: the reference "
                           "interpreter, block by block")
@@ -77,6 +85,24 @@ def _parser() -> argparse.ArgumentParser:
     comp.add_argument("--emit", choices=("python",), default="python", help="what to print")
     comp.add_argument("--batch", type=int, default=1, metavar="N",
                       help="generate the batch (numpy) code for N instances")
+
+    plot = sub.add_parser("plot", help="draw the figures of a previous run from its output folder")
+    plot.add_argument("outdir", metavar="OUTDIR", help="a run's output folder (signals.csv and run.json)")
+    plot.add_argument("--format", choices=("png", "svg", "pdf"), default="png", help="figure file format")
+    plot.add_argument("--out", metavar="DIR", help="where to write the figures (default OUTDIR)")
+    plot.add_argument("--diagram", metavar="FILE",
+                      help="take the 'plots:' section from this diagram (default: the run's, from run.json)")
+    plot.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
+
+    graph = sub.add_parser("graph", help="draw the block diagram (Graphviz SVG/PNG, DOT or Mermaid)")
+    graph.add_argument("diagram")
+    graph.add_argument("-o", "--output", required=True, metavar="FILE",
+                       help="picture file; '-' writes DOT or Mermaid text to stdout")
+    graph.add_argument("--format", choices=("svg", "png", "dot", "mermaid"),
+                       help="picture format (default: from FILE's suffix, else svg)")
+    graph.add_argument("--expand", action="store_true",
+                       help="draw the blocks inside subsystems (default: a subsystem is one box)")
+    graph.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
     return ap
 
 
@@ -146,6 +172,9 @@ class _Interrupted(Exception):
 
 def cmd_run(args: argparse.Namespace) -> int:
     from .recording import Recording, write_csv, write_json, write_npz
+    if args.plot:  # before the run, not after minutes of it
+        from .plotting import require_matplotlib
+        require_matplotlib()
     d, plan = _compile(args)
     out = Path(args.out) if args.out else Path("out") / plan.name
     try:
@@ -167,14 +196,18 @@ def cmd_run(args: argparse.Namespace) -> int:
     def on_term(signum: int, frame: Any) -> None:
         raise _Interrupted(signal.Signals(signum).name)
     old = signal.signal(signal.SIGTERM, on_term)
+    from .progress import progress_for
+    bar = progress_for(sys.stderr, plan.dt, quiet=args.quiet, start=sim.k)
     try:
-        sim.run(recording=rec)
+        sim.run(recording=rec, progress=bar)
     except SimulationFault as exc:
         status, message, code = "failed", exc.format(), EXIT_RUNTIME
     except (KeyboardInterrupt, _Interrupted) as exc:
-        status, message, code = "interrupted", f"interrupted by {exc or 'SIGINT'}", 130
+        status, message, code = "interrupted", f"interrupted by {str(exc) or 'SIGINT'}", 130
     finally:
         signal.signal(signal.SIGTERM, old)
+        if bar is not None:
+            bar.close()
     wall = time.perf_counter() - t0
     previous = _previous_status(out / "run.json")
     if args.format == "csv":
@@ -182,7 +215,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     else:
         write_npz(rec, out / "signals.npz")
     info = {
-        "diagram": str(args.diagram), "name": plan.name,
+        "diagram": str(args.diagram), "diagram_path": str(Path(args.diagram).resolve()), "name": plan.name,
         "sha256": hashlib.sha256(d.source_text.encode()).hexdigest(),
         "status": status, "message": message, "started": started,
         "t_end": plan.t_end, "t_final": rec.time[-1] if len(rec) else None,
@@ -195,7 +228,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     write_json(info, out / "run.json")
     if status != "ok":
         print(message, file=sys.stderr)
-        print(f"note: kept the {len(rec)} samples recorded up to t = {sim.t:.9g} s in {out}/", file=sys.stderr)
+        last = rec.time[-1] if len(rec) else sim.t
+        print(f"note: kept the {len(rec)} samples recorded up to t = {last:.9g} s in {out}/", file=sys.stderr)
         if previous == "ok":
             print(f"note: this replaced the results of an earlier successful run in {out}/",
                   file=sys.stderr)
@@ -204,6 +238,15 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"{plan.name}: {sim.k} steps to t = {sim.t:g} s in {wall:.3f} s "
               f"({rate:,.0f} steps/s, {plan.t_end / wall if wall > 0 else float('inf'):,.1f}x real time); "
               f"wrote {out}/signals.{args.format}")
+    if args.plot:
+        from .plotting import from_recording, plot_run
+        if len(rec):
+            paths = plot_run(d.plots, from_recording(rec), out, args.plot_format, plan.name)
+            if not args.quiet:
+                print(f"{plan.name}: wrote {len(paths)} figure{'s' * (len(paths) != 1)}: "
+                      + ", ".join(str(p) for p in paths))
+        elif not args.quiet:
+            print("note: nothing was recorded, so there is nothing to plot", file=sys.stderr)
     return code
 
 
@@ -241,6 +284,72 @@ def cmd_compile(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_plot(args: argparse.Namespace) -> int:
+    from .diagram import load
+    from .plotting import diagram_candidates, plot_run, read_run, require_matplotlib
+    require_matplotlib()
+    folder = Path(args.outdir)
+    info, signals = read_run(folder)
+    plots, name = None, str(info.get("name", "")) or folder.name
+    notes = []
+    if args.diagram:
+        plots = load(args.diagram).plots
+    else:
+        found = next((p for p in diagram_candidates(info) if p.is_file()), None)
+        if found is None:
+            notes.append(f"note: the run's diagram ({info.get('diagram', 'not named in run.json')}) was not "
+                         "found; plotting every recorded signal (--diagram FILE gives its plots)")
+        else:
+            d = load(found)
+            plots = d.plots
+            if info.get("sha256") and hashlib.sha256(d.source_text.encode()).hexdigest() != info["sha256"]:
+                notes.append(f"note: {found} changed since the run; its current 'plots:' section is used")
+    if not len(signals.time):
+        raise DiagramError(f"{folder}: the run recorded no samples, so there is nothing to plot",
+                           Location("<command line>"), hint="check the diagram's 'record' section")
+    paths = plot_run(plots, signals, Path(args.out) if args.out else folder, args.format, name)
+    if not args.quiet:
+        for note in notes:
+            print(note, file=sys.stderr)
+        print(f"{name}: wrote {len(paths)} figure{'s' * (len(paths) != 1)}: " + ", ".join(str(p) for p in paths))
+    return EXIT_OK
+
+
+def cmd_graph(args: argparse.Namespace) -> int:
+    from .diagram import load
+    from .graph import build_graph, format_for, render
+    fmt = format_for(args.output, args.format)
+    to_stdout = args.output == "-"
+    if to_stdout and fmt in ("svg", "png") and args.format:
+        raise DiagramError(f"-o - writes text: use --format dot or --format mermaid, not {fmt}",
+                           Location("<command line>"), hint="or give a file name: -o diagram.svg")
+    if to_stdout and not args.format:
+        fmt = "dot"
+    g = build_graph(load(args.diagram), expand=args.expand)
+    data, made = render(g, fmt)
+    if to_stdout:
+        sys.stdout.write(data if isinstance(data, str) else data.decode())
+        return EXIT_OK
+    path = Path(args.output)
+    if made != fmt:  # svg/png asked for, but Graphviz's dot program is not installed
+        path = path.with_suffix(".dot")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if isinstance(data, str):
+            path.write_text(data, encoding="utf-8")
+        else:
+            path.write_bytes(data)
+    except OSError as exc:
+        raise DiagramError(f"-o {args.output}: cannot write ({exc.strerror})", Location("<command line>")) from None
+    if not args.quiet:
+        if made != fmt:
+            print(f"note: Graphviz's 'dot' program was not found, so {path} has the DOT text instead of "
+                  f"{fmt.upper()}; install Graphviz (e.g. apt-get install graphviz) and run "
+                  f"'dot -T{fmt} {path} -o {args.output}'", file=sys.stderr)
+        print(f"{g.name}: wrote {path} ({len(g.nodes)} blocks, {len(g.wires)} wires)")
+    return EXIT_OK
+
+
 def cmd_schema(args: argparse.Namespace) -> int:
     from .schema import diagram_schema
     print(json.dumps(diagram_schema(), indent=2))
@@ -256,7 +365,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         _parser().print_help()
         return EXIT_USAGE
     handler = {"run": cmd_run, "validate": cmd_validate, "blocks": cmd_blocks, "schema": cmd_schema,
-               "compile": cmd_compile}
+               "compile": cmd_compile, "plot": cmd_plot, "graph": cmd_graph}
     try:
         return handler[args.command](args)
     except DiagramError as exc:

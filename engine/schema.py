@@ -15,6 +15,32 @@ _REF = {"type": "string", "pattern": r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-
 _NUM = {"anyOf": [{"type": "number"}, {"type": "string", "description": "expression"}]}
 
 
+# The optional 'plots' section (docs/plots.md).
+_COLUMN = {"type": "string", "minLength": 1,
+           "description": "a 'record' column name, or 'column[i]' for one element of a vector column"}
+_COLUMNS = {"anyOf": [_COLUMN, {"type": "array", "items": _COLUMN, "minItems": 1}]}
+_UNIT = {"type": "string", "minLength": 1,
+         "description": "axis unit: 'deg' draws radians in degrees, 'rpm' rad/s in rev/min; '-' for none"}
+_PANEL = {"type": "object", "additionalProperties": False, "required": ["signals", "unit"],
+          "properties": {"signals": _COLUMNS, "commanded": _COLUMNS,
+                         "label": {"type": "string", "minLength": 1}, "unit": _UNIT}}
+_TITLE = {"type": "string", "description": "figure title (default: its name)"}
+_TIME_PLOT = {"type": "object", "title": "time plot", "additionalProperties": False, "required": ["panels"],
+              "properties": {"kind": {"const": "time"}, "title": _TITLE,
+                             "panels": {"type": "array", "minItems": 1, "items": _PANEL,
+                                        "description": "stacked panels sharing the time axis"}}}
+_XY_PLOT = {"type": "object", "title": "xy plot", "additionalProperties": False,
+            "required": ["kind", "x", "y", "unit"],
+            "properties": {"kind": {"const": "xy"}, "title": _TITLE, "x": _COLUMN, "y": _COLUMN, "unit": _UNIT}}
+_XYZ_PLOT = {"type": "object", "title": "xyz plot", "additionalProperties": False,
+             "required": ["kind", "x", "y", "z", "unit"],
+             "properties": {"kind": {"const": "xyz"}, "title": _TITLE, "x": _COLUMN, "y": _COLUMN,
+                            "z": _COLUMN, "unit": _UNIT}}
+PLOTS = {"type": "object", "description": "figures drawn by --plot and 'blockrun plot' (docs/plots.md)",
+         "propertyNames": {"pattern": r"^[A-Za-z0-9_][A-Za-z0-9_\-]*$"},
+         "additionalProperties": {"oneOf": [_TIME_PLOT, _XY_PLOT, _XYZ_PLOT]}}
+
+
 def _hoist(schema: dict, defs: dict) -> dict:
     for name, sub in schema.pop("$defs", {}).items():
         defs[name] = sub
@@ -66,6 +92,7 @@ def diagram_schema() -> dict[str, Any]:
                        "additionalProperties": {"$ref": "#/$defs/block"}},
             "record": {"anyOf": [{"type": "object", "additionalProperties": _REF},
                                  {"type": "array", "items": _REF}]},
+            "plots": PLOTS,
         },
         "$defs": dict(defs, block=block),
     }

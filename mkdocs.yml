@@ -1,0 +1,58 @@
+# The documentation site: pip install -e '.[docs]', then 'mkdocs serve' or 'mkdocs build --strict'.
+# The block reference pages (docs/blocks/) are generated: python -m blockrun.engine.docgen
+site_name: blockrun
+site_description: Fixed-step block-diagram simulation from YAML
+docs_dir: docs
+strict: true
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - navigation.top
+    - content.code.copy
+  palette:
+    primary: indigo
+nav:
+  - Getting started: index.md
+  - Diagram format: format.md
+  - Plots and pictures: plots.md
+  - Semantics: semantics.md
+  - Embedding: embedding.md
+  - Block reference:
+      - blocks/index.md
+      - Arithmetic: blocks/arithmetic.md
+      - Continuous: blocks/continuous.md
+      - Discrete: blocks/discrete.md
+      - Expression: blocks/expression.md
+      - Joystick: blocks/joystick.md
+      - Logic: blocks/logic.md
+      - Ports: blocks/ports.md
+      - Quadcopter: blocks/quadcopter.md
+      - Routing: blocks/routing.md
+      - Sensors: blocks/sensors.md
+      - Sources: blocks/sources.md
+      - Trigonometric: blocks/trigonometric.md
+  - The quadcopter: quadcopter.md
+  - Errors: errors.md
+  - Benchmarks: benchmarks.md
+exclude_docs: |
+  figures/*.py
+markdown_extensions:
+  - admonition
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.highlight
+  - pymdownx.superfences:
+      custom_fences:
+        - name: mermaid
+          class: mermaid
+          format: !!python/name:pymdownx.superfences.fence_code_format
+validation:
+  nav:
+    omitted_files: warn
+    not_found: warn
+  links:
+    not_found: warn
+    anchors: warn
+    unrecognized_links: warn

@@ -1,0 +1,225 @@
+"""Pictures of a diagram: every block and every wire is in the DOT and Mermaid text (parsed back),
+subsystems are boxes or (expanded) clusters, and `blockrun graph` renders or falls back to DOT."""
+from __future__ import annotations
+
+import re
+import shutil
+from pathlib import Path
+
+from blockrun.engine import graph, load, load_text
+from blockrun.engine.cli import main
+from blockrun.engine.elaborate import elaborate
+
+ROOT = Path(__file__).resolve().parents[2]
+MASS = ROOT / "diagrams" / "mass_spring.yaml"
+QUAD = ROOT / "diagrams" / "quad_fl.yaml"
+
+_NODE = re.compile(r'^\s*"([^"]+)" \[label=', re.M)
+_EDGE = re.compile(r'^\s*"([^"]+)"(?::"o_([^"]+)":e)? -> "([^"]+)"(?::"i_([^"]+)":w)?(?: \[label="([^"]*)"\])?;$', re.M)
+_CLUSTER = re.compile(r'subgraph "cluster_([^"]+)"')
+_MNODE = re.compile(r'^\s*(n_\w+)(?:\[\[|\[|\(\[)"(.*?)"(?:\]\]|\]|\]\))$', re.M)
+_MEDGE = re.compile(r'^\s*(n_\w+) -->(?:\|"(.*?)"\|)? (n_\w+)$', re.M)
+
+
+def dot_of(d, expand=False):
+    text = graph.to_dot(graph.build_graph(d, expand))
+    nodes = _NODE.findall(text)
+    edges = [tuple(e[:4]) for e in _EDGE.findall(text)]
+    assert text.count(" -> ") == len(edges), "an edge line the test cannot parse"
+    return text, nodes, edges
+
+
+# the wires of mass_spring.yaml, written out from the YAML: (source, port, destination, port)
+MASS_WIRES = {("v", "out", "x", "in"), ("acc", "out", "v", "in"), ("x", "out", "kx", "in"),
+              ("v", "out", "kv", "in"), ("kx", "out", "acc", "in1"), ("kv", "out", "acc", "in2")}
+
+
+def test_dot_has_every_block_and_every_wire():
+    text, nodes, edges = dot_of(load(MASS))
+    assert nodes == ["x", "v", "kx", "kv", "acc"]
+    assert len(edges) == 6 and set(edges) == MASS_WIRES
+    assert "<I>Integrator</I>" in text and "gain = -w**2" in text     # type and params as written
+    assert 'PORT="i_in1"' in text and 'PORT="i_in2"' in text and 'PORT="o_out"' in text
+    assert text.startswith('digraph "mass_spring" {') and "rankdir=LR" in text
+
+
+def test_mermaid_has_every_block_and_every_wire():
+    text = graph.to_mermaid(graph.build_graph(load(MASS)))
+    assert text.startswith("flowchart LR\n")
+    nodes = {m[0]: m[1] for m in _MNODE.findall(text)}
+    assert list(nodes) == ["n_x", "n_v", "n_kx", "n_kv", "n_acc"]
+    assert nodes["n_acc"] == "<b>acc</b><br/><i>Sum</i><br/>signs = ++"
+    edges = {(a[2:], *label.split(" → "), b[2:]) for a, label, b in _MEDGE.findall(text)}
+    assert edges == {(s, sp, dp, d) for s, sp, d, dp in MASS_WIRES}
+    assert len(_MEDGE.findall(text)) == 6
+
+
+def yaml_wires(d) -> set[tuple[str, str]]:
+    """(destination block, destination port) of every input written at the top level."""
+    out = set()
+    for name, spec in d.blocks.items():
+        if spec.inputs is None:
+            continue
+        if isinstance(spec.inputs, dict):
+            out |= {(name, port) for port in spec.inputs}
+        else:
+            ports = ([n for n, s in spec.sub.blocks.items() if s.type == "Inport"] if spec.sub else
+                     [p.name for p in next(fb for fb in elaborate(d).blocks if fb.path == name).block.input_ports()])
+            out |= {(name, port) for port, _ in zip(ports, spec.inputs)}
+    return out
+
+
+def test_quad_fl_collapsed_draws_the_controller_as_one_box():
+    d = load(QUAD)
+    text, nodes, edges = dot_of(d)
+    assert nodes == list(d.blocks)                       # the 16 top-level blocks, nothing inside
+    assert not _CLUSTER.findall(text)
+    assert {(e[2], e[3]) for e in edges} == yaml_wires(d)
+    assert len(edges) == sum(len(s.inputs) for s in d.blocks.values() if s.inputs)
+    # the box has the controller's Inport and Outport names as ports
+    assert ("joystick", "left_x", "controller", "left_x") in edges
+    assert ("rotor_speeds", "out", "controller", "omega") in edges
+    assert ("controller", "u", "u", "in") in edges
+    assert ("quad", "angles", "attitude_sensor", "angles") in edges
+    assert "quad_fl/controller.yaml" in text
+
+
+def test_quad_fl_expanded_has_clusters_and_every_block_inside():
+    d = load(QUAD)
+    text, nodes, edges = dot_of(d, expand=True)
+    assert set(_CLUSTER.findall(text)) == {"controller", "controller.sticks", "controller.vertical",
+                                           "controller.horizontal", "controller.attitude",
+                                           "controller.rotors", "controller.voltages"}
+    flat = elaborate(d).blocks
+    assert {fb.path for fb in flat} <= set(nodes)
+    assert "controller.vertical.t_star" in nodes and "controller.vertical.thrust" in nodes   # an Outport
+
+
+def walk_back(edges_into: dict, node: str, port: str | None) -> tuple[str, str]:
+    """Follow a wire back through subsystem interface nodes (no ports) to a block's output."""
+    src, sport = edges_into[(node, port)]
+    while sport is None:
+        src, sport = edges_into[(src, None)]
+    return src, sport
+
+
+def test_expanded_wires_through_interfaces_are_the_compiled_connections():
+    d = load(QUAD)
+    _, _, edges = dot_of(d, expand=True)
+    edges_into = {}
+    for src, sport, dst, dport in edges:
+        key = (dst, dport or None)
+        assert key not in edges_into, f"two wires into {key}"
+        edges_into[key] = (src, sport or None)
+    for fb in elaborate(d).blocks:
+        for port, endpoint in zip(fb.block.input_ports(), fb.inputs):
+            assert walk_back(edges_into, fb.path, port.name) == endpoint, (fb.path, port.name)
+
+
+def test_a_reference_into_a_collapsed_subsystem_is_labelled():
+    text = """\
+blockrun: 1
+blocks:
+  sub:
+    type: Subsystem
+    diagram:
+      blockrun: 1
+      blocks:
+        u: {type: Inport}
+        g: {type: Gain, gain: 2.0, inputs: [u]}
+        y: {type: Outport, inputs: [g]}
+    inputs: [c]
+  c: {type: Constant, value: 1.0}
+  end: {type: Gain, gain: 3.0, inputs: [sub.g.out]}
+  subgraph: {type: Gain, gain: 3.0, inputs: [sub]}
+"""
+    d = load_text(text)
+    dot, nodes, edges = dot_of(d)
+    assert nodes == ["sub", "c", "end", "subgraph"]
+    assert set(edges) == {("c", "out", "sub", "u"), ("sub", "", "end", "in"), ("sub", "y", "subgraph", "in")}
+    assert '"sub" -> "end":"i_in":w [label="g.out"];' in dot
+    mermaid = graph.to_mermaid(graph.build_graph(d))
+    assert "  n_sub -->|\"g.out → in\"| n_end" in mermaid       # ids never clash with Mermaid keywords
+    assert "n_subgraph" in mermaid and "\n  end\n" not in mermaid
+    _, _, expanded = dot_of(d, expand=True)
+    assert ("sub.g", "out", "end", "in") in expanded and ("sub.y", "", "subgraph", "in") in expanded
+    assert ("c", "out", "sub.u", "") in expanded
+
+
+def test_labels_are_escaped():
+    d = load_text('blockrun: 1\nblocks:\n  a: {type: Constant, value: 1.0}\n'
+                  '  e: {type: Expression, expression: "a < 1 and a > 0", ports: [a], inputs: [a]}\n')
+    dot = graph.to_dot(graph.build_graph(d))
+    assert "expression = a &lt; 1 and a &gt; 0" in dot
+    assert "expression = a #lt; 1 and a #gt; 0" in graph.to_mermaid(graph.build_graph(d))
+
+
+def test_long_values_and_many_params_are_shortened():
+    d = load(QUAD)
+    g = graph.build_graph(d)
+    assert g.nodes["joystick"].params == ["source = script", "deadband = deadband", "script = [7 items]"]
+    assert g.nodes["quad"].params[-1] == "(+6 more)" and len(g.nodes["quad"].params) == 5
+
+
+def test_format_from_the_suffix():
+    assert [graph.format_for(p, None) for p in ("a.svg", "a.PNG", "a.dot", "a.gv", "a.mmd", "a.md", "a")] == \
+        ["svg", "png", "dot", "dot", "mermaid", "mermaid", "svg"]
+    assert graph.format_for("a.svg", "dot") == "dot"
+
+
+# -- the command line ---------------------------------------------------------------------------------
+
+
+def test_cli_svg_with_dot_or_the_dot_text_without_it(tmp_path, capsys):
+    out = tmp_path / "mass.svg"
+    assert main(["graph", str(MASS), "-o", str(out)]) == 0
+    stdout, err = capsys.readouterr()
+    if shutil.which("dot"):
+        svg = out.read_text()
+        assert svg.lstrip().startswith("<?xml") and "<svg" in svg
+        for name in ("x", "v", "kx", "kv", "acc"):
+            assert f">{name}</text>" in svg
+        assert err == ""
+    else:
+        assert not out.exists() and (tmp_path / "mass.dot").read_text().startswith("digraph")
+        assert "'dot' program was not found" in err
+    assert "mass_spring: wrote" in stdout and "(5 blocks, 6 wires)" in stdout
+
+
+def test_cli_falls_back_to_dot_text_when_dot_is_missing(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(graph, "run_dot", lambda dot, fmt: None)
+    out = tmp_path / "pics" / "quad.png"
+    assert main(["graph", str(QUAD), "-o", str(out)]) == 0
+    stdout, err = capsys.readouterr()
+    written = tmp_path / "pics" / "quad.dot"
+    assert not out.exists() and written.read_text() == graph.to_dot(graph.build_graph(load(QUAD)))
+    assert err.startswith(f"note: Graphviz's 'dot' program was not found, so {written} has the DOT text")
+    assert f"dot -Tpng {written} -o {out}" in err
+    assert main(["graph", str(QUAD), "-o", str(out), "--quiet"]) == 0
+    assert capsys.readouterr() == ("", "")
+
+
+def test_cli_text_formats(tmp_path, capsys):
+    assert main(["graph", str(MASS), "-o", "-", "--format", "mermaid"]) == 0
+    assert capsys.readouterr().out == graph.to_mermaid(graph.build_graph(load(MASS)))
+    assert main(["graph", str(MASS), "-o", "-"]) == 0
+    assert capsys.readouterr().out == graph.to_dot(graph.build_graph(load(MASS)))
+    assert main(["graph", str(QUAD), "-o", str(tmp_path / "q.mmd"), "--expand", "-q"]) == 0
+    assert "subgraph c_controller__vertical" in (tmp_path / "q.mmd").read_text()
+
+
+def test_cli_errors(tmp_path, capsys):
+    assert main(["graph", str(MASS), "-o", "-", "--format", "svg"]) == 2
+    assert "-o - writes text" in capsys.readouterr().err
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("blockrun: 1\nblocks:\n  g: {type: Gain, inputs: [h]}\n")
+    assert main(["graph", str(bad), "-o", str(tmp_path / "b.dot")]) == 2
+    assert capsys.readouterr().err.startswith(f"{bad}:3:28: error: unknown block 'h' in reference 'h'")
+    assert not (tmp_path / "b.dot").exists()
+
+
+def test_an_algebraic_loop_can_still_be_drawn():
+    """Drawing needs a structurally valid diagram, not a compilable one: seeing the loop helps."""
+    d = load_text("blockrun: 1\nblocks:\n  a: {type: Gain, inputs: [b]}\n  b: {type: Gain, inputs: [a]}\n")
+    _, nodes, edges = dot_of(d)
+    assert nodes == ["a", "b"] and set(edges) == {("b", "out", "a", "in"), ("a", "out", "b", "in")}
