@@ -25,4 +25,7 @@ def __getattr__(name: str):  # lazy: keeps `import blockrun.engine` light for bl
     if name == "FusedSimulation":
         from .fused import FusedSimulation
         return FusedSimulation
+    if name in ("NumbaSimulation", "BackendUnavailable"):
+        from . import numba_backend
+        return getattr(numba_backend, name)
     raise AttributeError(name)

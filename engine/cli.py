@@ -66,9 +66,10 @@ def _parser() -> argparse.ArgumentParser:
                      help="figure file format for --plot (default png)")
     run.add_argument("--quiet", "-q", action="store_true",
                      help="print nothing but errors (no summary, no progress bar)")
-    run.add_argument("--backend", choices=("fused", "interpreted"), default="fused",
+    run.add_argument("--backend", choices=("fused", "interpreted", "numba"), default="fused",
                      help="fused: generated straight-line code (default); interpreted: the reference "
-                          "interpreter, block by block")
+                          "interpreter, block by block; numba: the fused code compiled to machine code "
+                          "(pip install 'blockrun[fast]'; cached on disk)")
 
     val = sub.add_parser("validate", help="check a diagram without running it")
     val.add_argument("diagram")
@@ -182,9 +183,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise DiagramError(f"--out {out}: cannot create the output folder ({exc.strerror})",
                            Location("<command line>"), hint="choose a folder path that is not a file") from None
-    if args.backend == "fused":
+    if args.backend == "numba":
+        from .numba_backend import BackendUnavailable, NumbaSimulation
+        try:
+            sim: Any = NumbaSimulation(plan)
+        except BackendUnavailable as exc:
+            raise DiagramError(f"--backend numba: {exc}", Location("<command line>"),
+                               hint="use --backend fused (the default)") from None
+    elif args.backend == "fused":
         from .fused import FusedSimulation
-        sim: Any = FusedSimulation(plan)
+        sim = FusedSimulation(plan)
     else:
         from .simulation import Simulation
         sim = Simulation(plan)

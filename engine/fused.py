@@ -217,14 +217,16 @@ class FusedSimulation:
                     self._chunk(stop, every, times, rows, progress, end)
                 except (ArithmeticError, ValueError):
                     self._store(rec, *self._replay(start_snap, stop, every, progress, end))
-                    self._interpreted_step(rec, every)
+                    if self.k < stop:  # the replay stopped before the step that fails
+                        self._interpreted_step(rec, every)
                     continue
                 except BaseException:  # an interrupt: keep every row recorded so far
                     self._store(rec, times, rows)
                     raise
                 if not (self._finite_rows(rows) and self._finite_state()):
                     self._store(rec, *self._replay(start_snap, stop, every, progress, end))
-                    self._interpreted_step(rec, every)
+                    if self.k < stop:
+                        self._interpreted_step(rec, every)
                     continue
                 self._store(rec, times, rows)
             try:

@@ -1,15 +1,16 @@
 """`NumbaSimulation`: the fused scalar step code compiled to machine code with numba.
 
 The optional ``fast`` extra. The generator of `blockrun.engine.codegen` writes the same
-straight-line scalar code as for `FusedSimulation`, with three changes so that numba can
-compile it in nopython mode: the state lives in float64 arrays (X continuous, XD discrete,
-H held outputs of sampled blocks, HOST host inputs) updated in place; the recorded signals
-of a step are written into a row of a preallocated float64 table; and a compiled loop
+straight-line scalar code as for `FusedSimulation`, changed so that numba compiles it in
+nopython mode: the state lives in float64 arrays (X continuous, XD discrete, H held outputs
+of sampled blocks, HOST host inputs) updated in place; the recorded signals of a step are
+written into a row of a preallocated float64 table; a compiled loop
 ``run_chunk(k0, k1, dt, X, XD, H, HOST, rows, every)`` steps k0..k1-1, so that a run does
-no Python work per step. Bool signals are stored as 0.0/1.0 in those arrays.
+no Python work per step; and the few constructs numba types differently are rewritten
+(`_numba_line`). Bool signals are stored as 0.0/1.0 in those arrays.
 
-The generated module is written to ``$XDG_CACHE_HOME/blockrun/numba/<sha256>.py`` (default
-``~/.cache/blockrun/numba``) and imported from there, so that numba's on-disk cache
+The generated module is written once to ``$XDG_CACHE_HOME/blockrun/numba/br_<sha256>.py``
+(default ``~/.cache/blockrun/numba``) and imported from there, so that numba's on-disk cache
 (``cache=True``, keyed on that file) spares a second process the compile time.
 
 Numeric faults: compiled with ``error_model="numpy"``, math functions and divisions give
@@ -25,6 +26,7 @@ numba is imported only when a `NumbaSimulation` is created.
 """
 from __future__ import annotations
 
+import ast
 import hashlib
 import importlib.util
 import os
@@ -59,6 +61,45 @@ class BackendUnavailable(RuntimeError):
 # -- code generation --------------------------------------------------------------------------------
 
 
+class _Hoist(ast.NodeTransformer):
+    """Replaces each assignment expression ``(name := value)`` by ``name``, collecting
+    ``name = value`` statements in evaluation order (fields are visited in that order)."""
+
+    def __init__(self) -> None:
+        self.assigns: list[ast.stmt] = []
+
+    def visit_NamedExpr(self, node: ast.NamedExpr) -> ast.AST:
+        self.generic_visit(node)
+        self.assigns.append(ast.Assign(targets=[ast.Name(node.target.id, ast.Store())], value=node.value,
+                                       lineno=0))
+        return ast.Name(node.target.id, ast.Load())
+
+
+def _numba_line(code: str) -> list[str]:
+    """One line of the scalar fused code, rewritten where numba's nopython mode differs.
+
+    * math.floor/math.ceil convert to an int64 in numba, which is garbage for NaN, Inf and
+      |x| >= 2**63 (Python gives an exact int, or raises): use np.floor/np.ceil, the same
+      value as a float.
+    * numba cannot type assignment expressions (``:=``, used by emitters to name a value where
+      it is first evaluated, inside lazy branches): they become statements before the line.
+      Evaluating a branch's value eagerly is harmless here: numba code does not raise, it
+      gives NaN/Inf, and an unused NaN is not a fault.
+    """
+    code = code.replace("math.floor(", "np.floor(").replace("math.ceil(", "np.ceil(")
+    if ":=" not in code:
+        return [code]
+    try:
+        tree = ast.parse(code)
+    except SyntaxError:  # not a simple statement: left as is (numba then reports it)
+        return [code]
+    if len(tree.body) != 1 or not isinstance(tree.body[0], (ast.Assign, ast.Expr)):
+        return [code]
+    hoist = _Hoist()
+    stmt = hoist.visit(tree.body[0])
+    return [ast.unparse(a) for a in hoist.assigns] + [ast.unparse(stmt)]
+
+
 class _NumbaGenerator(_Generator):
     """The scalar generator, writing array-indexed state and row writes instead of tuples."""
 
@@ -81,6 +122,11 @@ class _NumbaGenerator(_Generator):
         if dtype == "int":
             return f"int({cell})"
         return cell
+
+    def emit(self, code: str) -> None:
+        """Write a line, made compilable by numba (see `_numba_line`)."""
+        for line in _numba_line(code):
+            super().emit(line)
 
     def _missing_emitter(self, nd: Node, what: str) -> None:
         whats = self._missing.setdefault(nd.path, [])
@@ -256,7 +302,7 @@ def run_chunk(k0, k1, dt, X, XD, H, HOST, rows, every):
 # -- the compiled module and its on-disk cache -------------------------------------------------------
 
 
-def cache_dir() -> Path:
+def default_cache_dir() -> Path:
     """Where generated modules and numba's cache live: $XDG_CACHE_HOME/blockrun/numba."""
     base = os.environ.get("XDG_CACHE_HOME", "")
     root = Path(base) if base and os.path.isabs(base) else Path.home() / ".cache"
@@ -346,11 +392,12 @@ def compile_numba(plan: Plan, directory: Path | None = None) -> NumbaCode:
     sha = hashlib.sha256(source.encode()).hexdigest()
     module = _MODULES.get(sha)
     if module is None:
-        where = directory if directory is not None else cache_dir()
+        where = directory if directory is not None else default_cache_dir()
         try:
             path = _write_source(where, sha, source)
         except OSError:  # an unwritable cache: numba then keeps its cache in its own place
-            path = _write_source(Path(tempfile.gettempdir()) / f"blockrun-numba-{os.getuid()}", sha, source)
+            user = f"-{os.getuid()}" if hasattr(os, "getuid") else ""
+            path = _write_source(Path(tempfile.gettempdir()) / f"blockrun-numba{user}", sha, source)
         try:
             module = _import(path, sha)
         except NumbaError as exc:
@@ -377,10 +424,11 @@ class NumbaSimulation:
     #: `progress` is called and an interrupt (Ctrl-C) can take effect.
     CHUNK = 10_000
 
-    def __init__(self, plan: Plan, code: NumbaCode | None = None, *, cache: Path | None = None) -> None:
+    def __init__(self, plan: Plan, code: NumbaCode | None = None, *, cache_dir: Path | None = None) -> None:
         self.plan = plan
-        self.code = code or compile_numba(plan, cache)
+        self.code = code or compile_numba(plan, cache_dir)
         self._fused_code: FusedCode | None = None
+        self._no_rows = np.zeros((0, self.code.width))  # step(): nothing recorded
         self.reset()
 
     # -- state ----------------------------------------------------------------------------------------
@@ -420,13 +468,16 @@ class NumbaSimulation:
         if name not in self.plan.inports:
             raise KeyError(f"no host input named {name!r}; inputs: {', '.join(self.plan.inports) or 'none'}")
         h = self.plan.inports[name]
+        a, b = self.code.host_slices[name]
+        self._S = None
+        if h.dtype == "float" and not h.shape and isinstance(value, (int, float)):
+            self.HOST[a] = value  # the common case of a host loop, without numpy's broadcasting
+            return
         try:
             arr = np.broadcast_to(np.asarray(value, dtype=_DTYPES[h.dtype]), h.shape)
         except ValueError:
             raise ValueError(f"input {name!r} takes shape {h.shape} (per instance), got {np.shape(value)}") from None
-        a, b = self.code.host_slices[name]
         self.HOST[a:b] = arr.reshape(-1)
-        self._S = None
 
     def _signals(self) -> np.ndarray:
         if self._S is None:
@@ -438,9 +489,10 @@ class NumbaSimulation:
     def _value(self, sid: int) -> Any:
         s = self.plan.signals[sid]
         a = self.code.sig_offsets[sid]
-        cells = self._signals()[a:a + s.size]
-        v = cells.astype(_DTYPES.get(s.dtype, np.float64)).reshape((1, *s.shape))
-        return v[0].copy()
+        dtype = _DTYPES.get(s.dtype, np.float64)
+        if not s.shape:
+            return dtype(self._signals()[a])
+        return self._signals()[a:a + s.size].astype(dtype).reshape(s.shape)
 
     def output(self, name: str) -> Any:
         if name not in self.plan.outports:
@@ -457,8 +509,8 @@ class NumbaSimulation:
         """Advance `n` steps of dt (faults surface at the next `run` or `check_finite`)."""
         if n <= 0:
             return
-        rows = np.zeros((0, self.code.width))
-        self.code.run_chunk(self.k, self.k + int(n), self.plan.dt, self.X, self.XD, self.H, self.HOST, rows, 0)
+        self.code.run_chunk(self.k, self.k + int(n), self.plan.dt, self.X, self.XD, self.H, self.HOST,
+                            self._no_rows, 0)
         self.k += int(n)
         self._S = None
 
@@ -487,14 +539,11 @@ class NumbaSimulation:
             snap = self.snapshot()
             ks = np.arange(k0 + (-k0) % every, stop, every)
             rows = np.empty((len(ks), code.width))
-            done = False
             try:
                 code.run_chunk(k0, stop, dt, self.X, self.XD, self.H, self.HOST, rows, every)
-                done = True
                 self.k, self._S = stop, None
-            except BaseException:  # an interrupt: the state as at the start of the chunk
-                if not done:
-                    self.restore(snap)
+            except BaseException:  # an interrupt (it takes effect when the chunk returns):
+                self.restore(snap)  # back to the chunk's start, the step after the last row kept
                 raise
             if np.isfinite(rows).all() and np.isfinite(self.X).all():
                 rec.extend(ks * dt, rows.reshape(len(ks), 1, code.width))
