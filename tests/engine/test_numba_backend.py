@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("numba")  # the optional `fast` extra: the one accepted skip
+import numba  # noqa: E402,F401  (the `test` extra installs it: these tests always run)
 
 from blockrun.engine import DiagramError, Simulation, SimulationFault, compile, load  # noqa: E402
 from blockrun.engine.codegen import generate  # noqa: E402
