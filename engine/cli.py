@@ -167,10 +167,6 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-class _Interrupted(Exception):
-    pass
-
-
 def cmd_run(args: argparse.Namespace) -> int:
     from .recording import Recording, write_csv, write_json, write_npz
     if args.plot:  # before the run, not after minutes of it
@@ -201,21 +197,26 @@ def cmd_run(args: argparse.Namespace) -> int:
     started = datetime.now(timezone.utc).isoformat(timespec="seconds")
     t0 = time.perf_counter()
 
-    def on_term(signum: int, frame: Any) -> None:
-        raise _Interrupted(signal.Signals(signum).name)
-    old = signal.signal(signal.SIGTERM, on_term)
+    # SIGINT and SIGTERM ask the run to stop at the next chunk boundary, so that every
+    # sample computed so far is kept and written (never lost between two chunks)
+    requested: list[str] = []
+
+    def on_signal(signum: int, frame: Any) -> None:
+        requested.append(signal.Signals(signum).name)
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     from .progress import progress_for
     bar = progress_for(sys.stderr, plan.dt, quiet=args.quiet, start=sim.k)
     try:
-        sim.run(recording=rec, progress=bar)
+        sim.run(recording=rec, progress=bar, stop=lambda: bool(requested))
     except SimulationFault as exc:
         status, message, code = "failed", exc.format(), EXIT_RUNTIME
-    except (KeyboardInterrupt, _Interrupted) as exc:
-        status, message, code = "interrupted", f"interrupted by {str(exc) or 'SIGINT'}", 130
     finally:
-        signal.signal(signal.SIGTERM, old)
+        for s, handler in old.items():
+            signal.signal(s, handler)
         if bar is not None:
             bar.close()
+    if requested and status == "ok":
+        status, message, code = "interrupted", f"interrupted by {requested[0]}", 130
     wall = time.perf_counter() - t0
     previous = _previous_status(out / "run.json")
     if args.format == "csv":

@@ -196,14 +196,17 @@ class FusedSimulation:
 
     def run(self, t_end: float | None = None, *, record_every: int = 1,
             recording: Recording | None = None,
-            progress: Callable[[int, int], None] | None = None) -> Recording:
-        """Step to `t_end`, recording every `record_every` steps; API as `Simulation.run`.
+            progress: Callable[[int, int], None] | None = None,
+            stop: Callable[[], bool] | None = None) -> Recording:
+        """Step to `t_end`, recording every `record_every` steps; API as `Simulation.run`
+        (`stop` is polled after every chunk of steps).
 
         Rows are collected as tuples and converted once per chunk of steps; after each chunk
         the recorded values and the state are checked for NaN/Inf, and a fault found there is
         located exactly by replaying the chunk step by step (with the interpreter for the
         faulty step)."""
         plan = self.plan
+        should_stop = stop
         end = plan.n_steps if t_end is None else int(np.floor(t_end / plan.dt + 1e-9))
         rec = recording if recording is not None else Recording(plan)
         every = max(1, int(record_every))
@@ -229,6 +232,8 @@ class FusedSimulation:
                         self._interpreted_step(rec, every)
                     continue
                 self._store(rec, times, rows)
+                if should_stop is not None and should_stop():
+                    break
             try:
                 row = self.code.record_now(self.t, self.k, self.X, self.XD, self.H, self.HOST)
             except (ArithmeticError, ValueError):

@@ -520,7 +520,8 @@ class NumbaSimulation:
 
     def run(self, t_end: float | None = None, *, record_every: int = 1,
             recording: Recording | None = None,
-            progress: Callable[[int, int], None] | None = None) -> Recording:
+            progress: Callable[[int, int], None] | None = None,
+            stop: Callable[[], bool] | None = None) -> Recording:
         """Step to `t_end`, recording every `record_every` steps; API as `FusedSimulation.run`
         (the same rows: each step k with k % record_every == 0, and the end).
 
@@ -533,6 +534,7 @@ class NumbaSimulation:
         rec = recording if recording is not None else Recording(plan)
         every = max(1, int(record_every))
         dt = plan.dt
+        should_stop = stop
         while self.k < end:
             k0 = self.k
             stop = min(end, k0 + self.CHUNK)
@@ -552,6 +554,8 @@ class NumbaSimulation:
                 self._replay_fused(rec, stop, every, end)
             if progress is not None:
                 progress(self.k, end)
+            if should_stop is not None and should_stop():
+                break
         row = self._signals()[self._record_index()]
         if np.isfinite(row).all():
             rec.extend([self.t], row.reshape(1, 1, -1))

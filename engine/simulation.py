@@ -243,10 +243,12 @@ class Simulation:
 
     def run(self, t_end: float | None = None, *, record_every: int = 1,
             recording: Recording | None = None,
-            progress: Callable[[int, int], None] | None = None) -> Recording:
+            progress: Callable[[int, int], None] | None = None,
+            stop: Callable[[], bool] | None = None) -> Recording:
         """Step to `t_end` (default: the plan's) from the current time, recording the diagram's
         `record` signals every `record_every` steps (and at the start). Numeric faults raise
-        `SimulationFault`; what was recorded up to then stays in `recording`."""
+        `SimulationFault`; what was recorded up to then stays in `recording`. `stop` is polled
+        between steps: when it returns True the run ends early (after recording that step)."""
         plan = self.plan
         end = plan.n_steps if t_end is None else int(np.floor(t_end / plan.dt + 1e-9))
         rec = recording if recording is not None else Recording(plan)
@@ -262,6 +264,10 @@ class Simulation:
                 self._locate_fault()
             if progress is not None:
                 progress(self.k, end)
+            if stop is not None and stop():
+                if self.k % every != 0 and self.k != end:
+                    self._check_and_record(rec)
+                break
         return rec
 
     def _check_and_record(self, rec: Recording) -> None:

@@ -1,0 +1,547 @@
+#!/usr/bin/env python3
+"""Write docs/errors.md: every error a user can get, with an example, the message and the fix.
+
+    python tools/make_error_catalogue.py            # (re)write docs/errors.md
+    python tools/make_error_catalogue.py --check    # exit 1 if docs/errors.md is not up to date
+
+The examples are the bad-diagram catalogue, tests/diagrams/bad/*.yaml (each run through
+``blockrun validate``; the case file is shown as it is, its header comments included, so line
+numbers match), plus the command-line and runtime examples defined in EXAMPLES below (written
+to a temporary folder and run there). Every message in the document is what the engine printed
+when this script ran; tests/engine/test_error_catalogue_doc.py checks that it still prints it.
+
+In the messages, the absolute path of the folder a command ran in is written ``<dir>``, and
+argparse's usage lines (which list every option, and change whenever one is added) are
+shortened to ``usage: blockrun CMD ...``.
+"""
+from __future__ import annotations
+
+import argparse
+import io
+import os
+import re
+import shlex
+import subprocess
+import sys
+import tempfile
+from contextlib import redirect_stderr, redirect_stdout
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+BAD = ROOT / "tests" / "diagrams" / "bad"
+DOC = ROOT / "docs" / "errors.md"
+DIRECTIVES = ("expect", "line", "hint", "reject", "file", "run")
+COLUMNS = "80"
+
+GROUPS = [
+    ("yaml", "YAML and file",
+     "The file must be UTF-8 text holding one YAML document of plain data: mappings, lists, "
+     "numbers, strings, true/false and null. Tags, merge keys and anchors that expand to huge "
+     "documents are refused before anything is evaluated."),
+    ("structure", "Diagram structure",
+     "The top level of a diagram is a mapping with `blockrun: 1`, `blocks`, and optionally "
+     "`name`, `description`, `params`, `simulation` and `record`; unknown keys are errors."),
+    ("blocks", "Blocks and parameters",
+     "Each block is `name: {type: TypeName, <parameters>, inputs: ...}`. `blockrun blocks` "
+     "lists the types and `blockrun blocks TYPE` the parameters of one."),
+    ("refs", "References and ports",
+     "A signal reference is `block` (its only output), `block.port`, or `sub.block.port` into a "
+     "subsystem. Every input port must be connected."),
+    ("expr", "Expressions",
+     "Numeric parameters and params may be expressions: numbers, params, `+ - * / ** %`, `pi`, "
+     "`e` and the listed functions. They are evaluated by a restricted evaluator, never `eval`."),
+    ("shapes", "Shapes and types",
+     "Signals are scalars or vectors, float or bool; shapes and types are checked at compile time."),
+    ("loops", "Loops, sample times and the simulation settings",
+     "A feedback loop needs a block without direct feedthrough (Integrator, UnitDelay); sample "
+     "times are whole multiples of the base step `dt`."),
+    ("subsystems", "Subsystems",
+     "A subsystem is `{type: Subsystem, diagram: file.yaml or an inline diagram, params: {...}}`; "
+     "its Inport and Outport blocks are its ports. Errors inside a subsystem file point into that "
+     "file."),
+    ("cli", "Command line", "Errors in the arguments of `blockrun`; they exit with status 2 too."),
+    ("runtime", "Runtime faults",
+     "A numeric fault while stepping (NaN, an infinite value) stops the run with exit status 1. "
+     "It names the block, the port, the time and the step, and the samples recorded so far are "
+     "still written."),
+]
+GROUP_TITLES = {key: title for key, title, _ in GROUPS}
+
+# case name -> (group, fix). The case file's own comment lines (other than its '# expect:'
+# header) are its explanation; the fix says what to change.
+CASES: dict[str, tuple[str, str]] = {
+    # YAML and file
+    "yaml_syntax": ("yaml", "Close the bracket: `value: [1, 2]`. The position is where the parser noticed "
+                            "the problem, often just after the real mistake."),
+    "tab_indent": ("yaml", "Indent with spaces; YAML does not allow tabs for indentation."),
+    "multiple_documents": ("yaml", "Keep one diagram per file: remove the `---` and what follows, or "
+                                   "move it to its own file."),
+    "empty": ("yaml", "Write a diagram: at least `blockrun: 1` and a `blocks` section."),
+    "not_utf8": ("yaml", "Save the file as UTF-8 (the byte number says where the first invalid byte is)."),
+    "top_level_list": ("yaml", "Write the diagram as `key: value` lines, without the leading `- `."),
+    "top_level_scalar": ("yaml", "A diagram is a mapping: start with `blockrun: 1`."),
+    "binary_tag": ("yaml", "Remove the tag; write the value as a plain string or number."),
+    "custom_tag": ("yaml", "Remove the tag (`!foo`); diagrams are plain data."),
+    "custom_tag_on_mapping": ("yaml", "Remove the tag (`!block`) in front of the mapping."),
+    "python_tag": ("yaml", "Remove the tag. Python tags are never constructed, so nothing ran."),
+    "yaml_date": ("yaml", "Quote the value (`description: \"2024-01-01\"`) to make it a string."),
+    "merge_key": ("yaml", "Write the keys out in each block, or put the shared values in `params`."),
+    "yaml_alias_bomb": ("yaml", "Do not multiply data with anchors and aliases; write the values out "
+                                "or compute them with an expression."),
+    "duplicate_top_key": ("yaml", "Keep one `name:`; a key may appear once in a mapping."),
+    "duplicate_block_name": ("yaml", "Give each block its own name."),
+    "duplicate_param_key": ("yaml", "Keep one value for the parameter."),
+    "yaml_yes_is_a_string": ("yaml", "Write a number (`1.0`) or `true`/`false` where a boolean is "
+                                     "meant; `yes`, `no`, `on` and `off` are strings in YAML 1.2."),
+    # diagram structure
+    "missing_version": ("structure", "Add `blockrun: 1` as the first line."),
+    "wrong_version": ("structure", "Write `blockrun: 1`; this blockrun reads format version 1."),
+    "unknown_top_key": ("structure", "Fix the spelling (`blocks`); the hint names the nearest known key."),
+    "missing_blocks": ("structure", "Add a `blocks:` section with at least one block."),
+    "blocks_is_a_list": ("structure", "Write `blocks` as a mapping from block names to blocks: "
+                                      "`c: {type: Constant, value: 1.0}`, without `- `."),
+    "block_is_empty": ("structure", "Give the block a body: `c: {type: Constant, value: 1.0}`."),
+    "block_not_a_mapping": ("structure", "Write the block as a mapping: `c: {type: Constant}`."),
+    "block_without_type": ("structure", "Add `type: <BlockType>` to the block."),
+    "block_name_dot": ("structure", "Use letters, digits and `_` in block names (`a_b`); a dot separates "
+                                    "a block from its port in references."),
+    "block_name_space": ("structure", "Use `_` instead of the space: `my_block`."),
+    "diagram_name_invalid": ("structure", "Use letters, digits, `_`, `-` and `.` in the name "
+                                          "(`bad_name`); it names the output folder."),
+    "unknown_simulation_key": ("structure", "Fix the key: `simulation` takes `t_end`, `dt` and `solver`."),
+    "param_name_underscore": ("structure", "Rename the param so that it starts with a letter."),
+    "param_boolean_value": ("structure", "Give the param a number, an expression string or a list."),
+    "record_duplicate_column": ("structure", "Give each record column its own name, e.g. "
+                                             "`record: {g1: g, g2: g}`."),
+    # blocks and parameters
+    "unknown_block_type": ("blocks", "Fix the type name (`Gain`); `blockrun blocks` lists the types."),
+    "unknown_block_param": ("blocks", "Fix the parameter name; `blockrun blocks Gain` lists a block's "
+                                      "parameters."),
+    "param_boolean_for_number": ("blocks", "Give a number (`1.0`), not `true`/`false`."),
+    "param_wrong_type": ("blocks", "Give a number or a valid expression (`2 * k`); strings in numeric "
+                                   "parameters are read as expressions."),
+    "mux_fractional_n": ("blocks", "Give a whole number: `n: 2`."),
+    "selector_fractional_index": ("blocks", "Use whole, 0-based indices: `indices: [0, 1]`."),
+    "saturation_lower_above_upper": ("blocks", "Swap the limits so that `lower <= upper`."),
+    "sum_bad_signs": ("blocks", "Write one `+` or `-` per input: `signs: \"+-\"`."),
+    "transfer_function_improper": ("blocks", "Make the denominator's degree at least the numerator's "
+                                             "(e.g. add a fast pole); an improper transfer function "
+                                             "cannot be simulated."),
+    "inputs_on_source": ("blocks", "Remove `inputs` from the source block."),
+    "inputs_wrong_kind": ("blocks", "Write `inputs: [c]` (a list of references) or `inputs: {in: c}`."),
+    "too_many_inputs": ("blocks", "Give one reference per input port; the block's parameters (Sum's "
+                                  "`signs`, Mux's `n`) set how many ports it has."),
+    # references and ports
+    "unknown_reference": ("refs", "Fix the block name in the reference (`c`)."),
+    "unknown_output_port": ("refs", "Fix the port name (`c.out`); `blockrun blocks TYPE` lists a "
+                                    "block's outputs."),
+    "unknown_input_port": ("refs", "Use the block's input port names as keys of `inputs` (`in: c`)."),
+    "ambiguous_multi_output": ("refs", "Name the output: `d.out1`."),
+    "reference_not_a_string": ("refs", "Write a block name, optionally with `.port`: `inputs: [c]`."),
+    "reference_to_outport": ("refs", "Connect the signal that feeds the Outport (`c`), not the Outport."),
+    "reference_too_many_parts": ("refs", "Write `c` or `c.out`; `a.b.c` is for a block inside a "
+                                         "subsystem."),
+    "record_unknown_signal": ("refs", "Fix the reference in `record` (`g`)."),
+    "terminator_has_no_output": ("refs", "Take the signal from the block before the Terminator (`c`)."),
+    "unconnected_input": ("refs", "Add `inputs: [<signal>]` with one reference per input port."),
+    "missing_input_list": ("refs", "Give a reference for every input port: `inputs: [c, c]`."),
+    "missing_input_map": ("refs", "Add the missing port to the mapping: `inputs: {in1: c, in2: c}`."),
+    # expressions
+    "expression_syntax": ("expr", "Fix the expression (`2 * (3 + 1)`)."),
+    "expression_unknown_name": ("expr", "Fix the name (`w`) or add it to `params`."),
+    "expression_wrong_arity": ("expr", "Call the function with the number of arguments it takes: `sin(1)`."),
+    "expression_attribute": ("expr", "Expressions are numeric: use names and functions (`pi`), not `.`."),
+    "expression_import": ("expr", "Only the listed functions can be called; nothing was executed."),
+    "expression_lambda": ("expr", "Write the value itself (`1`); lambdas and other Python are not "
+                                  "expressions."),
+    "expression_overflow": ("expr", "Keep values within the range of a double (about 1.8e308)."),
+    "expression_string_constant": ("expr", "Write a number or an expression; quoted text inside an "
+                                           "expression is not a value."),
+    "param_unknown_name": ("expr", "Fix the name (`zeta`); params may use params defined anywhere in "
+                                   "the same `params` section."),
+    "param_cycle": ("expr", "Give one of the params a value that does not depend on the others."),
+    "param_division_by_zero": ("expr", "Change the params so that the divisor is not zero."),
+    "dt_bad_expression": ("expr", "Fix the name (`step`); `simulation` values may use the params."),
+    # shapes and types
+    "shape_mismatch_sum": ("shapes", "Make the vectors the same length, or pick elements with Selector "
+                                     "or Demux first."),
+    "shape_mismatch_gain_vector": ("shapes", "Give a gain per element (`[1.0, 2.0, 3.0]`) or a scalar gain."),
+    "integrator_initial_shape": ("shapes", "Give `initial` the input's shape: `[0.0, 0.0, 0.0]`."),
+    "demux_sizes_mismatch": ("shapes", "Make `sizes` add up to the input's length: `sizes: [1, 2]`."),
+    "selector_on_scalar": ("shapes", "Select from a vector; a scalar needs no Selector."),
+    "selector_out_of_range": ("shapes", "Use an index from 0 to length - 1: `indices: 2`."),
+    "type_mismatch_bool_into_float": ("shapes", "Turn the bool into numbers with Switch "
+                                                "(`on_true: 1.0, on_false: 0.0`)."),
+    "type_mismatch_float_into_logic": ("shapes", "Make a bool from the number with Compare, e.g. "
+                                                 "`{type: Compare, op: \">\", constant: 0.5}`."),
+    # loops, sample times, simulation settings
+    "algebraic_loop": ("loops", "Break the loop with a UnitDelay or an Integrator; their inputs have no "
+                                "direct feedthrough."),
+    "sample_time_negative": ("loops", "Give a positive sample time, or -1 for the base step."),
+    "sample_time_not_multiple": ("loops", "Use a whole multiple of `dt` (0.001, 0.002, ...) or change `dt`."),
+    "negative_dt": ("loops", "Give a positive step: `dt: 1.0e-3`."),
+    "negative_t_end": ("loops", "Give an end time >= 0."),
+    "dt_not_finite": ("loops", "Give a finite number: `dt: 1.0e-3`."),
+    "too_many_steps": ("loops", "Increase `dt` or shorten `t_end`."),
+    "unknown_solver": ("loops", "Use `euler`, `heun` or `rk4`."),
+    # subsystems
+    "missing_subsystem_file": ("subsystems", "Fix the path; it is relative to the file that names it."),
+    "subsystem_diagram_is_directory": ("subsystems", "Name a diagram file, not a folder: "
+                                                     "`diagram: sub/gain_sub.yaml`."),
+    "subsystem_no_diagram": ("subsystems", "Add `diagram: path.yaml` or an inline diagram."),
+    "subsystem_error_inside": ("subsystems", "Fix the error in the subsystem file (here the type `Gain`)."),
+    "subsystem_inline_error": ("subsystems", "Fix the expression, or give the inline diagram a `params` "
+                                             "section with `kk`."),
+    "subsystem_outport_unconnected": ("subsystems", "Connect the subsystem's Outport: "
+                                                    "`y: {type: Outport, inputs: [u]}`."),
+    "subsystem_override_bad_expression": ("subsystems", "Fix the name (`q`); an override is evaluated "
+                                                        "among the including diagram's params."),
+    "subsystem_unknown_block_param": ("subsystems", "Put the value in the subsystem's "
+                                                    "`params: {k: 3.0}`, which overrides its own params."),
+    "subsystem_unknown_output": ("subsystems", "Use one of the subsystem's Outports (`s.y`)."),
+    "subsystem_unknown_param": ("subsystems", "Override only params the subsystem declares (`k`)."),
+    "subsystem_wrong_input_count": ("subsystems", "Give one input per Inport of the subsystem."),
+    "recursive_a": ("subsystems", "Remove the include that closes the circle; a subsystem cannot "
+                                  "contain itself."),
+    "recursive_self": ("subsystems", "A diagram cannot include itself; use another file."),
+}
+
+# Fallback for cases added after this table: the group from the name.
+PREFIX_GROUPS = [("yaml_", "yaml"), ("expression_", "expr"), ("param_", "expr"), ("subsystem_", "subsystems"),
+                 ("recursive_", "subsystems"), ("shape_", "shapes"), ("type_", "shapes"),
+                 ("sample_time", "loops"), ("unknown_", "refs"), ("reference_", "refs"),
+                 ("missing_input", "refs")]
+
+
+@dataclass
+class Example:
+    """A command-line or runtime example: files written to a fresh folder, then commands run there."""
+
+    group: str
+    title: str
+    text: str                      # explanation
+    files: dict[str, str]          # name -> content (written before any example runs)
+    commands: list[str]            # 'blockrun ...' command lines
+    fix: str
+
+
+OSC = """\
+blockrun: 1
+name: osc
+params:
+  w: 2.0
+simulation: {t_end: 1.0, dt: 1.0e-3}
+blocks:
+  x:  {type: Integrator, initial: 1.0, inputs: [v]}
+  v:  {type: Integrator, initial: 0.0, inputs: [kx]}
+  kx: {type: Gain, gain: -w**2, inputs: [x]}
+record:
+  x: x
+"""
+
+EXAMPLES = [
+    Example("cli", "A param that the diagram does not have",
+            "`--set NAME=VALUE` overrides a top-level param; the name must be one of the diagram's.",
+            {"osc.yaml": OSC}, ["blockrun validate osc.yaml --set ww=3"],
+            "Use a param of the diagram (`--set w=3`); the hint names the nearest one."),
+    Example("cli", "A block parameter that the block does not have",
+            "`--set block.param=VALUE` overrides one block's parameter.",
+            {}, ["blockrun validate osc.yaml --set kx.gian=-4"],
+            "Use the block's parameter name (`--set kx.gain=-4`)."),
+    Example("cli", "An override for a block that does not exist", "", {},
+            ["blockrun validate osc.yaml --set kk.gain=-4"],
+            "Use a block name of the diagram; subsystem blocks are `sub.block.param`."),
+    Example("cli", "An override without a value", "", {}, ["blockrun validate osc.yaml --set w"],
+            "Write `NAME=VALUE`: `--set w=3`."),
+    Example("cli", "A time that is not a number",
+            "`--t-end` and `--dt` take a number or a constant expression such as `1/200`.", {},
+            ["blockrun run osc.yaml --t-end 10s"], "Give the number alone, in seconds: `--t-end 10`."),
+    Example("cli", "A step that is not positive", "", {}, ["blockrun validate osc.yaml --dt 0"],
+            "Give a positive step: `--dt 1e-3`."),
+    Example("cli", "An output folder that cannot be created", "", {"notes.txt": "some notes\n"},
+            ["blockrun run osc.yaml --out notes.txt"],
+            "Give `--out` a folder path (it is created if needed), not an existing file."),
+    Example("cli", "A diagram file that does not exist", "", {}, ["blockrun validate osc2.yaml"],
+            "Check the path; it is relative to the current folder."),
+    Example("cli", "An unknown block type in `blockrun blocks`", "", {}, ["blockrun blocks Gian"],
+            "Use a type name from `blockrun blocks`."),
+    Example("cli", "An unknown solver",
+            "Choices are checked by the argument parser, which prints the usage and exits with 2.", {},
+            ["blockrun run osc.yaml --solver rk5"], "Use `euler`, `heun` or `rk4`."),
+    Example("runtime", "NaN: the square root of a negative number",
+            "Sqrt of a negative input is NaN; the run stops at the first step whose output is not a "
+            "number, before recording it.",
+            {"sqrt_negative.yaml": """\
+blockrun: 1
+name: sqrt_negative
+simulation: {t_end: 2.0, dt: 1.0e-2}
+blocks:
+  t: {type: Clock}
+  x: {type: Bias, bias: -1.0, inputs: [t]}
+  r: {type: Sqrt, inputs: [x]}
+record:
+  r: r
+"""}, ["blockrun run sqrt_negative.yaml --out out/sqrt"],
+            "Keep the input in the block's domain (a Saturation with `lower: 0.0` in front, if "
+            "clipping is what the model means), or fix the model that drives it negative."),
+    Example("runtime", "An infinite value: division by zero", "",
+            {"divide_by_zero.yaml": """\
+blockrun: 1
+name: divide_by_zero
+simulation: {t_end: 1.0, dt: 1.0e-2}
+blocks:
+  one: {type: Constant, value: 1.0}
+  t: {type: Clock}
+  q: {type: Product, ops: "*/", inputs: [one, t]}
+record:
+  q: q
+"""}, ["blockrun run divide_by_zero.yaml --out out/divide"],
+            "Make sure the divisor cannot be zero (here the clock at t = 0), e.g. add a Bias."),
+    Example("runtime", "An infinite value: a state that grows without bound",
+            "An unstable loop (or a step too large for the solver) overflows to infinity; the "
+            "samples recorded before are kept.",
+            {"blow_up.yaml": """\
+blockrun: 1
+name: blow_up
+simulation: {t_end: 10.0, dt: 1.0e-2, solver: euler}
+blocks:
+  x: {type: Integrator, initial: 1.0, inputs: [k]}
+  k: {type: Gain, gain: 1.0e4, inputs: [x]}
+record:
+  x: x
+"""}, ["blockrun run blow_up.yaml --out out/blow_up"],
+            "Check the signs and gains of the loop; if the system is stable, use a smaller `dt` or a "
+            "higher-order solver."),
+    Example("runtime", "NaN: a value outside a function's domain", "",
+            {"asin_domain.yaml": """\
+blockrun: 1
+name: asin_domain
+simulation: {t_end: 2.0, dt: 1.0e-2}
+blocks:
+  t: {type: Clock}
+  a: {type: Asin, inputs: [t]}
+record:
+  a: a
+"""}, ["blockrun run asin_domain.yaml --out out/asin"],
+            "Keep the input of Asin/Acos within [-1, 1] (a Saturation in front, if that is what "
+            "the model means)."),
+]
+
+
+# -- running ------------------------------------------------------------------------------------------
+
+
+USAGE = re.compile(r"^usage: (blockrun(?: [a-z]+)?) .*?(?=^\1: error: )", re.M | re.S)
+
+
+def normalize(text: str, folder: Path) -> str:
+    """The folder's absolute path as <dir>; argparse's usage lines (which list every option)
+    shortened to 'usage: blockrun CMD ...'."""
+    for p in {str(folder.resolve()), str(folder)}:
+        text = text.replace(p + os.sep, "<dir>/").replace(p, "<dir>")
+    return USAGE.sub(lambda m: f"usage: {m.group(1)} ...\n", text)
+
+
+def run_blockrun(command: str, folder: Path, subprocess_only: bool = False) -> tuple[int, str]:
+    """Run 'blockrun ARGS' in `folder`; returns (exit code, stdout + stderr, normalized)."""
+    argv = shlex.split(command)
+    assert argv[0] == "blockrun", command
+    if subprocess_only:
+        env = dict(os.environ, COLUMNS=COLUMNS, PYTHONIOENCODING="utf-8")
+        r = subprocess.run([sys.executable, "-m", "blockrun.engine.cli", *argv[1:]], cwd=folder, env=env,
+                           capture_output=True, text=True, timeout=60)
+        return r.returncode, normalize(r.stdout + r.stderr, folder)
+    from blockrun.engine.cli import main
+    out, err = io.StringIO(), io.StringIO()
+    old_cwd, old_columns = os.getcwd(), os.environ.get("COLUMNS")
+    os.environ["COLUMNS"] = COLUMNS
+    os.chdir(folder)
+    try:
+        with redirect_stdout(out), redirect_stderr(err):
+            try:
+                code = main(argv[1:])
+            except SystemExit as exc:  # argparse
+                code = exc.code if isinstance(exc.code, int) else 2
+    finally:
+        os.chdir(old_cwd)
+        if old_columns is None:
+            os.environ.pop("COLUMNS", None)
+        else:
+            os.environ["COLUMNS"] = old_columns
+    return code, normalize(out.getvalue() + err.getvalue(), folder)
+
+
+def case_header(path: Path) -> tuple[list[str], bool]:
+    """The case's explanation (comment lines that are not directives) and whether it runs only in
+    a child process."""
+    notes, child = [], False
+    for raw in path.read_bytes().decode("utf-8", "replace").splitlines():
+        if not raw.startswith("#"):
+            break
+        body = raw[1:].strip()
+        key, sep, value = body.partition(":")
+        if sep and key.strip() in DIRECTIVES:
+            child = child or (key.strip() == "run" and value.strip() == "subprocess")
+            continue
+        if body:
+            notes.append(body)
+    return notes, child
+
+
+def group_of(name: str) -> str:
+    if name in CASES:
+        return CASES[name][0]
+    for prefix, group in PREFIX_GROUPS:
+        if name.startswith(prefix):
+            return group
+    return "structure"
+
+
+def console(command: str, code: int, output: str, where: str) -> str:
+    body = f"$ {command}\n{output.rstrip()}\n$ echo $?\n{code}"
+    return f"```console dir={where}\n{body}\n```"
+
+
+def fence(lang: str, attr: str, text: str) -> str:
+    return f"```{lang} {attr}\n{text.rstrip(chr(10))}\n```"
+
+
+def case_section(path: Path) -> str:
+    name = path.stem
+    notes, child = case_header(path)
+    text = path.read_bytes().decode("utf-8", "replace")
+    parts = [f"### `{path.name}`", ""]
+    if notes:
+        parts += [" ".join(notes), ""]
+    parts += [fence("yaml", f"case={path.name}", text), ""]
+    for sub in sorted(set(re.findall(r"diagram:\s*(sub/[\w./-]+\.yaml)", text))):
+        if (BAD / sub).is_file():
+            parts += [f"with `{sub}`:", "", fence("yaml", f"case={sub}", (BAD / sub).read_text()), ""]
+    command = f"blockrun validate {path.name}"
+    code, output = run_blockrun(command, BAD, subprocess_only=child)
+    parts += [console(command, code, output, "catalogue"), ""]
+    fix = CASES.get(name, ("", ""))[1]
+    if not fix:
+        hint = re.search(r"^  hint: (.*)$", output, re.M)
+        fix = hint.group(1) if hint else "See the message."
+    parts += [f"**Fix:** {fix}", ""]
+    return "\n".join(parts)
+
+
+def example_section(ex: Example, folder: Path) -> str:
+    parts = [f"### {ex.title}", ""]
+    if ex.text:
+        parts += [ex.text, ""]
+    for fname, content in ex.files.items():
+        lang = "yaml" if fname.endswith(".yaml") else "text"
+        parts += [f"`{fname}`:", "", fence(lang, f"file={fname}", content), ""]
+    for command in ex.commands:
+        code, output = run_blockrun(command, folder)
+        parts += [console(command, code, output, "examples"), ""]
+    parts += [f"**Fix:** {ex.fix}", ""]
+    return "\n".join(parts)
+
+
+INTRO = """\
+# Errors and how to fix them
+
+<!-- Generated by tools/make_error_catalogue.py; do not edit by hand. Rerun the script after
+     changing a message, a case in tests/diagrams/bad/ or an example in the script.
+     tests/engine/test_error_catalogue_doc.py fails when this file is out of date. -->
+
+Every error blockrun reports says where it is. A mistake in a diagram or on the command line
+is printed as
+
+    FILE:LINE:COL: error: [BLOCK.PORT: ]MESSAGE
+      hint: WHAT TO TRY
+
+and `blockrun` exits with status **2** (the hint line is there when the engine has a
+suggestion; errors about the whole file, such as invalid UTF-8, have no line and column;
+errors in the arguments say `<command line>`). Nothing runs before the whole diagram is
+valid: `blockrun validate DIAGRAM.yaml` checks a diagram without running it. A numeric fault
+while stepping is printed as
+
+    runtime error: BLOCK.PORT: MESSAGE (t = TIME s, step K)
+
+and exits with status **1**, after writing the samples recorded so far (`signals.csv`, and
+`run.json` with `"status": "failed"`). A run stopped by Ctrl-C (SIGINT) or SIGTERM prints
+`interrupted by SIGINT` (or `SIGTERM`) and exits with status **130**, also after writing what
+it recorded, with `"status": "interrupted"` in `run.json`.
+
+In the embedding API the same errors are exceptions: `blockrun.engine.DiagramError` (with
+`.loc.file`, `.loc.line`, `.loc.col`, `.path`, `.hint`) from `load` and `compile`, and
+`blockrun.engine.SimulationFault` (with `.block`, `.port`, `.t`, `.step`) from stepping.
+
+The examples below are the files of the bad-diagram catalogue, `tests/diagrams/bad/`
+(shown whole, with the comment lines that the catalogue's test reads, so that the line
+numbers match), and a few command-line and runtime examples. Each message is exactly what
+blockrun printed for it, but for two abbreviations: `<dir>` stands for the absolute path of
+the folder the command ran in, and the usage lines that the argument parser prints before its
+error (they list every option) are shortened to `usage: blockrun CMD ...`.
+"""
+
+FUZZING = """\
+## Fuzzing the loader and the compiler
+
+`tests/engine/test_fuzz.py` checks these guarantees on random mutants of the shipped
+diagrams (deleted keys, values of the wrong type, renamed ports, swapped references, changed
+block types, inserted unicode, truncated files, duplicated lines, changed indentation): each
+mutant must end normally, in a located `DiagramError` or in a `SimulationFault`, never in
+another exception and never in a hang. In CI each fuzz test runs the same 150 examples every
+time. For a longer, random session set a budget:
+
+    BLOCKRUN_FUZZ_EXAMPLES=3000 python -m pytest tests/engine/test_fuzz.py -q
+    BLOCKRUN_FUZZ_EXAMPLES=3000 BLOCKRUN_FUZZ_SEED=12345 python -m pytest tests/engine/test_fuzz.py -q
+
+(the second form repeats a random session exactly). A failure prints the mutant's text and a
+`@reproduce_failure(...)` line; reduce it to a small diagram and add it to
+`tests/diagrams/fuzz_found/` with an `# expect:` header, like the catalogue's cases.
+"""
+
+
+def build() -> str:
+    order = {name: i for i, name in enumerate(CASES)}  # the table's order, new cases last
+    cases = sorted(BAD.glob("*.yaml"), key=lambda p: (order.get(p.stem, len(order)), p.stem))
+    by_group: dict[str, list[str]] = {key: [] for key, _, _ in GROUPS}
+    for path in cases:
+        by_group[group_of(path.stem)].append(case_section(path))
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        for ex in EXAMPLES:
+            for fname, content in ex.files.items():
+                (folder / fname).write_text(content)
+        for ex in EXAMPLES:
+            by_group[ex.group].append(example_section(ex, folder))
+    toc = ["## Contents", ""]
+    for key, title, _ in GROUPS:
+        anchor = re.sub(r"[^a-z0-9 -]", "", title.lower()).replace(" ", "-")
+        toc.append(f"- [{title}](#{anchor}) ({len(by_group[key])})")
+    toc.append("- [Fuzzing the loader and the compiler](#fuzzing-the-loader-and-the-compiler)")
+    body = [INTRO, "\n".join(toc), ""]
+    for key, title, text in GROUPS:
+        body += [f"## {title}", "", text, ""] + by_group[key]
+    body.append(FUZZING)
+    return "\n".join(body).rstrip("\n") + "\n"
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--check", action="store_true", help="do not write; exit 1 if docs/errors.md differs")
+    ap.add_argument("--out", type=Path, default=DOC, help="where to write (default docs/errors.md)")
+    args = ap.parse_args()
+    text = build()
+    if args.check:
+        current = args.out.read_text(encoding="utf-8") if args.out.exists() else ""
+        if current != text:
+            print(f"{args.out} is out of date: run python tools/make_error_catalogue.py", file=sys.stderr)
+            return 1
+        print(f"{args.out} is up to date")
+        return 0
+    args.out.write_text(text, encoding="utf-8")
+    print(f"wrote {args.out} ({len(sorted(BAD.glob('*.yaml')))} catalogue cases, {len(EXAMPLES)} examples)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
