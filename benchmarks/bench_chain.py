@@ -35,7 +35,11 @@ def _blockrun(backend: str, stepping: bool = False) -> Maker:
     from blockrun.engine import FusedSimulation, Simulation, compile, load_text
 
     plan = compile(load_text(chain_yaml()))
-    sim = (FusedSimulation if backend == "fused" else Simulation)(plan)
+    if backend == "numba":
+        from blockrun.engine.numba_backend import NumbaSimulation
+        sim = NumbaSimulation(plan)  # compiles (or loads the disk cache) now: not timed
+    else:
+        sim = (FusedSimulation if backend == "fused" else Simulation)(plan)
 
     def make(steps: int):
         def run():
@@ -212,6 +216,7 @@ def run(quick: bool) -> list[Row]:
         ("blockrun interpreted", lambda: _blockrun("interpreted"), slow, "Simulation.run"),
         ("blockrun fused", lambda: _blockrun("fused"), fast, "FusedSimulation.run (records x)"),
         ("blockrun fused, step()", lambda: _blockrun("fused", stepping=True), fast, "no recording"),
+        ("blockrun numba", lambda: _blockrun("numba"), fast, "NumbaSimulation.run; compile time excluded"),
         ("straight-line Python", _straight_line, fast, "chain.straight_line_source()"),
         ("numba (hand-written)", _numba, fast, "@njit RK4 loop; compile time excluded"),
         ("bdsim", _bdsim, slow, f"bdsim {version('bdsim')}: GAIN/SUM/INTEGRATOR, a fixed-step RK4 OdeSolver"),

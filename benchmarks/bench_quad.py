@@ -32,6 +32,9 @@ def _blockrun(backend: str):
     from blockrun.engine import FusedSimulation, Simulation, compile, load
 
     plan = compile(load(QUAD_FL))
+    if backend == "numba":
+        from blockrun.engine.numba_backend import NumbaSimulation
+        return NumbaSimulation(plan)  # compiles (or loads the disk cache) now: not timed
     return (FusedSimulation if backend == "fused" else Simulation)(plan)
 
 
@@ -69,6 +72,20 @@ def run(quick: bool) -> list[Row]:
     cpu, _ = cpu_time(step_fused)
     rows.append(Row(WORKLOAD, "blockrun fused, step()", steps=steps, cpu_s_per_step=cpu / steps,
                     note="no recording"))
+
+    try:
+        nb = _blockrun("numba")
+    except ImportError as exc:
+        rows.append(missing(WORKLOAD, "blockrun numba", f"{exc.name} is not installed"))
+    else:
+        def run_nb():
+            nb.reset()
+            return nb.run(steps * DT)
+        cpu, rec_n = cpu_time(run_nb)
+        z, psi = _trace(rec_n)
+        rows.append(Row(WORKLOAD, "blockrun numba", steps=steps, cpu_s_per_step=cpu / steps,
+                        error=_error(z, psi, ref, check), error_what=what,
+                        note="NumbaSimulation.run (records 21 signals); compile time excluded"))
 
     interp = _blockrun("interpreted")
 
@@ -113,4 +130,14 @@ def targets(rows: list[Row]) -> list[tuple[str, str, bool | None]]:
     return [("quad_fl: fused <= 1.5x the straight-line Python baseline",
              "" if r is None else f"{r:.2f}x", None if r is None else r <= 1.5),
             ("quad_fl: fused >= 10x real time",
-             "" if rt is None else f"{rt:.3g}x real time", None if rt is None else rt >= 10)]
+             "" if rt is None else f"{rt:.3g}x real time", None if rt is None else rt >= 10)] + _numba_targets(rows)
+
+
+def _numba_targets(rows: list[Row]) -> list[tuple[str, str, bool | None]]:
+    nb, hand = per_step(rows, "blockrun numba"), per_step(rows, "numba (hand-written)")
+    r = ratio(nb, hand)
+    rt = ratio(DT, nb)
+    return [("quad_fl: numba backend <= 2x the hand-written numba baseline",
+             "" if r is None else f"{r:.2f}x", None if r is None else r <= 2.0),
+            ("quad_fl: numba backend >= 500x real time",
+             "" if rt is None else f"{rt:.3g}x real time", None if rt is None else rt >= 500)]

@@ -309,8 +309,12 @@ class FusedSimulation:
             return
         n = self.plan.n
         if self.code.batch:
-            table = np.stack([np.stack([np.broadcast_to(np.asarray(c, dtype=float), (n,)) for c in r], axis=1)
-                              if r else np.zeros((n, 0)) for r in rows])
+            width = len(rows[0])
+            table = np.empty((len(rows), width, n))  # contiguous writes of each cell's N values
+            for i, r in enumerate(rows):
+                for j, c in enumerate(r):
+                    table[i, j] = c
+            table = table.transpose(0, 2, 1)
         else:
             table = np.asarray(rows, dtype=float).reshape(len(rows), 1, -1)
         rec.extend(times, table)
