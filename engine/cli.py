@@ -70,6 +70,13 @@ def _parser() -> argparse.ArgumentParser:
                      help="fused: generated straight-line code (default); interpreted: the reference "
                           "interpreter, block by block; numba: the fused code compiled to machine code "
                           "(pip install 'blockrun[fast]'; cached on disk)")
+    run.add_argument("--record-every", dest="record_every", type=int, default=1, metavar="K",
+                     help="record every K-th step (and the last one); default 1")
+    run.add_argument("--sweep", action="append", default=[], metavar="NAME=V1,V2,...",
+                     help="run a batch: one instance per value (repeat for a grid of every "
+                          "combination); NAME as for --set, values may be expressions")
+    run.add_argument("--sweep-file", dest="sweep_file", metavar="FILE.csv",
+                     help="run a batch: a CSV file whose header names params and whose rows are instances")
 
     val = sub.add_parser("validate", help="check a diagram without running it")
     val.add_argument("diagram")
@@ -151,12 +158,64 @@ def _versions() -> dict[str, str]:
             "pydantic": _version("pydantic"), "pyyaml": _version("PyYAML")}
 
 
+def _split_values(text: str) -> list[str]:
+    """Split 'a,b,min(c, d)' at the commas outside parentheses."""
+    parts, depth, cur = [], 0, ""
+    for ch in text:
+        depth += (ch in "([") - (ch in ")]")
+        if ch == "," and depth == 0:
+            parts.append(cur.strip())
+            cur = ""
+        else:
+            cur += ch
+    parts.append(cur.strip())
+    return parts
+
+
+def _sweep_instances(args: argparse.Namespace) -> list[dict[str, str]] | None:
+    """The batch of a --sweep grid or a --sweep-file, or None for a single run."""
+    sweeps = getattr(args, "sweep", []) or []
+    file = getattr(args, "sweep_file", None)
+    if sweeps and file:
+        raise DiagramError("give --sweep or --sweep-file, not both", Location("<command line>"))
+    if file:
+        import csv
+        try:
+            with open(file, newline="", encoding="utf-8") as f:
+                rows = list(csv.reader(f))
+        except OSError as exc:
+            raise DiagramError(f"--sweep-file {file}: {exc.strerror}", Location("<command line>")) from None
+        rows = [r for r in rows if any(c.strip() for c in r)]
+        if len(rows) < 2:
+            raise DiagramError(f"--sweep-file {file}: needs a header line and at least one row",
+                               Location(file, 1, 1), hint="e.g. 'k1_z,k2_z' then '2,10' and '8,6'")
+        names = [c.strip() for c in rows[0]]
+        out = []
+        for i, row in enumerate(rows[1:], start=2):
+            if len(row) != len(names):
+                raise DiagramError(f"row has {len(row)} values for {len(names)} columns", Location(file, i, 1))
+            out.append({n: v.strip() for n, v in zip(names, row)})
+        return out
+    if not sweeps:
+        return None
+    import itertools
+    axes = []
+    for item in sweeps:
+        name, eq, values = item.partition("=")
+        vals = [v for v in _split_values(values)] if eq else []
+        if not name.strip() or not vals or any(not v for v in vals):
+            raise DiagramError(f"--sweep {item!r}: expected NAME=V1,V2,...", Location("<command line>"),
+                               hint="for example --sweep k1_z=1,2,4,8")
+        axes.append([(name.strip(), v) for v in vals])
+    return [dict(combo) for combo in itertools.product(*axes)]
+
+
 def _compile(args: argparse.Namespace) -> tuple[Any, Any]:
     from .compiler import compile
     from .diagram import load
     d = load(args.diagram)
     plan = compile(d, params=_parse_sets(args.sets), t_end=_number(args.t_end, "--t-end"),
-                   dt=_number(args.dt, "--dt"), solver=args.solver)
+                   dt=_number(args.dt, "--dt"), solver=args.solver, batch=_sweep_instances(args))
     return d, plan
 
 
@@ -172,6 +231,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.plot:  # before the run, not after minutes of it
         from .plotting import require_matplotlib
         require_matplotlib()
+    if args.record_every < 1:
+        raise DiagramError("--record-every must be at least 1", Location("<command line>"))
     d, plan = _compile(args)
     out = Path(args.out) if args.out else Path("out") / plan.name
     try:
@@ -207,7 +268,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .progress import progress_for
     bar = progress_for(sys.stderr, plan.dt, quiet=args.quiet, start=sim.k)
     try:
-        sim.run(recording=rec, progress=bar, stop=lambda: bool(requested))
+        sim.run(recording=rec, progress=bar, stop=lambda: bool(requested), record_every=args.record_every)
     except SimulationFault as exc:
         status, message, code = "failed", exc.format(), EXIT_RUNTIME
     finally:
@@ -219,7 +280,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         status, message, code = "interrupted", f"interrupted by {requested[0]}", 130
     wall = time.perf_counter() - t0
     previous = _previous_status(out / "run.json")
-    if args.format == "csv":
+    if plan.n > 1:
+        _write_sweep(rec, plan, out, args)
+    elif args.format == "csv":
         write_csv(rec, out / "signals.csv")
     else:
         write_npz(rec, out / "signals.npz")
@@ -231,6 +294,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         "steps": sim.k, "dt": plan.dt, "solver": plan.solver.name, "batch": plan.n,
         "backend": args.backend,
         "params": {k: v for k, v in plan.params[0].items()}, "overrides": dict(plan.overrides[0]),
+        "record_every": args.record_every,
+        "instances": [dict(o) for o in plan.overrides] if plan.n > 1 else None,
         "columns": rec.header(), "rows": len(rec), "format": args.format,
         "wall_time_s": round(wall, 6), "versions": _versions(), "platform": platform.platform(),
     }
@@ -246,8 +311,12 @@ def cmd_run(args: argparse.Namespace) -> int:
         rate = sim.k / wall if wall > 0 else float("inf")
         print(f"{plan.name}: {sim.k} steps to t = {sim.t:g} s in {wall:.3f} s "
               f"({rate:,.0f} steps/s, {plan.t_end / wall if wall > 0 else float('inf'):,.1f}x real time); "
-              f"wrote {out}/signals.{args.format}")
-    if args.plot:
+              + (f"wrote {plan.n} instances to {out}/instances/ and {out}/summary.csv" if plan.n > 1
+                 else f"wrote {out}/signals.{args.format}"))
+    if args.plot and plan.n > 1:
+        print(f"note: --plot draws single runs; plot an instance with 'blockrun plot {out}/instances/000'",
+              file=sys.stderr)
+    elif args.plot:
         from .plotting import from_recording, plot_run
         if len(rec):
             paths = plot_run(d.plots, from_recording(rec), out, args.plot_format, plan.name)
@@ -257,6 +326,28 @@ def cmd_run(args: argparse.Namespace) -> int:
         elif not args.quiet:
             print("note: nothing was recorded, so there is nothing to plot", file=sys.stderr)
     return code
+
+
+def _write_sweep(rec: Any, plan: Any, out: Path, args: argparse.Namespace) -> None:
+    """One trace set per instance (instances/NNN/), and summary.csv: the swept values and the
+    final value of every recorded column, one line per instance."""
+    from .recording import _atomic_write, write_csv, write_json
+    names = sorted({k for o in plan.overrides for k in o})
+    for i in range(plan.n):
+        folder = out / "instances" / f"{i:03d}"
+        write_csv(rec, folder / "signals.csv", instance=i)
+        write_json({"diagram": str(args.diagram), "diagram_path": str(Path(args.diagram).resolve()),
+                    "name": plan.name, "instance": i, "overrides": dict(plan.overrides[i]),
+                    "params": plan.params[i], "status": "see ../../run.json"}, folder / "run.json")
+    header = ["instance"] + names + [f"final {c}" for c in rec.header()[1:]]
+
+    def write(f: Any) -> None:
+        f.write(",".join(header) + "\n")
+        for i in range(plan.n):
+            table = rec.table(i)
+            final = [repr(float(v)) for v in table[-1, 1:]] if len(table) else []
+            f.write(",".join([str(i)] + [str(plan.overrides[i].get(n, "")) for n in names] + final) + "\n")
+    _atomic_write(out / "summary.csv", write)
 
 
 def _previous_status(path: Path) -> str | None:

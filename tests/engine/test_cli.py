@@ -483,3 +483,44 @@ def test_module_entry_point(tmp_path: Path) -> None:
     r = subprocess.run([sys.executable, "-m", "blockrun.engine.cli", "--version"], cwd=tmp_path,
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and r.stdout.startswith("blockrun ")
+
+
+# -- sweeps and decimation (added with the batch CLI) ------------------------------------------------
+
+def test_sweep_grid_writes_one_trace_set_per_instance_and_a_summary(tmp_path):
+    import csv
+
+    from blockrun.engine import Simulation, compile, load
+    path = str(ROOT / "diagrams" / "mass_spring.yaml")
+    out = tmp_path / "sw"
+    assert main(["run", path, "--sweep", "w=1,2", "--sweep", "zeta=0.1, 0.5", "--t-end", "2",
+                 "--out", str(out), "--quiet"]) == 0
+    rows = list(csv.DictReader((out / "summary.csv").open()))
+    assert [(r["w"], r["zeta"]) for r in rows] == [("1", "0.1"), ("1", "0.5"), ("2", "0.1"), ("2", "0.5")]
+    info = json.loads((out / "run.json").read_text())
+    assert info["batch"] == 4 and info["instances"][3] == {"w": "2", "zeta": "0.5"}
+    for i, r in enumerate(rows):
+        single = Simulation(compile(load(path), params={"w": r["w"], "zeta": r["zeta"]}, t_end=2.0)).run()
+        lines = (out / "instances" / f"{i:03d}" / "signals.csv").read_text().splitlines()
+        assert len(lines) == len(single.time) + 1
+        assert float(r["final x"]) == pytest.approx(single["x"][-1], rel=1e-12, abs=1e-15)
+
+
+def test_sweep_file_and_bad_sweeps(tmp_path):
+    path = str(ROOT / "diagrams" / "mass_spring.yaml")
+    f = tmp_path / "cases.csv"
+    f.write_text("w,kx.gain\n1.5,-2.25\n3,-9\n")
+    assert main(["run", path, "--sweep-file", str(f), "--t-end", "0.5", "--out", str(tmp_path / "o"),
+                 "--quiet"]) == 0
+    assert (tmp_path / "o" / "instances" / "001" / "signals.csv").exists()
+    assert main(["run", path, "--sweep", "w", "--out", str(tmp_path / "x")]) == 2
+    assert main(["run", path, "--sweep", "nope=1,2", "--out", str(tmp_path / "x")]) == 2
+    assert main(["run", path, "--sweep", "w=1,2", "--sweep-file", str(f), "--out", str(tmp_path / "x")]) == 2
+
+
+def test_record_every_decimates_and_keeps_the_last_sample(tmp_path):
+    path = str(ROOT / "diagrams" / "mass_spring.yaml")
+    assert main(["run", path, "--record-every", "300", "--out", str(tmp_path), "--quiet"]) == 0
+    times = [float(line.split(",")[0]) for line in (tmp_path / "signals.csv").read_text().splitlines()[1:]]
+    assert times[:3] == [0.0, 0.3, 0.6] and times[-1] == pytest.approx(10.0)
+    assert main(["run", path, "--record-every", "0", "--out", str(tmp_path)]) == 2
