@@ -524,3 +524,15 @@ def test_record_every_decimates_and_keeps_the_last_sample(tmp_path):
     times = [float(line.split(",")[0]) for line in (tmp_path / "signals.csv").read_text().splitlines()[1:]]
     assert times[:3] == [0.0, 0.3, 0.6] and times[-1] == pytest.approx(10.0)
     assert main(["run", path, "--record-every", "0", "--out", str(tmp_path)]) == 2
+
+
+def test_same_diagram_params_and_seed_give_byte_identical_csv(tmp_path):
+    path = str(ROOT / "diagrams" / "quad_fl.yaml")
+    noisy = ["--set", "position_sensor.noise_std=0.01", "--set", "position_sensor.seed=7", "--t-end", "2"]
+    for name in ("a", "b"):
+        assert main(["run", path, *noisy, "--out", str(tmp_path / name), "--quiet"]) == 0
+    a, b = (tmp_path / "a" / "signals.csv").read_bytes(), (tmp_path / "b" / "signals.csv").read_bytes()
+    assert a == b
+    assert main(["run", path, *noisy[:2], "--set", "position_sensor.seed=8", "--t-end", "2",
+                 "--out", str(tmp_path / "c"), "--quiet"]) == 0
+    assert (tmp_path / "c" / "signals.csv").read_bytes() != a  # the seed matters
