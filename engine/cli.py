@@ -70,6 +70,9 @@ def _parser() -> argparse.ArgumentParser:
                      help="fused: generated straight-line code (default); interpreted: the reference "
                           "interpreter, block by block; numba: the fused code compiled to machine code "
                           "(pip install 'blockrun[fast]'; cached on disk)")
+    run.add_argument("--on-fault", dest="on_fault", choices=("stop", "warn"), default="stop",
+                     help="stop (default): a NaN/Inf stops the run with exit 1; warn: keep going, "
+                          "count the faulty steps in run.json (runs the reference interpreter)")
     run.add_argument("--record-every", dest="record_every", type=int, default=1, metavar="K",
                      help="record every K-th step (and the last one); default 1")
     run.add_argument("--sweep", action="append", default=[], metavar="NAME=V1,V2,...",
@@ -240,6 +243,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise DiagramError(f"--out {out}: cannot create the output folder ({exc.strerror})",
                            Location("<command line>"), hint="choose a folder path that is not a file") from None
+    if args.on_fault == "warn" and args.backend != "interpreted":
+        args.backend = "interpreted"  # the interpreter's numpy semantics carry NaN/Inf on
     if args.backend == "numba":
         from .numba_backend import BackendUnavailable, NumbaSimulation
         try:
@@ -268,7 +273,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .progress import progress_for
     bar = progress_for(sys.stderr, plan.dt, quiet=args.quiet, start=sim.k)
     try:
-        sim.run(recording=rec, progress=bar, stop=lambda: bool(requested), record_every=args.record_every)
+        extra = {"on_fault": "warn"} if args.on_fault == "warn" else {}
+        sim.run(recording=rec, progress=bar, stop=lambda: bool(requested), record_every=args.record_every,
+                **extra)
     except SimulationFault as exc:
         status, message, code = "failed", exc.format(), EXIT_RUNTIME
     finally:
@@ -278,6 +285,9 @@ def cmd_run(args: argparse.Namespace) -> int:
             bar.close()
     if requested and status == "ok":
         status, message, code = "interrupted", f"interrupted by {requested[0]}", 130
+    if getattr(sim, "faults", 0) and not args.quiet:
+        print(f"warning: {sim.faults} recorded steps had NaN or Inf values; the first: "
+              f"{sim.first_fault.format().splitlines()[0]}", file=sys.stderr)
     wall = time.perf_counter() - t0
     previous = _previous_status(out / "run.json")
     if plan.n > 1:
@@ -294,7 +304,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         "steps": sim.k, "dt": plan.dt, "solver": plan.solver.name, "batch": plan.n,
         "backend": args.backend,
         "params": {k: v for k, v in plan.params[0].items()}, "overrides": dict(plan.overrides[0]),
-        "record_every": args.record_every,
+        "record_every": args.record_every, "on_fault": args.on_fault,
+        "faults": getattr(sim, "faults", 0),
+        "first_fault": getattr(sim, "first_fault", None) and sim.first_fault.format(),
         "instances": [dict(o) for o in plan.overrides] if plan.n > 1 else None,
         "columns": rec.header(), "rows": len(rec), "format": args.format,
         "wall_time_s": round(wall, 6), "versions": _versions(), "platform": platform.platform(),

@@ -244,11 +244,17 @@ class Simulation:
     def run(self, t_end: float | None = None, *, record_every: int = 1,
             recording: Recording | None = None,
             progress: Callable[[int, int], None] | None = None,
-            stop: Callable[[], bool] | None = None) -> Recording:
+            stop: Callable[[], bool] | None = None, on_fault: str = "stop") -> Recording:
         """Step to `t_end` (default: the plan's) from the current time, recording the diagram's
         `record` signals every `record_every` steps (and at the start). Numeric faults raise
-        `SimulationFault`; what was recorded up to then stays in `recording`. `stop` is polled
+        `SimulationFault`; what was recorded up to then stays in `recording`. With
+        ``on_fault="warn"`` the run goes on instead: `faults` counts the checked steps that had a
+        NaN/Inf and `first_fault` keeps the first one's `SimulationFault`. `stop` is polled
         between steps: when it returns True the run ends early (after recording that step)."""
+        if on_fault not in ("stop", "warn"):
+            raise ValueError("on_fault must be 'stop' or 'warn'")
+        self._warn = on_fault == "warn"
+        self.faults, self.first_fault = 0, None
         plan = self.plan
         end = plan.n_steps if t_end is None else int(np.floor(t_end / plan.dt + 1e-9))
         rec = recording if recording is not None else Recording(plan)
@@ -261,7 +267,7 @@ class Simulation:
             if self.k % every == 0 or self.k == end:
                 self._check_and_record(rec)
             elif not np.isfinite(self.x).all():
-                self._locate_fault()
+                self._fault()
             if progress is not None:
                 progress(self.k, end)
             if stop is not None and stop():
@@ -272,9 +278,17 @@ class Simulation:
 
     def _check_and_record(self, rec: Recording) -> None:
         row = [self.sig[sid] for _, sid in self.plan.record]
-        for v in row:
-            if v.dtype.kind == "f" and not np.isfinite(v).all():
-                self._locate_fault()
-        if not np.isfinite(self.x).all():
-            self._locate_fault()
+        if not (all(v.dtype.kind != "f" or np.isfinite(v).all() for v in row) and np.isfinite(self.x).all()):
+            self._fault()
         rec.append(self.t, row)
+
+    def _fault(self) -> None:
+        """Locate the fault; raise it, or (``on_fault="warn"``) count it and go on."""
+        try:
+            self._locate_fault()
+        except SimulationFault as exc:
+            if not getattr(self, "_warn", False):
+                raise
+            self.faults += 1
+            if self.first_fault is None:
+                self.first_fault = exc

@@ -536,3 +536,20 @@ def test_same_diagram_params_and_seed_give_byte_identical_csv(tmp_path):
     assert main(["run", path, *noisy[:2], "--set", "position_sensor.seed=8", "--t-end", "2",
                  "--out", str(tmp_path / "c"), "--quiet"]) == 0
     assert (tmp_path / "c" / "signals.csv").read_bytes() != a  # the seed matters
+
+
+def test_on_fault_warn_keeps_going_and_counts_the_faults(tmp_path, capsys):
+    d = tmp_path / "blow.yaml"
+    d.write_text("""blockrun: 1
+simulation: {t_end: 1.0, dt: 0.01}
+blocks:
+  r: {type: Ramp, slope: -1.0, start: 0.5, initial: 0.0}
+  q: {type: Sqrt, inputs: [r]}
+record: {q: q, r: r}
+""")
+    assert main(["run", str(d), "--out", str(tmp_path / "stop"), "--quiet"]) == 1
+    assert main(["run", str(d), "--out", str(tmp_path / "warn"), "--on-fault", "warn"]) == 0
+    info = json.loads((tmp_path / "warn" / "run.json").read_text())
+    assert info["status"] == "ok" and info["faults"] == 50 and "q.out" in info["first_fault"]
+    assert len((tmp_path / "warn" / "signals.csv").read_text().splitlines()) == 102
+    assert "warning: 50 recorded steps had NaN or Inf" in capsys.readouterr().err
