@@ -43,7 +43,7 @@ def run(quick: bool) -> list[Row]:
         sim = FusedSimulation(compile(diagram, batch=n))
         build = time.process_time() - t0
 
-        def run_batch():
+        def run_batch(sim=sim, steps=steps):
             sim.reset()
             return sim.run(steps * DT)
         cpu, rec = cpu_time(run_batch)
@@ -52,7 +52,7 @@ def run(quick: bool) -> list[Row]:
                         error=_final_error(z, psi, steps), error_what=f"at {steps * DT:g} s",
                         note=f"FusedSimulation.run (records 21 signals); compile + codegen {build:.2f} s CPU"))
         if n == max(plan_steps):
-            def step_batch():
+            def step_batch(sim=sim, steps=steps):
                 sim.reset()
                 sim.step(steps)
             cpu, _ = cpu_time(step_batch)

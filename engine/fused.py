@@ -15,9 +15,8 @@ import numpy as np
 
 from .codegen import FusedCode, generate
 from .compiler import Plan
-from .errors import SimulationFault
 from .recording import Recording
-from .simulation import Simulation, Snapshot
+from .simulation import Simulation
 
 
 class FusedSimulation:

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from blockrun.engine import DiagramError, Simulation, SimulationFault, compile, load, load_text
+from blockrun.engine import Simulation, SimulationFault, compile, load
 from blockrun.engine.cli import main
 from blockrun.engine.codegen import generate
 from blockrun.engine.fused import FusedSimulation
