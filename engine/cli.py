@@ -230,7 +230,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from .recording import Recording, write_csv, write_json, write_npz
+    from .recording import Recording, write_json, write_npz
     if args.plot:  # before the run, not after minutes of it
         from .plotting import require_matplotlib
         require_matplotlib()
@@ -258,7 +258,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     else:
         from .simulation import Simulation
         sim = Simulation(plan)
-    rec = Recording(plan)
+    from .recording import CsvStream
+    streamed = plan.n == 1 and args.format == "csv"
+    rec = Recording(plan, CsvStream(out / "signals.csv", Recording(plan).header()) if streamed else None)
     status, message, code = "ok", "", EXIT_OK
     started = datetime.now(timezone.utc).isoformat(timespec="seconds")
     t0 = time.perf_counter()
@@ -290,17 +292,17 @@ def cmd_run(args: argparse.Namespace) -> int:
               f"{sim.first_fault.format().splitlines()[0]}", file=sys.stderr)
     wall = time.perf_counter() - t0
     previous = _previous_status(out / "run.json")
-    if plan.n > 1:
+    if streamed:
+        rec.close()
+    elif plan.n > 1:
         _write_sweep(rec, plan, out, args)
-    elif args.format == "csv":
-        write_csv(rec, out / "signals.csv")
     else:
         write_npz(rec, out / "signals.npz")
     info = {
         "diagram": str(args.diagram), "diagram_path": str(Path(args.diagram).resolve()), "name": plan.name,
         "sha256": hashlib.sha256(d.source_text.encode()).hexdigest(),
         "status": status, "message": message, "started": started,
-        "t_end": plan.t_end, "t_final": rec.time[-1] if len(rec) else None,
+        "t_end": plan.t_end, "t_final": rec.last_time,
         "steps": sim.k, "dt": plan.dt, "solver": plan.solver.name, "batch": plan.n,
         "backend": args.backend,
         "params": {k: v for k, v in plan.params[0].items()}, "overrides": dict(plan.overrides[0]),
@@ -314,7 +316,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     write_json(info, out / "run.json")
     if status != "ok":
         print(message, file=sys.stderr)
-        last = rec.time[-1] if len(rec) else sim.t
+        last = rec.last_time if rec.last_time is not None else sim.t
         print(f"note: kept the {len(rec)} samples recorded up to t = {last:.9g} s in {out}/", file=sys.stderr)
         if previous == "ok":
             print(f"note: this replaced the results of an earlier successful run in {out}/",
@@ -329,9 +331,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"note: --plot draws single runs; plot an instance with 'blockrun plot {out}/instances/000'",
               file=sys.stderr)
     elif args.plot:
-        from .plotting import from_recording, plot_run
+        from .plotting import from_recording, plot_run, read_signals
         if len(rec):
-            paths = plot_run(d.plots, from_recording(rec), out, args.plot_format, plan.name)
+            signals = read_signals(out / "signals.csv") if streamed else from_recording(rec)
+            paths = plot_run(d.plots, signals, out, args.plot_format, plan.name)
             if not args.quiet:
                 print(f"{plan.name}: wrote {len(paths)} figure{'s' * (len(paths) != 1)}: "
                       + ", ".join(str(p) for p in paths))

@@ -17,7 +17,9 @@ class Recording:
     recorded elements, so that recording costs little per step and converting is done once.
     """
 
-    def __init__(self, plan: Any) -> None:
+    def __init__(self, plan: Any, stream: "CsvStream | None" = None) -> None:
+        self.stream = stream  # when set, rows go to the file as they come and are not kept
+        self.last_time: float | None = None
         self.names = [name for name, _ in plan.record]
         self.shapes = [plan.signals[sid].shape for _, sid in plan.record]
         self.n = plan.n
@@ -42,6 +44,9 @@ class Recording:
         self._pend_t.append(t)
         self._pend.append(flat)
         self._count += 1
+        self.last_time = t
+        if self.stream is not None and len(self._pend) >= 1000:
+            self._flush()
 
     def extend(self, times: Any, table: np.ndarray) -> None:
         """Many rows at once: times (T,) and a table (T, N, C)."""
@@ -49,15 +54,28 @@ class Recording:
         if not len(times):
             return
         self._flush()
-        self._times.append(times)
-        self._chunks.append(np.asarray(table, dtype=float).reshape(len(times), self.n, self.width))
+        self._keep(times, np.asarray(table, dtype=float).reshape(len(times), self.n, self.width))
         self._count += len(times)
+        self.last_time = float(times[-1])
 
     def _flush(self) -> None:
         if self._pend:
-            self._times.append(np.array(self._pend_t, dtype=float))
-            self._chunks.append(np.stack(self._pend))
+            times, chunk = np.array(self._pend_t, dtype=float), np.stack(self._pend)
             self._pend_t, self._pend = [], []
+            self._keep(times, chunk)
+
+    def _keep(self, times: np.ndarray, chunk: np.ndarray) -> None:
+        if self.stream is not None:
+            self.stream.write(times, chunk[:, 0, :])
+        else:
+            self._times.append(times)
+            self._chunks.append(chunk)
+
+    def close(self) -> None:
+        """Write what is pending and, when streaming, finish the file (atomically renamed)."""
+        self._flush()
+        if self.stream is not None:
+            self.stream.close()
 
     def _data(self) -> tuple[np.ndarray, np.ndarray]:
         self._flush()
@@ -123,6 +141,27 @@ def write_csv(rec: Recording, path: Path, instance: int = 0) -> None:
         for row in table:
             f.write(",".join(repr(float(v)) for v in row) + "\n")
     _atomic_write(path, write)
+
+
+class CsvStream:
+    """signals.csv written while the run goes (one instance): a temporary file beside the
+    target, renamed over it by `close`, so memory stays bounded however long the run is and
+    a reader never sees a half-written file."""
+
+    def __init__(self, path: Path, header: list[str]) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd, self.tmp = tempfile.mkstemp(prefix="." + self.path.name + ".", dir=self.path.parent)
+        self.f = os.fdopen(fd, "w", newline="")
+        self.f.write(",".join(header) + "\n")
+
+    def write(self, times: np.ndarray, table: np.ndarray) -> None:
+        rows = np.concatenate([np.asarray(times, dtype=float)[:, None], table], axis=1)
+        self.f.write("".join(",".join(map(repr, map(float, row))) + "\n" for row in rows))
+
+    def close(self) -> None:
+        self.f.close()
+        os.replace(self.tmp, self.path)
 
 
 def write_npz(rec: Recording, path: Path) -> None:
