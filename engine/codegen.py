@@ -380,8 +380,13 @@ class _Generator:
             self.indent += 1
             for sid in nd.outs:
                 for j, name in enumerate(self.sig_names[sid]):
-                    self.emit(f"{name} = H[{self.held[sid] + j}]")
+                    self.emit(f"{name} = {self.held_read(sid, j)}")
             self.indent -= 1
+
+    def held_read(self, sid: int, j: int) -> str:
+        """The expression that reads element j of a sampled block's held output (a hook:
+        the numba generator stores every cell as a float and converts back)."""
+        return f"H[{self.held[sid] + j}]"
 
     def minor_pass(self, xs: Sequence[str], t: str, live: set[int] | None = None) -> None:
         for nd in self.plan.minor:

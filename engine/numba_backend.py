@@ -158,30 +158,9 @@ class _NumbaGenerator(_Generator):
             return {"project": list(x_names)}
         return {"dx" if what == "derivative" else "xd": ["_nan"]}
 
-    def major_pass(self, xs: Sequence[str], live: set[int] | None = None) -> None:
-        # as the base class, with held outputs of sampled blocks read back with their dtype
-        for nd in self.plan.major:
-            if nd.kind == "outport" or (live is not None and nd.index not in live):
-                continue
-            if nd.period <= 1:
-                self.emit(f"# {nd.path} ({nd.type})")
-                self.emit_outputs(nd, self.x_cells(nd, xs), "t")
-                continue
-            self.emit(f"# {nd.path} ({nd.type}), sampled every {nd.period} steps")
-            self.emit(f"if k % {nd.period} == 0:")
-            self.indent += 1
-            self.emit_outputs(nd, self.x_cells(nd, xs), "t")
-            for sid in nd.outs:
-                for j, name in enumerate(self.sig_names[sid]):
-                    self.emit(f"H[{self.held[sid] + j}] = {name}")
-            self.indent -= 1
-            self.emit("else:")
-            self.indent += 1
-            for sid in nd.outs:
-                dtype = self.plan.signals[sid].dtype
-                for j, name in enumerate(self.sig_names[sid]):
-                    self.emit(f"{name} = {self._typed(f'H[{self.held[sid] + j}]', dtype)}")
-            self.indent -= 1
+    def held_read(self, sid: int, j: int) -> str:
+        # held outputs are stored as floats: read them back with the signal's dtype
+        return self._typed(f"H[{self.held[sid] + j}]", self.plan.signals[sid].dtype)
 
     def _header(self, xs: Sequence[str]) -> None:
         self.lines = []
