@@ -105,6 +105,24 @@ class Plan:
     overrides: tuple = field(repr=False)
     names: dict = field(repr=False, default_factory=dict)  # signal name -> id (incl. subsystem outputs)
 
+    def outport_id(self, name: str) -> int:
+        """Signal id read by the top-level Outport `name` (KeyError listing the outports)."""
+        if name not in self.outports:
+            raise KeyError(f"no top-level Outport named {name!r}; outports: {', '.join(self.outports) or 'none'}")
+        return self.outports[name]
+
+    def host_value(self, name: str, value: Any) -> np.ndarray:
+        """`value` for the host input `name`, checked and broadcast to (N, *shape) with its dtype."""
+        if name not in self.inports:
+            raise KeyError(f"no host input named {name!r}; inputs: {', '.join(self.inports) or 'none'}")
+        h = self.inports[name]
+        try:
+            arr = np.broadcast_to(np.asarray(value, dtype=NUMPY_DTYPES[h.dtype]), (self.n, *h.shape))
+        except ValueError:
+            raise ValueError(f"input {name!r} takes shape {h.shape} (per instance), "
+                             f"got {np.shape(value)}") from None
+        return np.array(arr)
+
     def signal_id(self, name: str) -> int:
         """Signal id of 'block.port', 'block' (a single output) or a subsystem output 'sub.out'."""
         if name in self.names:

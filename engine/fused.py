@@ -13,6 +13,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from .block import NUMPY_DTYPES
 from .codegen import FusedCode, generate
 from .compiler import Plan
 from .recording import Recording
@@ -81,16 +82,9 @@ class FusedSimulation:
     # -- host I/O ---------------------------------------------------------------------------------
 
     def set_input(self, name: str, value: Any) -> None:
-        if name not in self.plan.inports:
-            raise KeyError(f"no host input named {name!r}; inputs: {', '.join(self.plan.inports) or 'none'}")
-        h = self.plan.inports[name]
-        dtype = {"float": np.float64, "bool": np.bool_, "int": np.int64}[h.dtype]
-        try:
-            arr = np.broadcast_to(np.asarray(value, dtype=dtype), (self.plan.n, *h.shape))
-        except ValueError:
-            raise ValueError(f"input {name!r} takes shape {h.shape} (per instance), got {np.shape(value)}") from None
+        arr = self.plan.host_value(name, value)
         a, b = self.code.host_slices[name]
-        self.HOST[a:b] = self._cells(np.array(arr).reshape(self.plan.n, -1))
+        self.HOST[a:b] = self._cells(arr.reshape(self.plan.n, -1))
 
     def _observe(self) -> tuple:
         with np.errstate(all="ignore"):
@@ -99,15 +93,13 @@ class FusedSimulation:
     def _value(self, sid: int) -> Any:
         s = self.plan.signals[sid]
         cells = list(self._observe()[sid])
-        dtype = {"float": np.float64, "bool": np.bool_, "int": np.int64}.get(s.dtype, np.float64)
+        dtype = NUMPY_DTYPES.get(s.dtype, np.float64)
         v = self._array(cells, s.shape, dtype)
         return v[0].copy() if self.plan.n == 1 else v
 
     def output(self, name: str) -> Any:
-        if name not in self.plan.outports:
-            raise KeyError(f"no top-level Outport named {name!r}; outports: "
-                           f"{', '.join(self.plan.outports) or 'none'}")
-        return self._value(self.plan.outports[name])
+        """Value of a top-level Outport at the current time (without the batch axis when N = 1)."""
+        return self._value(self.plan.outport_id(name))
 
     def signal(self, name: str) -> Any:
         return self._value(self.plan.signal_id(name))
@@ -138,7 +130,7 @@ class FusedSimulation:
             ref.xd[idx] = self._array(list(self.XD[a:b]), plan.xd0[idx].shape[1:])
         for name, h in plan.inports.items():
             a, b = self.code.host_slices[name]
-            dtype = {"float": np.float64, "bool": np.bool_, "int": np.int64}[h.dtype]
+            dtype = NUMPY_DTYPES[h.dtype]
             ref.host[name] = self._array(list(self.HOST[a:b]), h.shape, dtype)
         try:
             cells = self._observe()
@@ -146,7 +138,7 @@ class FusedSimulation:
             cells = None
         if cells is not None:
             for s in plan.signals:
-                dtype = {"float": np.float64, "bool": np.bool_, "int": np.int64}.get(s.dtype, np.float64)
+                dtype = NUMPY_DTYPES.get(s.dtype, np.float64)
                 ref.sig[s.id] = self._array(list(cells[s.id]), s.shape, dtype)
             ref._valid = True
         else:  # held outputs of sampled blocks come from H; the interpreter recomputes the rest

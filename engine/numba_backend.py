@@ -39,12 +39,13 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from .block import NUMPY_DTYPES
 from .codegen import Emitter, FusedCode, _Generator, _lit, generate
 from .compiler import Node, Plan
 from .recording import Recording
 from .structural import Inport
 
-_DTYPES = {"float": np.float64, "bool": np.bool_, "int": np.int64}
+_DTYPES = NUMPY_DTYPES
 _VEC = "float64[::1]"
 _STEP_SIG = f"void(float64, int64, {_VEC}, {_VEC}, {_VEC}, {_VEC}, {_VEC})"
 _CHUNK_SIG = f"int64(int64, int64, float64, {_VEC}, {_VEC}, {_VEC}, {_VEC}, float64[:, ::1], int64)"
@@ -444,18 +445,15 @@ class NumbaSimulation:
     # -- host I/O -------------------------------------------------------------------------------------
 
     def set_input(self, name: str, value: Any) -> None:
-        if name not in self.plan.inports:
-            raise KeyError(f"no host input named {name!r}; inputs: {', '.join(self.plan.inports) or 'none'}")
-        h = self.plan.inports[name]
+        h = self.plan.inports.get(name)
+        if h is not None and h.dtype == "float" and not h.shape and isinstance(value, (int, float)):
+            a = self.code.host_slices[name][0]
+            self.HOST[a] = value  # the common case of a host loop, without numpy's broadcasting
+            self._S = None
+            return
+        arr = self.plan.host_value(name, value)
         a, b = self.code.host_slices[name]
         self._S = None
-        if h.dtype == "float" and not h.shape and isinstance(value, (int, float)):
-            self.HOST[a] = value  # the common case of a host loop, without numpy's broadcasting
-            return
-        try:
-            arr = np.broadcast_to(np.asarray(value, dtype=_DTYPES[h.dtype]), h.shape)
-        except ValueError:
-            raise ValueError(f"input {name!r} takes shape {h.shape} (per instance), got {np.shape(value)}") from None
         self.HOST[a:b] = arr.reshape(-1)
 
     def _signals(self) -> np.ndarray:
@@ -474,10 +472,8 @@ class NumbaSimulation:
         return self._signals()[a:a + s.size].astype(dtype).reshape(s.shape)
 
     def output(self, name: str) -> Any:
-        if name not in self.plan.outports:
-            raise KeyError(f"no top-level Outport named {name!r}; outports: "
-                           f"{', '.join(self.plan.outports) or 'none'}")
-        return self._value(self.plan.outports[name])
+        """Value of a top-level Outport at the current time (without the batch axis when N = 1)."""
+        return self._value(self.plan.outport_id(name))
 
     def signal(self, name: str) -> Any:
         return self._value(self.plan.signal_id(name))

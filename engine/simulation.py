@@ -86,23 +86,12 @@ class Simulation:
         """Set a host input (a top-level Inport, or a host-driven block such as a Joystick
         with ``source: input``, by its path); the value holds until set again (broadcast over
         the batch)."""
-        if name not in self.plan.inports:
-            raise KeyError(f"no host input named {name!r}; inputs: {', '.join(self.plan.inports) or 'none'}")
-        cur = self.host[name]
-        try:
-            arr = np.broadcast_to(np.asarray(value, dtype=cur.dtype), cur.shape)
-        except ValueError:
-            raise ValueError(f"input {name!r} takes shape {cur.shape[1:]} (per instance), "
-                             f"got {np.shape(value)}") from None
-        self.host[name] = np.array(arr)
+        self.host[name] = self.plan.host_value(name, value)
         self._valid = False
 
     def output(self, name: str) -> Any:
         """Value of a top-level Outport at the current time (without the batch axis when N = 1)."""
-        if name not in self.plan.outports:
-            raise KeyError(f"no top-level Outport named {name!r}; outports: "
-                           f"{', '.join(self.plan.outports) or 'none'}")
-        return self._value(self.plan.outports[name])
+        return self._value(self.plan.outport_id(name))
 
     def signal(self, name: str) -> Any:
         """Value of any signal ('block.port' or 'block') at the current time."""
