@@ -34,6 +34,7 @@ nav:
       - Trigonometric: blocks/trigonometric.md
   - The quadcopter: quadcopter.md
   - Errors: errors.md
+  - Resource limits: limits.md
   - Benchmarks: benchmarks.md
 exclude_docs: |
   figures/*.py

@@ -15,7 +15,7 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from blockrun.engine import Array, Block, ParamsModel, Port, PortCount, Scalar, ShapeError, register
-from blockrun.engine.params import check_port_count
+from blockrun.engine.params import check_port_count, field_error
 from blockrun.engine.block import shape_text
 
 
@@ -188,6 +188,7 @@ class Sum(_Elementwise):
     """
 
     family = "arithmetic"
+    unit_from_inputs = ("*",)
     outputs = (Port("out"),)
     Params = _SumParams
 
@@ -231,6 +232,12 @@ class Sum(_Elementwise):
 
 class _GainParams(ParamsModel):
     gain: Array = Field(1.0, description="gain (scalar, or a vector of the input's length) [output unit / input unit]")
+
+    @field_validator("gain")
+    @classmethod
+    def _check(cls, v):
+        _at_most_vector("gain", v)
+        return v
 
 
 @register
@@ -332,6 +339,7 @@ class Abs(_Elementwise):
     """
 
     family = "arithmetic"
+    unit_from_inputs = ("*",)
     inputs = (Port("in"),)
     outputs = (Port("out"),)
     Params = _NoParams
@@ -444,6 +452,7 @@ class MinMax(_Elementwise):
     """
 
     family = "arithmetic"
+    unit_from_inputs = ("*",)
     outputs = (Port("out"),)
     Params = _MinMaxParams
 
@@ -479,24 +488,33 @@ class MinMax(_Elementwise):
         e.out(0, [extremum([_at(c, j) for c in cols]) for j in range(_count(self.out_shapes[0]))])
 
 
-def _check_bounds(lower, upper) -> None:
-    _at_most_vector("lower", lower)
-    _at_most_vector("upper", upper)
+def _check_bounds(p) -> None:
+    """lower <= upper, elementwise and of the same length; the error names `upper` unless
+    only `lower` was given."""
+    lower, upper = p.lower, p.upper
+    blame = "lower" if p.model_fields_set & {"lower", "upper"} == {"lower"} else "upper"
     lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
     if lo.ndim == hi.ndim == 1 and lo.shape != hi.shape:
-        raise ValueError(f"lower has {lo.shape[0]} elements but upper has {hi.shape[0]}: "
-                         "give them the same length, or use a scalar")
+        raise field_error(p, blame, f"lower has {lo.shape[0]} elements but upper has {hi.shape[0]}: "
+                                    "give them the same length, or use a scalar")
     if not np.all(lo <= hi):
-        raise ValueError(f"expected lower <= upper (elementwise), got lower={lower!r}, upper={upper!r}")
+        raise field_error(p, blame, f"expected lower <= upper (elementwise), got lower={lower!r}, "
+                                    f"upper={upper!r}")
 
 
 class _SaturationParams(ParamsModel):
     lower: Array = Field(-1.0, description="lower limit (scalar or vector) [unit of in]")
     upper: Array = Field(1.0, description="upper limit (scalar or vector), >= lower [unit of in]")
 
+    @field_validator("lower", "upper")
+    @classmethod
+    def _vec(cls, v, info):
+        _at_most_vector(info.field_name, v)
+        return v
+
     @model_validator(mode="after")
     def _check(self):
-        _check_bounds(self.lower, self.upper)
+        _check_bounds(self)
         return self
 
 
@@ -509,6 +527,7 @@ class Saturation(_Elementwise):
     """
 
     family = "arithmetic"
+    unit_from_inputs = ("*",)
     inputs = (Port("in"),)
     outputs = (Port("out"),)
     Params = _SaturationParams
@@ -526,9 +545,15 @@ class _DeadZoneParams(ParamsModel):
     lower: Array = Field(-0.5, description="start of the dead zone (scalar or vector) [unit of in]")
     upper: Array = Field(0.5, description="end of the dead zone (scalar or vector), >= lower [unit of in]")
 
+    @field_validator("lower", "upper")
+    @classmethod
+    def _vec(cls, v, info):
+        _at_most_vector(info.field_name, v)
+        return v
+
     @model_validator(mode="after")
     def _check(self):
-        _check_bounds(self.lower, self.upper)
+        _check_bounds(self)
         return self
 
 
@@ -542,6 +567,7 @@ class DeadZone(_Elementwise):
     """
 
     family = "arithmetic"
+    unit_from_inputs = ("*",)
     inputs = (Port("in"),)
     outputs = (Port("out"),)
     Params = _DeadZoneParams
@@ -580,6 +606,7 @@ class Bias(_Elementwise):
     """
 
     family = "arithmetic"
+    unit_from_inputs = ("*",)
     inputs = (Port("in"),)
     outputs = (Port("out"),)
     Params = _BiasParams

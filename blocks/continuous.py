@@ -5,6 +5,7 @@ numpy over a leading batch axis of N instances. Time is in seconds.
 """
 from __future__ import annotations
 
+import math
 from typing import Any, Optional
 
 import numpy as np
@@ -13,6 +14,7 @@ from pydantic import Field, field_validator, model_validator
 from blockrun.engine import (Array, Block, Matrix, ParamsModel, Port, Scalar, ShapeError, Vector, broadcast,
                              register)
 from blockrun.engine.block import shape_text
+from blockrun.engine.params import field_error
 
 
 def _pad(a: np.ndarray, ndim: int) -> np.ndarray:
@@ -78,10 +80,12 @@ class _IntegratorParams(ParamsModel):
         lo = -np.inf if self.lower is None else self.lower
         hi = np.inf if self.upper is None else self.upper
         if lo > hi:
-            raise ValueError(f"lower ({self.lower}) must be <= upper ({self.upper})")
+            raise field_error(self, "upper", f"lower ({self.lower}) must be <= upper ({self.upper})")
         x0 = np.asarray(self.initial, dtype=float)
         if np.any(x0 < lo) or np.any(x0 > hi):
-            raise ValueError(f"initial ({self.initial}) must lie inside [lower, upper] = [{lo}, {hi}]")
+            # point at initial if it was given, else at the limit it lies outside of
+            blame = "initial" if "initial" in self.model_fields_set else "lower" if np.any(x0 < lo) else "upper"
+            raise field_error(self, blame, f"initial ({self.initial}) must lie inside [lower, upper] = [{lo}, {hi}]")
         return self
 
 
@@ -235,8 +239,8 @@ class _LagParams(ParamsModel):
     @field_validator("time_constant")
     @classmethod
     def _positive(cls, v: float) -> float:
-        if not v > 0:
-            raise ValueError(f"time_constant must be > 0 s, got {v}")
+        if not (v > 0 and math.isfinite(v)):
+            raise ValueError(f"time_constant must be a finite number > 0 s, got {v}")
         return v
 
     @field_validator("gain", "initial")
@@ -297,18 +301,19 @@ class _TFParams(ParamsModel):
     def _proper(self) -> "_TFParams":
         num, den = self.num, self.den
         if len(den) == 1:
-            raise ValueError("den has one coefficient: this transfer function is a pure gain "
-                             "with no state; use a Gain block instead")
+            raise field_error(self, "den", "den has one coefficient: this transfer function is a pure gain "
+                                           "with no state; use a Gain block instead")
         if not den or den[0] == 0:
-            raise ValueError(f"den must be a non-empty list whose first (highest-power) coefficient "
-                             f"is nonzero, got {den}")
+            raise field_error(self, "den", f"den must be a non-empty list whose first (highest-power) "
+                                           f"coefficient is nonzero, got {den}")
         if not num:
-            raise ValueError("num must have at least one coefficient")
+            raise field_error(self, "num", "num must have at least one coefficient")
         if len(num) > len(den):
-            raise ValueError(f"the transfer function must be proper: len(num) = {len(num)} must be "
-                             f"<= len(den) = {len(den)}")
+            raise field_error(self, "num", f"the transfer function must be proper: len(num) = {len(num)} "
+                                           f"must be <= len(den) = {len(den)}")
         if self.initial is not None and len(self.initial) != len(den) - 1:
-            raise ValueError(f"initial must have len(den) - 1 = {len(den) - 1} values, got {len(self.initial)}")
+            raise field_error(self, "initial", f"initial must have len(den) - 1 = {len(den) - 1} values, "
+                                               f"got {len(self.initial)}")
         return self
 
 
@@ -405,13 +410,15 @@ class TransferFunction(Block):
 # ----------------------------------------------------------------------------------------------
 
 
-def _dims(m: list, name: str) -> tuple[int, int]:
-    """(rows, cols) of a list-of-rows matrix; rejects ragged or empty matrices."""
+def _dims(p: Any, name: str) -> tuple[int, int]:
+    """(rows, cols) of the list-of-rows matrix `name` of params `p`; rejects ragged or empty matrices."""
+    m = getattr(p, name)
     if not m or not m[0]:
-        raise ValueError(f"{name} must be a non-empty matrix (a list of rows)")
+        raise field_error(p, name, f"{name} must be a non-empty matrix (a list of rows)")
     cols = {len(r) for r in m}
     if len(cols) != 1:
-        raise ValueError(f"{name} has rows of different lengths {sorted(cols)}: every row needs the same count")
+        raise field_error(p, name, f"{name} has rows of different lengths {sorted(cols)}: "
+                                   "every row needs the same count")
     return len(m), len(m[0])
 
 
@@ -425,22 +432,23 @@ class _SSParams(ParamsModel):
 
     @model_validator(mode="after")
     def _shapes(self) -> "_SSParams":
-        n, n2 = _dims(self.A, "A")
+        n, n2 = _dims(self, "A")
         if n != n2:
-            raise ValueError(f"A must be square (n x n), got {n} x {n2}")
-        nb, m = _dims(self.B, "B")
+            raise field_error(self, "A", f"A must be square (n x n), got {n} x {n2}")
+        nb, m = _dims(self, "B")
         if nb != n:
-            raise ValueError(f"B must be n x m with n = {n} rows (A is {n} x {n}), got {nb} x {m}")
-        pc, nc = _dims(self.C, "C")
+            raise field_error(self, "B", f"B must be n x m with n = {n} rows (A is {n} x {n}), got {nb} x {m}")
+        pc, nc = _dims(self, "C")
         if nc != n:
-            raise ValueError(f"C must be p x n with n = {n} columns (A is {n} x {n}), got {pc} x {nc}")
+            raise field_error(self, "C", f"C must be p x n with n = {n} columns (A is {n} x {n}), got {pc} x {nc}")
         if self.D is not None:
-            pd, md = _dims(self.D, "D")
+            pd, md = _dims(self, "D")
             if (pd, md) != (pc, m):
-                raise ValueError(f"D must be p x m = {pc} x {m} (C has {pc} rows, B has {m} columns), "
-                                 f"got {pd} x {md}")
+                raise field_error(self, "D", f"D must be p x m = {pc} x {m} (C has {pc} rows, B has {m} "
+                                             f"columns), got {pd} x {md}")
         if self.initial is not None and len(self.initial) != n:
-            raise ValueError(f"initial must have n = {n} values (A is {n} x {n}), got {len(self.initial)}")
+            raise field_error(self, "initial", f"initial must have n = {n} values (A is {n} x {n}), "
+                                               f"got {len(self.initial)}")
         return self
 
 

@@ -6,6 +6,7 @@ diagram's base step dt. Time is in seconds.
 """
 from __future__ import annotations
 
+import math
 from typing import Annotated, Any
 
 import numpy as np
@@ -17,8 +18,8 @@ _TS_DOC = "sample time Ts > 0, or -1 for the diagram's base step [s]"
 
 
 def _check_sample_time(v: float) -> float:
-    if not (v > 0 or v == INHERIT):
-        raise ValueError(f"sample_time must be > 0 s, or -1 to inherit the base step; got {v}")
+    if not ((v > 0 and math.isfinite(v)) or v == INHERIT):
+        raise ValueError(f"sample_time must be a finite number > 0 s, or -1 to inherit the base step; got {v}")
     return v
 
 
@@ -81,6 +82,7 @@ class UnitDelay(_Sampled):
     """
 
     family = "discrete"
+    unit_from_inputs = ("in",)
     inputs = (Port("in", feedthrough=False),)
     outputs = (Port("out"),)
     Params = _DelayParams
@@ -125,6 +127,7 @@ class ZeroOrderHold(_Sampled):
     """
 
     family = "discrete"
+    unit_from_inputs = ("in",)
     inputs = (Port("in"),)
     outputs = (Port("out"),)
     Params = _ZOHParams
@@ -217,6 +220,7 @@ class TrackHold(Block):
     """
 
     family = "discrete"
+    unit_from_inputs = ("in",)
     inputs = (Port("in"), Port("track", dtype="bool"))
     outputs = (Port("out"),)
     Params = _TrackHoldParams

@@ -11,6 +11,7 @@ from pydantic.json_schema import SkipJsonSchema
 
 from blockrun.engine import Block, ParamsModel, Port, ShapeError, Vector, broadcast, lift, register
 from blockrun.engine import expr as _expr
+from blockrun.engine.params import field_error
 from blockrun.blocks.arithmetic import cheap, fused_maximum, fused_minimum, fused_sign, scalar_power
 
 
@@ -41,7 +42,7 @@ class _ExpressionParams(ParamsModel):
             return data
         for key in ("constant_names", "constant_values"):
             if key in data:
-                raise ValueError(f"'{key}' is computed from the diagram's params; do not set it")
+                raise field_error(cls, key, f"'{key}' is computed from the diagram's params; do not set it")
         text = data.get("expression")
         if not isinstance(text, str):
             return data
@@ -54,20 +55,21 @@ class _ExpressionParams(ParamsModel):
         names = _names_in_order(parsed)
         if ports is not None:
             if not isinstance(ports, list) or not all(isinstance(p, str) for p in ports):
-                raise ValueError("ports must be a list of names")
+                raise field_error(cls, "ports", "ports must be a list of names")
             unknown_ports = [p for p in ports if p not in names]
             if unknown_ports:
-                raise ValueError(f"port '{unknown_ports[0]}' does not appear in the expression")
+                raise field_error(cls, "ports", f"port '{unknown_ports[0]}' does not appear in the expression")
             const = [n for n in names if n not in ports]
         else:
             const = [n for n in names if scope is not None and n in scope.raw]
         values = []
         for n in const:
-            if scope is None or n not in scope.raw:
-                raise ValueError(f"'{n}' is neither an input port nor a param of the diagram")
+            if scope is None or n not in scope.raw:  # only with ports given: else n would be a port
+                raise field_error(cls, "ports", f"'{n}' is neither an input port nor a param of the diagram")
             v = np.asarray(scope.get(n), dtype=float)
             if v.ndim:
-                raise ValueError(f"param '{n}' is a vector; Expression blocks take scalar params")
+                raise field_error(cls, "expression", f"param '{n}' is a vector; Expression blocks take "
+                                                     "scalar params")
             values.append(float(v))
         return dict(data, constant_names=const, constant_values=values)
 

@@ -14,6 +14,7 @@ from pydantic import Field, field_validator, model_validator
 
 from blockrun.blocks.sources import _jump_edge, batch_cells, count_le, pick
 from blockrun.engine import Block, Matrix, ParamsModel, Port, Scalar, register
+from blockrun.engine.params import field_error
 
 STICKS = ("left_x", "left_y", "right_x", "right_y")
 
@@ -53,25 +54,29 @@ class _JoystickParams(ParamsModel):
     @model_validator(mode="after")
     def _check_script(self):
         rows = self.script
+
+        def error(message: str) -> Exception:
+            return field_error(self, "script", message)
+
         if self.source != "script":
             if rows is not None:
-                raise ValueError(f"script is only read with source 'script', not {self.source!r}: "
-                                 "remove it or set source: script")
+                raise error(f"script is only read with source 'script', not {self.source!r}: "
+                            "remove it or set source: script")
             return self
         if not rows:
-            raise ValueError("source 'script' needs a script: a non-empty list of rows "
-                             "[t, left_x, left_y, right_x, right_y]")
+            raise error("source 'script' needs a script: a non-empty list of rows "
+                        "[t, left_x, left_y, right_x, right_y]")
         for i, r in enumerate(rows):
             if len(r) != 5:
-                raise ValueError(f"script row {i} has {len(r)} numbers; expected 5: "
-                                 "[t, left_x, left_y, right_x, right_y]")
+                raise error(f"script row {i} has {len(r)} numbers; expected 5: "
+                            "[t, left_x, left_y, right_x, right_y]")
             if not np.isfinite(r[0]):
-                raise ValueError(f"script row {i}: time must be finite, got {r[0]}")
+                raise error(f"script row {i}: time must be finite, got {r[0]}")
             if not all(-1.0 <= v <= 1.0 for v in r[1:]):
-                raise ValueError(f"script row {i}: stick values must lie in [-1, 1], got {r[1:]}")
+                raise error(f"script row {i}: stick values must lie in [-1, 1], got {r[1:]}")
             if i and not r[0] > rows[i - 1][0]:
-                raise ValueError(f"script times must be strictly increasing: row {i} has t = {r[0]}, "
-                                 f"row {i - 1} has t = {rows[i - 1][0]}")
+                raise error(f"script times must be strictly increasing: row {i} has t = {r[0]}, "
+                            f"row {i - 1} has t = {rows[i - 1][0]}")
         return self
 
 
@@ -94,7 +99,7 @@ class Joystick(Block):
     example = {"script": [[0.0, 0.0, 0.0, 0.0, 0.0], [1.0, 0.0, 0.5, 0.0, 0.0]]}
 
     family = "joystick"
-    outputs = tuple(Port(name, shape=()) for name in STICKS)
+    outputs = tuple(Port(name, shape=(), unit="-") for name in STICKS)
     Params = _JoystickParams
     holds_within_step = True
 

@@ -13,7 +13,7 @@ import numpy as np
 from pydantic import BeforeValidator, Field, WithJsonSchema, model_validator
 
 from blockrun.engine import Block, ParamsModel, Port, PortCount, register
-from blockrun.engine.params import NUMERIC, _num_schema, _reject_bool
+from blockrun.engine.params import NUMERIC, _num_schema, _reject_bool, field_error
 
 
 def _aligned(arrays, out_shape):
@@ -101,9 +101,9 @@ class _LogicParams(ParamsModel):
     def _check(self):
         if self.op == "not":
             if "n" in self.model_fields_set and self.n != 1:
-                raise ValueError(f"op 'not' has exactly one input 'in', got n = {self.n}: leave n out")
+                raise field_error(self, "n", f"op 'not' has exactly one input 'in', got n = {self.n}: leave n out")
         elif self.n < 2:
-            raise ValueError(f"op '{self.op}' needs n >= 2 inputs, got n = {self.n}")
+            raise field_error(self, "n", f"op '{self.op}' needs n >= 2 inputs, got n = {self.n}")
         return self
 
 
@@ -160,6 +160,7 @@ class Switch(Block):
     """
 
     family = "logic"
+    unit_from_inputs = ("on_true", "on_false")
     inputs = (Port("on_true"), Port("condition", dtype="bool"), Port("on_false"))
     outputs = (Port("out"),)
 

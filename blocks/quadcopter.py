@@ -128,7 +128,7 @@ class RotorForces(Block):
 
     family = "quadcopter"
     inputs = (Port("omega", shape=(4,), description="signed rotor speeds [rad/s]"),)
-    outputs = (Port("thrust", shape=()), Port("torques", shape=(3,)))
+    outputs = (Port("thrust", shape=(), unit="N"), Port("torques", shape=(3,), unit="N*m"))
     Params = _RotorParams
 
     def infer_shapes(self, in_shapes):
@@ -228,8 +228,8 @@ class QuadcopterDynamics(Block):
 
     family = "quadcopter"
     inputs = (Port("omega", shape=(4,), feedthrough=False, description="signed rotor speeds [rad/s]"),)
-    outputs = (Port("position", shape=(3,)), Port("velocity", shape=(3,)),
-               Port("angles", shape=(3,)), Port("rates", shape=(3,)))
+    outputs = (Port("position", shape=(3,), unit="m"), Port("velocity", shape=(3,), unit="m/s"),
+               Port("angles", shape=(3,), unit="rad"), Port("rates", shape=(3,), unit="rad/s"))
     Params = _DynamicsParams
 
     def infer_shapes(self, in_shapes):
@@ -361,7 +361,7 @@ class ElectricMotor(Block):
 
     family = "quadcopter"
     inputs = (Port("voltage", feedthrough=False, description="normalized motor voltage [-]"),)
-    outputs = (Port("omega"),)
+    outputs = (Port("omega", unit="rad/s"),)
     Params = _MotorParams
     broadcast_params = ("Ms", "Omega_idle", "tc", "initial")
 

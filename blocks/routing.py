@@ -12,6 +12,7 @@ from pydantic import Field, field_validator, model_validator
 
 from blockrun.engine import Block, Integer, ParamsModel, Port, PortCount, ShapeError, register
 from blockrun.engine.block import shape_text
+from blockrun.engine.params import field_error
 
 
 def _width(shape: tuple) -> int:
@@ -43,6 +44,7 @@ class Mux(Block):
     """
 
     family = "routing"
+    unit_from_inputs = ("*",)
     outputs = (Port("out"),)
     Params = _MuxParams
 
@@ -74,12 +76,12 @@ class _DemuxParams(ParamsModel):
         _at_least_one("n", self.n)
         if self.sizes is not None:
             if not self.sizes:
-                raise ValueError("sizes must list at least one piece size, or be left out")
+                raise field_error(self, "sizes", "sizes must list at least one piece size, or be left out")
             for s in self.sizes:
                 _at_least_one("every entry of sizes", s)
             if "n" in self.model_fields_set and self.n != len(self.sizes):
-                raise ValueError(f"n = {self.n} but sizes has {len(self.sizes)} entries: "
-                                 "give only sizes, or make them agree")
+                raise field_error(self, "n", f"n = {self.n} but sizes has {len(self.sizes)} entries: "
+                                             "give only sizes, or make them agree")
         return self
 
 
@@ -94,6 +96,7 @@ class Demux(Block):
     """
 
     family = "routing"
+    unit_from_inputs = ("*",)
     inputs = (Port("in"),)
     Params = _DemuxParams
 
@@ -177,6 +180,7 @@ class Selector(Block):
     example = {"indices": [0, 2]}
 
     family = "routing"
+    unit_from_inputs = ("*",)
     inputs = (Port("in"),)
     outputs = (Port("out"),)
     Params = _SelectorParams

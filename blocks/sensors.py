@@ -32,6 +32,7 @@ from pydantic import AfterValidator, Field, ValidationInfo, model_validator
 
 from blockrun.engine import INHERIT, Array, Block, ParamsModel, Port, Scalar, ShapeError, register
 from blockrun.engine.block import shape_text
+from blockrun.engine.params import field_error
 
 # -- the noise generator -------------------------------------------------------------------------
 
@@ -93,8 +94,9 @@ def _check_seed(v: float) -> float:
 
 
 def _check_sample_time(v: Optional[float]) -> Optional[float]:
-    if v is not None and not (v > 0 or v == INHERIT):
-        raise ValueError(f"sample_time must be > 0 s, -1 for the base step, or unset (continuous); got {v}")
+    if v is not None and not ((v > 0 and np.isfinite(v)) or v == INHERIT):
+        raise ValueError(f"sample_time must be a finite number > 0 s, -1 for the base step, or unset "
+                         f"(continuous); got {v}")
     return v
 
 
@@ -205,9 +207,10 @@ class _PositionParams(_SensorParams):
         if self.velocity_mode == "differentiate":
             for f in ("velocity_noise_std", "velocity_bias"):
                 if np.any(np.asarray(getattr(self, f)) != 0):
-                    raise ValueError(f"{f} must be 0 with velocity_mode 'differentiate': the velocity "
-                                     "is then the difference of the measured positions and inherits "
-                                     "their bias (none) and noise (std sqrt(2) * noise_std / Ts)")
+                    raise field_error(self, f, f"{f} must be 0 with velocity_mode 'differentiate': the "
+                                               "velocity is then the difference of the measured positions "
+                                               "and inherits their bias (none) and noise "
+                                               "(std sqrt(2) * noise_std / Ts)")
         return self
 
 
@@ -227,7 +230,7 @@ class PositionSensor(_Sensor):
     ``velocity`` (float, 3) [m/s]. Sampling, noise and seeds: see the module docstring.
     """
 
-    outputs = (Port("position", shape=(3,)), Port("velocity", shape=(3,)))
+    outputs = (Port("position", shape=(3,), unit="m"), Port("velocity", shape=(3,), unit="m/s"))
     Params = _PositionParams
     broadcast_params = ("noise_std", "bias", "velocity_noise_std", "velocity_bias")
     noise_fields = ("noise_std", "velocity_noise_std")
@@ -291,7 +294,7 @@ class AttitudeSensor(_Sensor):
     """
 
     inputs = (Port("angles", shape=(3,)),)
-    outputs = (Port("angles", shape=(3,)),)
+    outputs = (Port("angles", shape=(3,), unit="rad"),)
     Params = _SensorParams
 
     def output(self, t, u, x, xd, p):
@@ -308,7 +311,7 @@ class AngularRateSensor(_Sensor):
     """
 
     inputs = (Port("rates", shape=(3,)),)
-    outputs = (Port("rates", shape=(3,)),)
+    outputs = (Port("rates", shape=(3,), unit="rad/s"),)
     Params = _SensorParams
 
     def output(self, t, u, x, xd, p):

@@ -18,7 +18,7 @@ import numpy as np
 from pydantic import AfterValidator, BeforeValidator, Field, WithJsonSchema, model_validator
 
 from blockrun.engine import Array, Block, ParamsModel, Port, Scalar, Vector, register
-from blockrun.engine.params import _EXPR_SCHEMA, NUMERIC, _num_schema, _reject_bool, _vec_schema
+from blockrun.engine.params import _EXPR_SCHEMA, NUMERIC, _num_schema, _reject_bool, _vec_schema, field_error
 
 #: Relative tolerance of jump times (see the module docstring).
 JUMP_TOL = 1e-9
@@ -104,6 +104,19 @@ def _scalar_or_vector(value):
 Signal = Annotated[Array, AfterValidator(_scalar_or_vector)]
 
 
+def _finite_times(value, info):
+    """Jump and breakpoint times are instants of the run: an infinite one would make the
+    tolerance of `_jump_edge` (or an interpolation weight) NaN."""
+    if not np.all(np.isfinite(value)):
+        raise ValueError(f"{info.field_name} must be finite [s], got {value!r}")
+    return value
+
+
+#: A time (or times) at which a source changes [s].
+Time = Annotated[Scalar, AfterValidator(_finite_times)]
+Times = Annotated[Vector, AfterValidator(_finite_times)]
+
+
 class _ConstantParams(ParamsModel):
     value: Signal = Field(0.0, description="the output value, a number or a vector [output unit]")
 
@@ -128,7 +141,7 @@ class Constant(Block):
 
 
 class _StepParams(ParamsModel):
-    time: Scalar = Field(1.0, description="time of the jump [s]")
+    time: Time = Field(1.0, description="time of the jump [s]")
     before: Signal = Field(0.0, description="output before the jump, a number or a vector [output unit]")
     after: Signal = Field(1.0, description="output from the jump on, a number or a vector [output unit]")
 
@@ -180,7 +193,7 @@ class Step(Block):
 
 class _RampParams(ParamsModel):
     slope: Signal = Field(1.0, description="rate of rise after `start`, a number or a vector [unit/s]")
-    start: Scalar = Field(0.0, description="time the ramp starts [s]")
+    start: Time = Field(0.0, description="time the ramp starts [s]")
     initial: Signal = Field(0.0, description="output up to `start`, a number or a vector [unit]")
 
 
@@ -253,7 +266,7 @@ class Clock(Block):
     """
 
     family = "sources"
-    outputs = (Port("out", shape=()),)
+    outputs = (Port("out", shape=(), unit="s"),)
 
     def output(self, t, u, x, xd, p):
         return np.full(p.batch_size, t)
@@ -278,7 +291,7 @@ Rows = Annotated[list[Union[float, list[float]]], BeforeValidator(_rows), NUMERI
 
 
 class _TimelineParams(ParamsModel):
-    times: Vector = Field(..., description="breakpoint times, strictly increasing, at least one [s]")
+    times: Times = Field(..., description="breakpoint times, strictly increasing, at least one [s]")
     values: Rows = Field(..., description="one row per time: a number, or a list of numbers for a "
                                           "vector output; all rows the same length [output unit]")
     interpolation: Literal["linear", "hold"] = Field(
@@ -288,17 +301,18 @@ class _TimelineParams(ParamsModel):
     def _check(self):
         times, values = self.times, self.values
         if not times:
-            raise ValueError("times needs at least one entry")
+            raise field_error(self, "times", "times needs at least one entry")
         for i in range(1, len(times)):
             if not times[i] > times[i - 1]:
-                raise ValueError(f"times must be strictly increasing: times[{i}] = {times[i]} "
-                                 f"is not greater than times[{i - 1}] = {times[i - 1]}")
+                raise field_error(self, "times", f"times must be strictly increasing: times[{i}] = {times[i]} "
+                                                 f"is not greater than times[{i - 1}] = {times[i - 1]}")
         if len(values) != len(times):
-            raise ValueError(f"values needs one row per time: {len(times)} times but {len(values)} rows")
+            raise field_error(self, "values", f"values needs one row per time: {len(times)} times but "
+                                              f"{len(values)} rows")
         kinds = [len(v) if isinstance(v, list) else "number" for v in values]
         if len(set(kinds)) > 1 or 0 in kinds:
-            raise ValueError("rows of values must all be numbers or all be lists of the same "
-                             f"non-zero length, got row lengths {kinds}")
+            raise field_error(self, "values", "rows of values must all be numbers or all be lists of the "
+                                              f"same non-zero length, got row lengths {kinds}")
         return self
 
 

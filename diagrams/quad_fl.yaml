@@ -103,14 +103,14 @@ record:
   omega2: motor2
   omega3: motor3
   omega4: motor4
-  u1: u.out1
-  u2: u.out2
-  u3: u.out3
-  u4: u.out4
-  z_d: controller.z_d
-  psi_d: controller.psi_d
-  phi_d: controller.phi_d
-  theta_d: controller.theta_d
+  u1: {signal: u.out1, unit: "-"}       # normalized voltage, eq. (18)
+  u2: {signal: u.out2, unit: "-"}
+  u3: {signal: u.out3, unit: "-"}
+  u4: {signal: u.out4, unit: "-"}
+  z_d: {signal: controller.z_d, unit: m}
+  psi_d: {signal: controller.psi_d, unit: rad}
+  phi_d: {signal: controller.phi_d, unit: rad}
+  theta_d: {signal: controller.theta_d, unit: rad}
 plots:                    # blockrun quad_fl.yaml --plot, or blockrun plot out/quad_fl
   position:
     title: position and set points

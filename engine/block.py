@@ -35,13 +35,16 @@ NUMPY_DTYPES = {"float": np.float64, "bool": np.bool_, "int": np.int64}
 @dataclass(frozen=True)
 class Port:
     """A typed port. `shape` None means inferred at compile time; `feedthrough`
-    (inputs only) says whether the block's outputs read this input directly."""
+    (inputs only) says whether the block's outputs read this input directly; `unit`
+    (outputs) is the physical unit of the values, e.g. "m" or "rad/s" ("" when it
+    depends on what is connected, see `Block.unit_from_inputs`)."""
 
     name: str
     dtype: str = "float"
     shape: Shape | None = None
     feedthrough: bool = True
     description: str = ""
+    unit: str = ""
 
     def __post_init__(self) -> None:
         if self.dtype not in DTYPES:
@@ -106,6 +109,9 @@ class Block:
     example: ClassVar[dict] = {}
     #: Set on structural blocks (Inport, Outport, Subsystem) handled by the engine itself.
     structural: ClassVar[bool] = False
+    #: Inputs whose unit the outputs without a declared unit carry, when those inputs agree
+    #: (routing, holds, saturations, sums: a Demux of positions in m gives m); () for none.
+    unit_from_inputs: ClassVar[tuple[str, ...]] = ()
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)

@@ -2,7 +2,9 @@
 
     blockrun DIAGRAM.yaml [options]     same as 'blockrun run'
     blockrun run DIAGRAM.yaml [--t-end T] [--dt DT] [--solver S] [--set NAME=VALUE]...
-                 [--out DIR] [--format csv|npz] [--plot] [--plot-format png|svg|pdf] [--quiet]
+                 [--out DIR] [--format csv|npz|parquet] [--plot] [--plot-format png|svg|pdf] [--quiet]
+                 [--sweep NAME=V1,V2,...]... [--sweep-file FILE.csv] [--record-every K] [--force]
+                 [--limit NAME=VALUE]...
     blockrun validate DIAGRAM.yaml [--set NAME=VALUE]...
     blockrun blocks [TYPE]
     blockrun schema
@@ -18,35 +20,39 @@ import argparse
 import hashlib
 import json
 import os
-import platform
-import signal
 import sys
-import time
-from datetime import datetime, timezone
-from importlib import metadata
 from pathlib import Path
 from typing import Any, Sequence
 
-from .errors import DiagramError, Location, SimulationFault
+from . import limits
+from .errors import DiagramError, Location
+from .runner import EXIT_OK, EXIT_USAGE, version
 
 COMMANDS = ("run", "validate", "blocks", "schema", "compile", "plot", "graph")
-EXIT_OK, EXIT_RUNTIME, EXIT_USAGE = 0, 1, 2
 
 
-def _version(dist: str) -> str:
-    try:
-        return metadata.version(dist)
-    except metadata.PackageNotFoundError:
-        return "unknown"
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one '<command line>: error: ...' line and a hint, like every
+    other error (argparse would print the whole usage text first)."""
+
+    def error(self, message: str) -> Any:
+        print(f"<command line>: error: {message}\n  hint: see '{self.prog} --help'", file=sys.stderr)
+        raise SystemExit(EXIT_USAGE)
 
 
 def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="blockrun", description="Fixed-step block-diagram simulation from YAML.",
+    ap = _Parser(prog="blockrun", description="Fixed-step block-diagram simulation from YAML.",
                                  epilog="'blockrun DIAGRAM.yaml' is short for 'blockrun run DIAGRAM.yaml'.")
-    ap.add_argument("--version", action="version", version=f"blockrun {_version('blockrun')}")
+    ap.add_argument("--version", action="version", version=f"blockrun {version('blockrun')}")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
 
+    def limit_option(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--limit", dest="limits", action="append", default=[], metavar="NAME=VALUE",
+                       help="raise a resource limit, e.g. --limit blocks=20000 (repeatable; "
+                            "the limits are listed in docs/limits.md)")
+
     def overrides(p: argparse.ArgumentParser) -> None:
+        limit_option(p)
         p.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE",
                        help="override a param ('k1_z=8') or a block parameter ('kx.gain=-4'); repeatable; "
                             "VALUE may be an expression")
@@ -58,7 +64,11 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("diagram", help="diagram file (.yaml)")
     overrides(run)
     run.add_argument("--out", metavar="DIR", help="output folder (default out/<diagram name>/)")
-    run.add_argument("--format", choices=("csv", "npz"), default="csv", help="signals file format")
+    run.add_argument("--format", choices=("csv", "npz", "parquet"), default="csv",
+                     help="signals file format (parquet needs pyarrow: pip install 'blockrun[parquet]'); "
+                          "csv and parquet carry the units, parquet also the run's metadata")
+    run.add_argument("--force", action="store_true",
+                     help="write the recorded output even if it would exceed the 'output_bytes' limit")
     run.add_argument("--plot", action="store_true",
                      help="after the run, draw the diagram's plots (or every recorded signal) into the "
                           "output folder (needs matplotlib: pip install 'blockrun[plot]')")
@@ -104,6 +114,7 @@ def _parser() -> argparse.ArgumentParser:
     plot.add_argument("--diagram", metavar="FILE",
                       help="take the 'plots:' section from this diagram (default: the run's, from run.json)")
     plot.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
+    limit_option(plot)
 
     graph = sub.add_parser("graph", help="draw the block diagram (Graphviz SVG/PNG, DOT or Mermaid)")
     graph.add_argument("diagram")
@@ -114,6 +125,7 @@ def _parser() -> argparse.ArgumentParser:
     graph.add_argument("--expand", action="store_true",
                        help="draw the blocks inside subsystems (default: a subsystem is one box)")
     graph.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
+    limit_option(graph)
     return ap
 
 
@@ -153,12 +165,6 @@ def _number(text: str | None, what: str) -> float | None:
     except (ExprError, TypeError, ValueError):
         raise DiagramError(f"{what} {text!r} is not a number", Location("<command line>"),
                            hint=f"for example {what} 0.01 (an expression such as 1/200 is fine)") from None
-
-
-def _versions() -> dict[str, str]:
-    return {"blockrun": _version("blockrun"), "python": platform.python_version(),
-            "numpy": _version("numpy"), "networkx": _version("networkx"),
-            "pydantic": _version("pydantic"), "pyyaml": _version("PyYAML")}
 
 
 def _split_values(text: str) -> list[str]:
@@ -230,146 +236,37 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from .recording import Recording, write_json, write_npz
+    from . import runner
+    from .compiler import compile
+    from .diagram import load
     if args.plot:  # before the run, not after minutes of it
         from .plotting import require_matplotlib
         require_matplotlib()
     if args.record_every < 1:
         raise DiagramError("--record-every must be at least 1", Location("<command line>"))
-    d, plan = _compile(args)
-    out = Path(args.out) if args.out else Path("out") / plan.name
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise DiagramError(f"--out {out}: cannot create the output folder ({exc.strerror})",
-                           Location("<command line>"), hint="choose a folder path that is not a file") from None
+    if args.format == "parquet":
+        from .recording import ParquetUnavailable, _pyarrow
+        try:
+            _pyarrow()
+        except ParquetUnavailable as exc:
+            raise DiagramError(f"--format parquet: {exc}", Location("<command line>"),
+                               hint="or use --format csv (the default) or npz") from None
     if args.on_fault == "warn" and args.backend != "interpreted":
         args.backend = "interpreted"  # the interpreter's numpy semantics carry NaN/Inf on
-    if args.backend == "numba":
-        from .numba_backend import BackendUnavailable, NumbaSimulation
-        try:
-            sim: Any = NumbaSimulation(plan)
-        except BackendUnavailable as exc:
-            raise DiagramError(f"--backend numba: {exc}", Location("<command line>"),
-                               hint="use --backend fused (the default)") from None
-    elif args.backend == "fused":
-        from .fused import FusedSimulation
-        sim = FusedSimulation(plan)
-    else:
-        from .simulation import Simulation
-        sim = Simulation(plan)
-    from .recording import CsvStream
-    streamed = plan.n == 1 and args.format == "csv"
-    rec = Recording(plan, CsvStream(out / "signals.csv", Recording(plan).header()) if streamed else None)
-    status, message, code = "ok", "", EXIT_OK
-    started = datetime.now(timezone.utc).isoformat(timespec="seconds")
-    t0 = time.perf_counter()
-
-    # SIGINT and SIGTERM ask the run to stop at the next chunk boundary, so that every
-    # sample computed so far is kept and written (never lost between two chunks)
-    requested: list[str] = []
-
-    def on_signal(signum: int, frame: Any) -> None:
-        requested.append(signal.Signals(signum).name)
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    from .progress import progress_for
-    bar = progress_for(sys.stderr, plan.dt, quiet=args.quiet, start=sim.k)
-    try:
-        extra = {"on_fault": "warn"} if args.on_fault == "warn" else {}
-        sim.run(recording=rec, progress=bar, stop=lambda: bool(requested), record_every=args.record_every,
-                **extra)
-    except SimulationFault as exc:
-        status, message, code = "failed", exc.format(), EXIT_RUNTIME
-    finally:
-        for s, handler in old.items():
-            signal.signal(s, handler)
-        if bar is not None:
-            bar.close()
-    if requested and status == "ok":
-        status, message, code = "interrupted", f"interrupted by {requested[0]}", 130
-    if getattr(sim, "faults", 0) and not args.quiet:
-        print(f"warning: {sim.faults} recorded steps had NaN or Inf values; the first: "
-              f"{sim.first_fault.format().splitlines()[0]}", file=sys.stderr)
-    wall = time.perf_counter() - t0
-    previous = _previous_status(out / "run.json")
-    if streamed:
-        rec.close()
-    elif plan.n > 1:
-        _write_sweep(rec, plan, out, args)
-    else:
-        write_npz(rec, out / "signals.npz")
-    info = {
-        "diagram": str(args.diagram), "diagram_path": str(Path(args.diagram).resolve()), "name": plan.name,
-        "sha256": hashlib.sha256(d.source_text.encode()).hexdigest(),
-        "status": status, "message": message, "started": started,
-        "t_end": plan.t_end, "t_final": rec.last_time,
-        "steps": sim.k, "dt": plan.dt, "solver": plan.solver.name, "batch": plan.n,
-        "backend": args.backend,
-        "params": {k: v for k, v in plan.params[0].items()}, "overrides": dict(plan.overrides[0]),
-        "record_every": args.record_every, "on_fault": args.on_fault,
-        "faults": getattr(sim, "faults", 0),
-        "first_fault": getattr(sim, "first_fault", None) and sim.first_fault.format(),
-        "instances": [dict(o) for o in plan.overrides] if plan.n > 1 else None,
-        "columns": rec.header(), "rows": len(rec), "format": args.format,
-        "wall_time_s": round(wall, 6), "versions": _versions(), "platform": platform.platform(),
-    }
-    write_json(info, out / "run.json")
-    if status != "ok":
-        print(message, file=sys.stderr)
-        last = rec.last_time if rec.last_time is not None else sim.t
-        print(f"note: kept the {len(rec)} samples recorded up to t = {last:.9g} s in {out}/", file=sys.stderr)
-        if previous == "ok":
-            print(f"note: this replaced the results of an earlier successful run in {out}/",
-                  file=sys.stderr)
-    elif not args.quiet:
-        rate = sim.k / wall if wall > 0 else float("inf")
-        print(f"{plan.name}: {sim.k} steps to t = {sim.t:g} s in {wall:.3f} s "
-              f"({rate:,.0f} steps/s, {plan.t_end / wall if wall > 0 else float('inf'):,.1f}x real time); "
-              + (f"wrote {plan.n} instances to {out}/instances/ and {out}/summary.csv" if plan.n > 1
-                 else f"wrote {out}/signals.{args.format}"))
-    if args.plot and plan.n > 1:
-        print(f"note: --plot draws single runs; plot an instance with 'blockrun plot {out}/instances/000'",
-              file=sys.stderr)
-    elif args.plot:
-        from .plotting import from_recording, plot_run, read_signals
-        if len(rec):
-            signals = read_signals(out / "signals.csv") if streamed else from_recording(rec)
-            paths = plot_run(d.plots, signals, out, args.plot_format, plan.name)
-            if not args.quiet:
-                print(f"{plan.name}: wrote {len(paths)} figure{'s' * (len(paths) != 1)}: "
-                      + ", ".join(str(p) for p in paths))
-        elif not args.quiet:
-            print("note: nothing was recorded, so there is nothing to plot", file=sys.stderr)
-    return code
-
-
-def _write_sweep(rec: Any, plan: Any, out: Path, args: argparse.Namespace) -> None:
-    """One trace set per instance (instances/NNN/), and summary.csv: the swept values and the
-    final value of every recorded column, one line per instance."""
-    from .recording import _atomic_write, write_csv, write_json
-    names = sorted({k for o in plan.overrides for k in o})
-    for i in range(plan.n):
-        folder = out / "instances" / f"{i:03d}"
-        write_csv(rec, folder / "signals.csv", instance=i)
-        write_json({"diagram": str(args.diagram), "diagram_path": str(Path(args.diagram).resolve()),
-                    "name": plan.name, "instance": i, "overrides": dict(plan.overrides[i]),
-                    "params": plan.params[i], "status": "see ../../run.json"}, folder / "run.json")
-    header = ["instance"] + names + [f"final {c}" for c in rec.header()[1:]]
-
-    def write(f: Any) -> None:
-        f.write(",".join(header) + "\n")
-        for i in range(plan.n):
-            table = rec.table(i)
-            final = [repr(float(v)) for v in table[-1, 1:]] if len(table) else []
-            f.write(",".join([str(i)] + [str(plan.overrides[i].get(n, "")) for n in names] + final) + "\n")
-    _atomic_write(out / "summary.csv", write)
-
-
-def _previous_status(path: Path) -> str | None:
-    try:
-        return json.loads(path.read_text()).get("status")
-    except (OSError, ValueError, AttributeError):
-        return None
+    d = load(args.diagram)
+    sets = _parse_sets(args.sets)
+    options = dict(t_end=_number(args.t_end, "--t-end"), dt=_number(args.dt, "--dt"), solver=args.solver)
+    instances = _sweep_instances(args)
+    out = Path(args.out) if args.out else Path("out") / d.name
+    if instances is not None and len(instances) <= runner.ONE_BY_ONE_MAX:
+        plans = [compile(d, params={**sets, **inst}, **options) for inst in instances]
+        if not args.force:
+            runner.check_output_size(d, plans, args)
+        return runner.run_one_by_one(args, d, plans, instances, out)
+    plan = compile(d, params=sets, batch=instances, **options)
+    if not args.force:
+        runner.check_output_size(d, [plan], args)
+    return runner.run_batch(args, d, plan, out) if plan.n > 1 else runner.run_single(args, d, plan, out)
 
 
 def cmd_blocks(args: argparse.Namespace) -> int:
@@ -471,18 +368,36 @@ def cmd_schema(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _limits_from(args: argparse.Namespace) -> Any:
+    """The --limit settings (and BLOCKRUN_LIMIT_* variables, checked here) for the command's duration."""
+    try:
+        limits.check_environment()
+        return limits.raised(**limits.parse_assignments(getattr(args, "limits", [])))
+    except limits.LimitError as exc:
+        raise DiagramError(str(exc), Location("<command line>"),
+                           hint="see docs/limits.md for the limits and their defaults") from None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] not in COMMANDS and not argv[0].startswith("-"):
         argv.insert(0, "run")
-    args = _parser().parse_args(argv)
+    try:
+        parser = _parser()
+        args, extra = parser.parse_known_args(argv)
+        if extra:  # reported by the command's own parser, so the hint names 'blockrun run --help'
+            sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+            sub.choices.get(args.command, parser).error(f"unrecognized arguments: {' '.join(extra)}")
+    except SystemExit as exc:  # a usage error (already printed), --help or --version
+        return exc.code if isinstance(exc.code, int) else EXIT_USAGE
     if args.command is None:
         _parser().print_help()
         return EXIT_USAGE
     handler = {"run": cmd_run, "validate": cmd_validate, "blocks": cmd_blocks, "schema": cmd_schema,
                "compile": cmd_compile, "plot": cmd_plot, "graph": cmd_graph}
     try:
-        return handler[args.command](args)
+        with _limits_from(args):
+            return handler[args.command](args)
     except DiagramError as exc:
         print(exc.format(), file=sys.stderr)
         return EXIT_USAGE

@@ -19,12 +19,11 @@ from .block import INHERIT, NUMPY_DTYPES, Block, ShapeError, shape_text
 from .diagram import SOLVERS as SOLVER_NAMES
 from .diagram import Diagram
 from .elaborate import Elaborated, FlatBlock, elaborate
+from . import limits
 from .errors import DiagramError, Location
 from .params import numeric_fields
 from .solvers import SOLVERS, Tableau
 
-MAX_SIGNAL_SIZE = 100_000
-MAX_STEPS = 2_000_000_000
 
 
 @dataclass(frozen=True)
@@ -163,9 +162,10 @@ def _resolve_sim(d: Diagram, el: Elaborated, t_end: Any, dt: Any, solver: Any) -
                            d.sim_loc("t_end") if t_end is None else Location("<command line>"))
     steps = t_v / dt_v
     n_steps = int(math.floor(steps + 1e-9))
-    if n_steps > MAX_STEPS:
-        raise DiagramError(f"t_end / dt = {steps:.3g} steps exceeds the limit of {MAX_STEPS}",
-                           d.sim_loc("t_end"), hint="increase dt or shorten t_end")
+    if n_steps > limits.get("steps"):
+        raise DiagramError(f"t_end / dt = {steps:.3g} steps, more than {limits.get('steps'):,}",
+                           d.sim_loc("t_end") if t_end is None else Location("<command line>"),
+                           hint="increase dt or shorten t_end; " + limits.how_to_raise("steps"))
     sol = solver if solver is not None else d.sim_value("solver", "rk4")
     if sol not in SOLVER_NAMES:
         raise DiagramError(f"unknown solver {sol!r}", Location("<command line>"),
@@ -194,10 +194,13 @@ def _infer(blocks: list[FlatBlock]) -> tuple[dict, dict]:
             key = (fb.path, port.name)
             if s is not None and shapes[key] is None:
                 s = tuple(int(v) for v in s)
-                if len(s) > 1 or (s and not 1 <= s[0] <= MAX_SIGNAL_SIZE):
+                if len(s) > 1 or (s and s[0] < 1):
                     raise DiagramError(f"output '{port.name}' would be {shape_text(s)}; signals are scalars "
-                                       f"or vectors of 1 to {MAX_SIGNAL_SIZE} elements", fb.spec.loc,
-                                       path=fb.path)
+                                       f"or vectors of 1 or more elements", fb.spec.loc, path=fb.path)
+                if s and s[0] > limits.get("signal_size"):
+                    raise DiagramError(f"output '{port.name}' would have {s[0]:,} elements, more than "
+                                       f"{limits.get('signal_size'):,}", fb.spec.loc, path=fb.path,
+                                       hint=limits.how_to_raise("signal_size"))
                 shapes[key] = s
                 changed = True
         return changed
@@ -316,6 +319,11 @@ def _period(fb: FlatBlock, dt: float) -> int:
     if not ts > 0:
         raise DiagramError(f"sample_time must be positive or -1 (the base step), got {ts:g}",
                            fb.spec.param_loc("sample_time"), path=fb.path)
+    if not ts / dt <= limits.get("steps"):  # also catches an infinite ratio
+        raise DiagramError(f"sample time {ts:g} s is more than {limits.get('steps'):,} steps of dt = {dt:g} s",
+                           fb.spec.param_loc("sample_time"), path=fb.path,
+                           hint="a sampled block holds its value between samples; use a sample time "
+                                "within the run, or -1 for every step")
     m = round(ts / dt)
     if m < 1 or abs(m * dt - ts) > 1e-9 * max(ts, dt):
         lo = max(1, math.floor(ts / dt)) * dt

@@ -13,8 +13,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from . import registry
+from . import limits, registry
 from .errors import DiagramError, Location
+from .units import UNIT_CHARS
 from .yamlio import LocDict, LocList, parse_yaml, read_yaml_file
 
 FORMAT_VERSION = 1
@@ -26,8 +27,6 @@ PLOT_KEYS = {"time": ("kind", "title", "panels"), "xy": ("kind", "title", "x", "
 PANEL_KEYS = ("signals", "commanded", "label", "unit")
 SOLVERS = ("euler", "heun", "rk4")
 BLOCK_KEYS = ("type", "inputs")
-MAX_BLOCKS = 10_000
-MAX_INCLUDE_DEPTH = 16
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _REF = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
 _FIGURE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_\-]*$")
@@ -109,6 +108,8 @@ class Diagram:
     source_text: str = ""
     includes: list[str] = field(default_factory=list)
     plots: dict[str, PlotSpec] = field(default_factory=dict)
+    record_loc: Location | None = None   # the 'record:' section, for errors about what a run records
+    record_units: dict[str, str] = field(default_factory=dict)  # units stated in 'record' entries
 
     def sim_value(self, key: str, default: Any) -> Any:
         return self.simulation.get(key, default)
@@ -151,6 +152,26 @@ def _ref(value: Any, loc: Location, what: str) -> Ref:
                            f"not {value!r}", loc,
                            hint="a reference names a block, optionally followed by '.port'")
     return Ref(value.strip(), loc)
+
+
+RECORD_ENTRY_KEYS = ("signal", "unit")
+
+
+def _record_entry(value: Any, loc: Location, what: str) -> tuple[Ref, str]:
+    """A record entry: a signal reference, or ``{signal: ref, unit: text}``."""
+    if not isinstance(value, LocDict):
+        return _ref(value, loc, what), ""
+    for key in value:
+        if key not in RECORD_ENTRY_KEYS:
+            raise DiagramError(f"{what}: unknown key {key!r}", value.key_loc(key),
+                               hint="a record entry is a signal, or {signal: <signal>, unit: <unit>}")
+    if "signal" not in value:
+        raise DiagramError(f"{what} has no 'signal'", value.loc, hint="write {signal: <signal>, unit: <unit>}")
+    unit = value.get("unit", "")
+    if not isinstance(unit, str) or len(unit) > UNIT_CHARS or not unit.isprintable():
+        raise DiagramError(f"{what}: 'unit' must be a short text such as m, rad/s or -, not {unit!r}",
+                           value.loc_of("unit"))
+    return _ref(value["signal"], value.loc_of("signal"), what), unit.strip()
 
 
 def _plot_signal(value: Any, loc: Location, columns: list[str], what: str) -> str:
@@ -265,9 +286,9 @@ class _Loader:
             chain = " -> ".join(Path(p).name for p in self.stack[self.stack.index(key):] + [key])
             raise DiagramError(f"subsystem files include each other: {chain}", at or Location(shown),
                                hint="a subsystem cannot contain itself")
-        if len(self.stack) >= MAX_INCLUDE_DEPTH:
-            raise DiagramError(f"subsystems nest deeper than {MAX_INCLUDE_DEPTH} files", at or Location(shown),
-                               hint="this limit (MAX_INCLUDE_DEPTH) guards against runaway includes")
+        if len(self.stack) >= limits.get("include_depth"):
+            raise DiagramError(f"subsystems nest deeper than {limits.get('include_depth')} files",
+                               at or Location(shown), hint=limits.how_to_raise("include_depth"))
         data = read_yaml_file(path, shown, require_mapping=True)
         self.stack.append(key)
         try:
@@ -332,26 +353,38 @@ class _Loader:
         blocks: dict[str, BlockSpec] = {}
         for bname, bdata in blocks_raw.items():
             self.count += 1
-            if self.count > MAX_BLOCKS:
-                raise DiagramError(f"the diagram has more than {MAX_BLOCKS} blocks",
-                                   blocks_raw.key_loc(bname), hint="this limit (MAX_BLOCKS) guards memory")
+            if self.count > limits.get("blocks"):
+                raise DiagramError(f"the diagram has more than {limits.get('blocks'):,} blocks",
+                                   blocks_raw.key_loc(bname), hint=limits.how_to_raise("blocks"))
             blocks[bname] = self.block(bname, bdata, blocks_raw, file, path)
 
         record: list[tuple[str, Ref]] = []
+        record_units: dict[str, str] = {}
         rec = data.get("record", None)
         if rec is not None:
             if isinstance(rec, LocList):
                 for i, item in enumerate(rec):
-                    r = _ref(item, rec.loc_of(i), "a 'record' entry")
+                    r, unit = _record_entry(item, rec.loc_of(i), "a 'record' entry")
+                    if r.text == "time":
+                        raise DiagramError("'time' is the name of the time column; record this signal "
+                                           "under another name ('record: {t: time}')", r.loc)
                     record.append((r.text, r))
+                    if unit:
+                        record_units[r.text] = unit
             else:
                 rec = _expect_mapping(rec, data.loc_of("record"), "'record'",
                                       hint="write 'column: signal' pairs, or a list of signals")
                 for col, item in rec.items():
-                    if not isinstance(col, str) or not col.strip() or any(c in col for c in ',"\n'):
+                    if not isinstance(col, str) or not col.strip() or any(c in col for c in ',"\n[]'):
                         raise DiagramError(f"record column name {col!r} must be a plain string "
-                                           "without commas or quotes", rec.key_loc(col))
-                    record.append((col, _ref(item, rec.loc_of(col), f"record column '{col}'")))
+                                           "without commas, quotes or brackets", rec.key_loc(col))
+                    if col == "time":
+                        raise DiagramError("'time' is the name of the time column; choose another column name",
+                                           rec.key_loc(col))
+                    r, unit = _record_entry(item, rec.loc_of(col), f"record column '{col}'")
+                    record.append((col, r))
+                    if unit:
+                        record_units[col] = unit
             seen: dict[str, Location] = {}
             for col, r in record:
                 if col in seen:
@@ -359,7 +392,9 @@ class _Loader:
                 seen[col] = r.loc
         plots = _plots(data["plots"], data.loc_of("plots"), [c for c, _ in record]) if "plots" in data else {}
         return Diagram(file=file, path=path, name=name.strip(), description=description, params=params,
-                       simulation=sim, blocks=blocks, record=record, loc=data.loc, plots=plots)
+                       simulation=sim, blocks=blocks, record=record, loc=data.loc, plots=plots,
+                       record_units=record_units,
+                       record_loc=data.key_loc("record") if "record" in data else None)
 
     def block(self, bname: Any, bdata: Any, parent: LocDict, file: str, path: Path | None) -> BlockSpec:
         loc = parent.key_loc(bname)

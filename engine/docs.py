@@ -57,7 +57,8 @@ def _port_text(port: Any, is_input: bool) -> str:
     shape = "inferred" if port.shape is None else ("scalar" if port.shape == () else f"vector of {port.shape[0]}")
     ft = "" if not is_input else ("" if port.feedthrough else ", no direct feedthrough")
     desc = f" — {port.description}" if port.description else ""
-    return f"{port.name} ({port.dtype}, {shape}{ft}){desc}"
+    unit = f" [{port.unit}]" if getattr(port, "unit", "") else ""
+    return f"{port.name} ({port.dtype}, {shape}{ft}){unit}{desc}"
 
 
 def _example_ports(cls: type[Block]) -> tuple[tuple, tuple]:
@@ -76,6 +77,9 @@ def block_reference(cls: type[Block]) -> str:
     lines += [f"  {_port_text(p, True)}" for p in ins]
     lines.append("Outputs:" if outs else "Outputs: none")
     lines += [f"  {_port_text(p, False)}" for p in outs]
+    if outs and cls.unit_from_inputs and not all(p.unit for p in outs):
+        which = "its inputs" if "*" in cls.unit_from_inputs else ", ".join(cls.unit_from_inputs)
+        lines.append(f"  (outputs without a unit carry the unit of {which} when they agree)")
     fields = {n: f for n, f in cls.Params.model_fields.items() if not f.exclude}
     lines.append("Parameters:" if fields else "Parameters: none")
     for name, f in fields.items():

@@ -14,6 +14,7 @@ import pydantic
 
 from .block import Block, Port
 from .diagram import BlockSpec, Diagram, Ref
+from . import limits
 from .errors import DiagramError, Location
 from .params import Scope
 from .yamlio import LocDict, LocList
@@ -158,8 +159,9 @@ class _Elaborator:
             if err.get("type") == "missing":
                 msg = "is required"
                 loc = spec.data.loc
-            raise DiagramError(f"{what} of {spec.type}: {msg}", loc, path=path,
-                               hint=_field_hint(spec.cls, field_name)) from None
+            cause = (err.get("ctx") or {}).get("error")
+            hint = cause.hint if isinstance(cause, limits.LimitExceeded) else _field_hint(spec.cls, field_name)
+            raise DiagramError(f"{what} of {spec.type}: {msg}", loc, path=path, hint=hint) from None
         try:
             block = spec.cls(model)
         except ValueError as exc:
@@ -292,8 +294,15 @@ def _field_hint(cls: type, name: Any) -> str:
 
 
 def elaborate(d: Diagram, overrides: dict[str, Any] | None = None) -> Elaborated:
-    """Evaluate params and flatten `d`; `overrides` maps 'param' or 'block.param' to values."""
-    overrides = dict(overrides or {})
+    """Evaluate params and flatten `d`; `overrides` maps 'param' or 'block.param' to values.
+
+    Every expression evaluated here shares one `expr_cost` budget (engine/limits.py).
+    """
+    with limits.metering():
+        return _elaborate(d, dict(overrides or {}))
+
+
+def _elaborate(d: Diagram, overrides: dict[str, Any]) -> Elaborated:
     top_over = {k: v for k, v in overrides.items() if "." not in k}
     for k in top_over:
         if k not in d.params:

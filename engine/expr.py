@@ -18,9 +18,8 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-MAX_LENGTH = 2000
-MAX_NODES = 500
-MAX_PAREN_DEPTH = 40
+from . import limits
+
 
 
 class ExprError(ValueError):
@@ -81,6 +80,8 @@ class Expr:
     tree: ast.expr = field(repr=False, compare=False)
     names: frozenset
     _fn: Callable = field(repr=False, compare=False)
+    #: operations in the tree: the cost of one evaluation, per element
+    nodes: int = 1
 
     def __call__(self, env: Mapping[str, Any]) -> Any:
         return self._fn(env)
@@ -100,6 +101,7 @@ class _Checker:
     def __init__(self, source: str) -> None:
         self.source = source
         self.count = 0
+        self.max_nodes = limits.get("expr_nodes")
         self.names: set[str] = set()
 
     def fail(self, node: ast.AST, message: str, hint: str = "") -> ExprError:
@@ -107,9 +109,9 @@ class _Checker:
 
     def compile(self, node: ast.AST) -> Callable:
         self.count += 1
-        if self.count > MAX_NODES:
-            raise self.fail(node, f"expression is too large (more than {MAX_NODES} parts)",
-                            "split it across several params")
+        if self.count > self.max_nodes:
+            raise self.fail(node, f"expression is too large (more than {self.max_nodes} operations)",
+                            "split it across several params; " + limits.how_to_raise("expr_nodes"))
         if isinstance(node, ast.Constant):
             v = node.value
             if isinstance(v, bool):
@@ -215,15 +217,17 @@ def parse(source: str) -> Expr:
     text = source.strip()
     if not text:
         raise ExprError("empty expression")
-    if len(text) > MAX_LENGTH:
-        raise ExprError(f"expression is longer than {MAX_LENGTH} characters", 0,
-                        "split it across several params")
+    max_length, max_parens = limits.get("expr_length"), limits.get("expr_parens")
+    if len(text) > max_length:
+        raise ExprError(f"expression is longer than {max_length:,} characters", 0,
+                        "split it across several params; " + limits.how_to_raise("expr_length"))
     depth = 0
     for i, ch in enumerate(text):
         depth += ch in "([{"
         depth -= ch in ")]}"
-        if depth > MAX_PAREN_DEPTH:
-            raise ExprError(f"expression nests more than {MAX_PAREN_DEPTH} parentheses deep", i)
+        if depth > max_parens:
+            raise ExprError(f"expression nests more than {max_parens} parentheses deep", i,
+                            limits.how_to_raise("expr_parens"))
     try:
         tree = ast.parse(text, mode="eval")
     except SyntaxError as exc:
@@ -233,7 +237,7 @@ def parse(source: str) -> Expr:
         raise ExprError("invalid expression") from None
     checker = _Checker(text)
     fn = checker.compile(tree.body)
-    return Expr(text, tree.body, frozenset(checker.names), fn)
+    return Expr(text, tree.body, frozenset(checker.names), fn, checker.count)
 
 
 def evaluate(expr: Expr, env: Mapping[str, Any]) -> Any:

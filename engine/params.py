@@ -17,9 +17,12 @@ import difflib
 from typing import Annotated, Any, Mapping, Union, get_args
 
 import numpy as np
-from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, ValidationInfo, WithJsonSchema
+from pydantic import (AfterValidator, BaseModel, BeforeValidator, ConfigDict, ValidationError, ValidationInfo,
+                      WithJsonSchema)
+from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from . import expr as _expr
+from . import limits
 from .errors import DiagramError, Location
 
 
@@ -46,6 +49,7 @@ def _evaluate(value: Any, info: ValidationInfo) -> Any:
         try:
             parsed = _expr.parse(value)
             env = scope.resolve_names(parsed.names) if scope is not None else _no_names(parsed.names)
+            _charge_cost(parsed, env)
             out = _expr.evaluate(parsed, env)
         except _expr.ExprError as exc:
             raise ValueError(exc.message + (f" ({exc.hint})" if exc.hint else "")) from None
@@ -70,11 +74,14 @@ def _no_names(names: frozenset) -> dict:
 
 
 def _reject_bool(value: Any, info: ValidationInfo) -> Any:
+    """Evaluate a numeric param; refuse booleans and NaN (never a meaningful parameter)."""
     value = _evaluate(value, info)
 
     def check(v: Any) -> None:
         if isinstance(v, bool):
             raise ValueError("expected a number, got a boolean")
+        if isinstance(v, float) and v != v:
+            raise ValueError("expected a number, got NaN")
         if isinstance(v, list):
             for item in v:
                 check(item)
@@ -95,21 +102,17 @@ Integer = Annotated[int, BeforeValidator(_evaluate),
                     WithJsonSchema({"anyOf": [{"type": "integer"}, _EXPR_SCHEMA]})]
 Boolean = Annotated[bool, BeforeValidator(_evaluate), WithJsonSchema({"type": "boolean"})]
 
-#: Upper bound on the number of ports a parameter may create (Mux n, Sum signs, ...).
-MAX_PORTS = 1000
-
-
 def check_port_count(n: int, what: str = "the number of ports") -> int:
-    """Raise ValueError unless 1 <= n <= MAX_PORTS (guards against a huge n eating memory)."""
+    """Raise ValueError unless 1 <= n <= the `ports` limit (guards against a huge n eating memory)."""
     if n < 1:
         raise ValueError(f"{what} must be at least 1, got {n}")
-    if n > MAX_PORTS:
-        raise ValueError(f"{what} is {n}; at most {MAX_PORTS} ports are allowed (MAX_PORTS)")
+    if n > limits.get("ports"):
+        raise limits.LimitExceeded(f"{what} is {n:,}, more than {limits.get('ports'):,} ports", "ports")
     return n
 
 
 PortCount = Annotated[int, BeforeValidator(_evaluate), AfterValidator(check_port_count),
-                      WithJsonSchema({"anyOf": [{"type": "integer", "minimum": 1, "maximum": MAX_PORTS},
+                      WithJsonSchema({"anyOf": [{"type": "integer", "minimum": 1, "maximum": limits.LIMITS["ports"].default},
                                                 _EXPR_SCHEMA]})]
 
 
@@ -117,6 +120,15 @@ class ParamsModel(BaseModel):
     """Base of every block's parameter model: unknown fields are errors; values are frozen."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, strict=False)
+
+
+def field_error(model: type[BaseModel] | BaseModel, field: str, message: str) -> ValidationError:
+    """An error about one field, for a validator that checks several fields together: raise
+    it and the diagram error points at that field's value (a ValueError raised by a model
+    validator can only point at the block)."""
+    title = model.__name__ if isinstance(model, type) else type(model).__name__
+    return ValidationError.from_exception_data(title, [InitErrorDetails(
+        type=PydanticCustomError("value_error", message), loc=(field,), input=None)])
 
 
 def _has_numeric_marker(annotation: Any) -> bool:
@@ -225,9 +237,27 @@ class Scope:
         try:
             parsed = _expr.parse(source)
             env = self.resolve_names(parsed.names)
+            _charge_cost(parsed, env)
             return _expr.evaluate(parsed, env)
         except _expr.ExprError as exc:
             raise DiagramError(exc.message, loc, path=what, hint=exc.hint) from None
+        except limits.LimitExceeded as exc:
+            raise DiagramError(str(exc), loc, path=what, hint=exc.hint) from None
 
     def evaluate_all(self) -> dict[str, Any]:
         return {n: self.get(n) for n in self.raw}
+
+
+def _charge_cost(parsed: "_expr.Expr", env: Mapping[str, Any]) -> None:
+    """Charge an evaluation to the diagram's `expr_cost` budget before it runs.
+
+    Every operation of the language is elementwise, so no intermediate is larger than the
+    broadcast of its operands: operations x that size bounds the work (and refuses, say,
+    a (100000, 1) matrix times a 100000-vector before it allocates 80 GB).
+    """
+    shapes = [np.shape(v) for v in env.values()]
+    try:
+        size = int(np.prod(np.broadcast_shapes(*shapes))) if shapes else 1
+    except ValueError:  # operands that do not broadcast: evaluation fails with its own message
+        size = max((int(np.prod(sh)) for sh in shapes), default=1)
+    limits.meter().charge(parsed.nodes * max(size, 1))

@@ -75,7 +75,8 @@ def from_recording(rec: Any, instance: int = 0) -> Signals:
 
 
 def read_signals(path: str | Path) -> Signals:
-    """Read a run's ``signals.csv`` (vector columns 'q[0]', 'q[1]', ... grouped) or ``signals.npz``."""
+    """Read a run's ``signals.csv`` or ``signals.parquet`` (vector columns 'q[0]', 'q[1]', ... grouped)
+    or ``signals.npz``."""
     path = Path(path)
     try:
         if path.suffix == ".npz":
@@ -84,9 +85,13 @@ def read_signals(path: str | Path) -> Signals:
             time = arrays.pop("time")
             cols = {k: (v[:, 0] if v.ndim == 2 else v[:, 0].reshape(len(v), -1)) for k, v in arrays.items()}
             return Signals(time, cols, str(path))
-        with open(path, encoding="utf-8") as f:
-            header = f.readline().rstrip("\n").split(",")
-        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+        if path.suffix == ".parquet":
+            from .recording import read_parquet
+            header, data, _, _ = read_parquet(path)
+        else:
+            with open(path, encoding="utf-8") as f:
+                header = f.readline().rstrip("\n").split(",")
+            data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
     except (OSError, ValueError) as exc:
         raise DiagramError(f"cannot read {path}: {exc}", Location(str(path)),
                            hint="plot the folder of a run: blockrun plot out/<diagram name>") from None
@@ -218,12 +223,16 @@ def save(figs: dict[str, Any], folder: str | Path, fmt: str = "png") -> list[Pat
         raise DiagramError(f"unknown plot format {fmt!r}", Location("<command line>"),
                            hint="formats: " + ", ".join(FORMATS))
     folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
     paths = []
-    for name, fig in figs.items():
-        path = folder / f"{name}.{fmt}"
-        fig.savefig(path, format=fmt, dpi=110, metadata=_metadata(fmt))
-        paths.append(path)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        for name, fig in figs.items():
+            path = folder / f"{name}.{fmt}"
+            fig.savefig(path, format=fmt, dpi=110, metadata=_metadata(fmt))
+            paths.append(path)
+    except OSError as exc:
+        raise DiagramError(f"cannot write the figures to {folder} ({exc.strerror or exc})",
+                           Location("<command line>"), hint="choose a folder path that is not a file") from None
     return paths
 
 
@@ -266,7 +275,7 @@ def read_run(folder: str | Path) -> tuple[dict, Signals]:
     if not isinstance(info, dict):
         raise DiagramError(f"{info_path} is not a run description", Location(str(info_path)))
     fmt = info.get("format", "csv")
-    return info, read_signals(folder / f"signals.{'npz' if fmt == 'npz' else 'csv'}")
+    return info, read_signals(folder / f"signals.{fmt if fmt in ('npz', 'parquet') else 'csv'}")
 
 
 def diagram_candidates(info: dict) -> Sequence[Path]:

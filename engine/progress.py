@@ -37,8 +37,10 @@ class ProgressBar:
     """``bar(k, end)``: step k of end done; the line shows simulated time, steps/s and the ETA."""
 
     def __init__(self, stream: TextIO, dt: float, *, start: int = 0, delay: float | None = None,
-                 interval: float | None = None, clock: Callable[[], float] = time.perf_counter) -> None:
+                 interval: float | None = None, clock: Callable[[], float] = time.perf_counter,
+                 label: str = "") -> None:
         self.stream = stream
+        self.label = label      # what runs, e.g. 'instance 3/12 ' in a sweep
         self.dt = float(dt)
         self.start = int(start)
         self.delay = DELAY if delay is None else float(delay)
@@ -72,7 +74,7 @@ class ProgressBar:
         filled = int(frac * BAR_WIDTH)
         bar = "#" * filled + "-" * (BAR_WIDTH - filled)
         eta = _clock_text((end - k) / rate) if rate > 0 else "?"
-        return (f"[{bar}] {100 * frac:3.0f}%  t = {k * self.dt:.4g} / {end * self.dt:.4g} s  "
+        return (f"{self.label}[{bar}] {100 * frac:3.0f}%  t = {k * self.dt:.4g} / {end * self.dt:.4g} s  "
                 f"{rate:,.0f} steps/s  ETA {eta}")
 
     def draw(self, k: int, end: int, rate: float) -> None:
@@ -91,8 +93,9 @@ class ProgressBar:
             self.width = 0
 
 
-def progress_for(stream: Any, dt: float, *, quiet: bool = False, start: int = 0) -> ProgressBar | None:
+def progress_for(stream: Any, dt: float, *, quiet: bool = False, start: int = 0,
+                 label: str = "") -> ProgressBar | None:
     """A bar on `stream` when it is a terminal and the run is not quiet, else None."""
     if quiet or not is_tty(stream):
         return None
-    return ProgressBar(stream, dt, start=start)
+    return ProgressBar(stream, dt, start=start, label=label)

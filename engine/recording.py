@@ -1,4 +1,4 @@
-"""Recorded signals of a run, and writing them as CSV or NPZ (atomically)."""
+"""Recorded signals of a run, and writing them as CSV, NPZ or Parquet (atomically)."""
 from __future__ import annotations
 
 import json
@@ -17,7 +17,7 @@ class Recording:
     recorded elements, so that recording costs little per step and converting is done once.
     """
 
-    def __init__(self, plan: Any, stream: "CsvStream | None" = None) -> None:
+    def __init__(self, plan: Any, stream: "CsvStream | ParquetStream | None" = None) -> None:
         self.stream = stream  # when set, rows go to the file as they come and are not kept
         self.last_time: float | None = None
         self.names = [name for name, _ in plan.record]
@@ -35,6 +35,7 @@ class Recording:
         self._pend_t: list[float] = []
         self._pend: list[np.ndarray] = []
         self._count = 0
+        self._last: tuple[float, np.ndarray] | None = None
 
     def append(self, t: float, row: list[np.ndarray]) -> None:
         """One row: a list of arrays (N, *shape), one per column."""
@@ -45,6 +46,7 @@ class Recording:
         self._pend.append(flat)
         self._count += 1
         self.last_time = t
+        self._last = (t, flat[0])
         if self.stream is not None and len(self._pend) >= 1000:
             self._flush()
 
@@ -54,9 +56,11 @@ class Recording:
         if not len(times):
             return
         self._flush()
-        self._keep(times, np.asarray(table, dtype=float).reshape(len(times), self.n, self.width))
+        table = np.asarray(table, dtype=float).reshape(len(times), self.n, self.width)
+        self._keep(times, table)
         self._count += len(times)
         self.last_time = float(times[-1])
+        self._last = (self.last_time, table[-1, 0].copy())
 
     def _flush(self) -> None:
         if self._pend:
@@ -90,6 +94,13 @@ class Recording:
         return self._count
 
     @property
+    def last_row(self) -> np.ndarray | None:
+        """Time and every element of the last recorded row of instance 0 (kept when streaming too)."""
+        if self._last is None:
+            return None
+        return np.concatenate([[self._last[0]], self._last[1]])
+
+    @property
     def time(self) -> np.ndarray:
         return self._data()[0].copy()
 
@@ -117,9 +128,19 @@ class Recording:
         return np.concatenate([times[:, None], data[:, instance, :]], axis=1)
 
 
-def _atomic_write(path: Path, write: Any, binary: bool = False) -> None:
+def _temporary_beside(path: Path) -> tuple[int, str]:
+    """A temporary file in `path`'s folder (renamed over `path` when complete), with the
+    permissions an ordinary new file gets (mkstemp's are owner-only)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", dir=path.parent)
+    mask = os.umask(0)
+    os.umask(mask)
+    os.chmod(tmp, 0o666 & ~mask)
+    return fd, tmp
+
+
+def _atomic_write(path: Path, write: Any, binary: bool = False) -> None:
+    fd, tmp = _temporary_beside(path)
     try:
         with os.fdopen(fd, "wb" if binary else "w", newline="" if not binary else None) as f:
             write(f)
@@ -150,8 +171,7 @@ class CsvStream:
 
     def __init__(self, path: Path, header: list[str]) -> None:
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        fd, self.tmp = tempfile.mkstemp(prefix="." + self.path.name + ".", dir=self.path.parent)
+        fd, self.tmp = _temporary_beside(self.path)
         self.f = os.fdopen(fd, "w", newline="")
         self.f.write(",".join(header) + "\n")
 
@@ -171,6 +191,15 @@ def write_npz(rec: Recording, path: Path) -> None:
     _atomic_write(path, lambda f: np.savez(f, **arrays), binary=True)
 
 
+def write_npz_instance(rec: Recording, path: Path, instance: int) -> None:
+    """One batch instance's columns as NPZ, laid out like a single run's: time (T,), each
+    column (T, 1, *shape)."""
+    arrays = {"time": rec.time}
+    for name in rec.names:
+        arrays[name] = rec.column(name)[:, instance:instance + 1]
+    _atomic_write(path, lambda f: np.savez(f, **arrays), binary=True)
+
+
 def write_json(data: dict, path: Path) -> None:
     _atomic_write(path, lambda f: (json.dump(data, f, indent=2, default=_json_default), f.write("\n")))
 
@@ -181,3 +210,95 @@ def _json_default(v: Any) -> Any:
     if isinstance(v, (np.floating, np.integer, np.bool_)):
         return v.item()
     return str(v)
+
+
+# -- Parquet (optional: pip install 'blockrun[parquet]') ----------------------------------------------
+
+#: schema metadata: what run.json says about the run before it starts (diagram, hash, params, seeds, units, versions)
+PARQUET_METADATA_KEY = b"blockrun"
+#: file key-value metadata, written when the file is closed: how the run ended (status, t_final, steps, ...)
+PARQUET_RESULT_KEY = b"blockrun.result"
+RESULT_FIELDS = ("status", "message", "t_final", "steps", "faults", "first_fault", "rows", "wall_time_s")
+
+
+class ParquetUnavailable(RuntimeError):
+    """pyarrow is not installed."""
+
+
+def _pyarrow() -> Any:
+    try:
+        import pyarrow
+        import pyarrow.parquet
+    except ImportError:
+        raise ParquetUnavailable("Parquet output needs pyarrow: pip install 'blockrun[parquet]'") from None
+    return pyarrow
+
+
+def parquet_schema(header: list[str], units: dict[str, str], metadata: dict | None = None) -> Any:
+    """One float64 column per header entry, each with its unit in the field metadata
+    (b"unit"); the run's metadata as JSON under the schema key b"blockrun"."""
+    pa = _pyarrow()
+    fields = [pa.field(name, pa.float64(), nullable=False,
+                       metadata={b"unit": units.get(name, "").encode()}) for name in header]
+    meta = {PARQUET_METADATA_KEY: json.dumps(metadata, default=_json_default).encode()} if metadata else None
+    return pa.schema(fields, metadata=meta)
+
+
+class ParquetStream:
+    """signals.parquet written while the run goes (one instance), one row group per chunk,
+    into a temporary file renamed over the target by `close`. The schema metadata holds
+    what is known when the run starts (`metadata`); set `.metadata` to the final run.json
+    before `close` and how the run ended goes into the file's key-value metadata."""
+
+    def __init__(self, path: Path, header: list[str], units: dict[str, str], metadata: dict | None = None) -> None:
+        pa = _pyarrow()
+        self.path = Path(path)
+        fd, self.tmp = _temporary_beside(self.path)
+        os.close(fd)
+        self.schema = parquet_schema(header, units, metadata)
+        self.writer = pa.parquet.ParquetWriter(self.tmp, self.schema)
+        self.metadata: dict | None = None
+        self._pa = pa
+
+    def write(self, times: np.ndarray, table: np.ndarray) -> None:
+        rows = np.concatenate([np.asarray(times, dtype=float)[:, None], table], axis=1)
+        columns = [self._pa.array(rows[:, j], type=self._pa.float64()) for j in range(rows.shape[1])]
+        self.writer.write_table(self._pa.Table.from_arrays(columns, schema=self.schema))
+
+    def close(self) -> None:
+        if self.metadata is not None:
+            result = {k: self.metadata.get(k) for k in RESULT_FIELDS}
+            self.writer.add_key_value_metadata({PARQUET_RESULT_KEY.decode(): json.dumps(result, default=_json_default)})
+        self.writer.close()
+        os.replace(self.tmp, self.path)
+
+
+def write_parquet(rec: Recording, path: Path, units: dict[str, str], metadata: dict | None = None,
+                  instance: int = 0) -> None:
+    """One instance's table as Parquet: `units` in the field metadata, `metadata` (the run's
+    run.json) as JSON in the schema metadata."""
+    pa = _pyarrow()
+    table = rec.table(instance)
+    schema = parquet_schema(rec.header(), units, metadata)
+    if metadata is not None:
+        result = {k: metadata.get(k) for k in RESULT_FIELDS if k in metadata}
+        schema = schema.with_metadata({**schema.metadata, PARQUET_RESULT_KEY: json.dumps(result, default=_json_default)})
+    arrow = pa.Table.from_arrays([pa.array(table[:, j], type=pa.float64()) for j in range(table.shape[1])],
+                                 schema=schema)
+    _atomic_write(path, lambda f: pa.parquet.write_table(arrow, f), binary=True)
+
+
+def read_parquet(path: Path) -> tuple[list[str], np.ndarray, dict[str, str], dict]:
+    """(header, table (T, C), units, run metadata) of a signals.parquet file; the metadata is
+    the run's description merged with how it ended (as in run.json)."""
+    pa = _pyarrow()
+    table = pa.parquet.read_table(path)
+    header = list(table.column_names)
+    data = np.column_stack([table.column(n).to_numpy() for n in header]) if header else np.zeros((0, 0))
+    units = {f.name: (f.metadata or {}).get(b"unit", b"").decode() for f in table.schema}
+    meta = dict(table.schema.metadata or {})
+    meta.update(pa.parquet.read_metadata(path).metadata or {})
+    info = json.loads(meta[PARQUET_METADATA_KEY]) if PARQUET_METADATA_KEY in meta else {}
+    if PARQUET_RESULT_KEY in meta:
+        info.update(json.loads(meta[PARQUET_RESULT_KEY]))
+    return header, data, units, info

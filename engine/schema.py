@@ -12,6 +12,10 @@ from .diagram import SOLVERS
 
 _REF = {"type": "string", "pattern": r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$",
         "description": "signal reference: 'block', 'block.port' or 'sub.block.port'"}
+_RECORD_ENTRY = {"anyOf": [_REF, {
+    "type": "object", "required": ["signal"], "additionalProperties": False,
+    "properties": {"signal": _REF, "unit": {"type": "string", "maxLength": 40,
+                                             "description": "the column's unit, e.g. m, rad/s or -"}}}]}
 _NUM = {"anyOf": [{"type": "number"}, {"type": "string", "description": "expression"}]}
 
 
@@ -90,8 +94,9 @@ def diagram_schema() -> dict[str, Any]:
             "blocks": {"type": "object", "minProperties": 1,
                        "propertyNames": {"pattern": r"^[A-Za-z_][A-Za-z0-9_]*$"},
                        "additionalProperties": {"$ref": "#/$defs/block"}},
-            "record": {"anyOf": [{"type": "object", "additionalProperties": _REF},
-                                 {"type": "array", "items": _REF}]},
+            "record": {"anyOf": [{"type": "object", "additionalProperties": _RECORD_ENTRY,
+                                  "propertyNames": {"pattern": r'^[^,"\[\]\n]+$', "not": {"const": "time"}}},
+                                 {"type": "array", "items": _RECORD_ENTRY}]},
             "plots": PLOTS,
         },
         "$defs": dict(defs, block=block),

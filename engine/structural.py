@@ -8,10 +8,12 @@ from __future__ import annotations
 
 from typing import Any, Literal, Union
 
-from pydantic import Field
+import numpy as np
+from pydantic import Field, field_validator, model_validator
 
+from . import limits
 from .block import Block, Port
-from .params import Array, ParamsModel
+from .params import Array, ParamsModel, field_error
 from .registry import register
 
 
@@ -21,6 +23,24 @@ class _InportParams(ParamsModel):
                                          "[] accepts any shape unless 'value' says otherwise")
     dtype: Literal["float", "bool", "int"] = Field("float", description="signal type")
     value: Array = Field(0.0, description="value until the host sets one (top level only)")
+
+    @field_validator("shape")
+    @classmethod
+    def _shape(cls, shape: list[int]) -> list[int]:
+        if len(shape) > 1 or any(n < 1 for n in shape):
+            raise ValueError(f"expected [] (a scalar) or [n] with n >= 1 (a vector), got {shape}")
+        if shape and shape[0] > limits.get("signal_size"):
+            raise limits.LimitExceeded(f"a vector of {shape[0]:,} elements is more than "
+                                       f"{limits.get('signal_size'):,}", "signal_size")
+        return shape
+
+    @model_validator(mode="after")
+    def _value_fits(self) -> "_InportParams":
+        value = np.asarray(self.value, dtype=float)
+        if value.ndim > 1 or (value.ndim == 1 and tuple(value.shape) != tuple(self.shape)):
+            raise field_error(self, "value", f"value has shape {list(value.shape)}, which does not fit "
+                                             f"shape {self.shape}: give a number or {self.shape or 'a number'}")
+        return self
 
 
 @register

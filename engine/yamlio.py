@@ -14,12 +14,8 @@ import re
 
 import yaml
 
+from . import limits
 from .errors import DiagramError, Location
-
-MAX_FILE_BYTES = 5_000_000
-MAX_NESTING = 64
-#: Values a document may stand for once its aliases are expanded (guards "billion laughs").
-MAX_EXPANDED_VALUES = 1_000_000
 
 _CORE = "tag:yaml.org,2002:"
 _ALLOWED_SCALAR_TAGS = {_CORE + t for t in ("str", "int", "float", "bool", "null")}
@@ -73,6 +69,19 @@ _Loader.add_implicit_resolver(
     list("-+0123456789."))
 
 
+#: libyaml-backed twin of _Loader (None when PyYAML was built without libyaml)
+_FastLoader: Any = None
+if getattr(yaml, "__with_libyaml__", False):
+    class _FastLoader(yaml.CSafeLoader):  # type: ignore[no-redef]
+        """_Loader's YAML 1.2 resolvers on libyaml's parser."""
+    _FastLoader.yaml_implicit_resolvers = _Loader.yaml_implicit_resolvers
+
+_SEPARATOR = re.compile(r"[,\n]")
+_STR, _INT, _FLOAT = _CORE + "str", _CORE + "int", _CORE + "float"
+_PLAIN_INT = re.compile(r"^[-+]?(?:0|[1-9][0-9]*)$")
+_PLAIN_FLOAT = re.compile(r"^[-+]?(?:[0-9]+\.[0-9]*|\.[0-9]+|[0-9]+)(?:[eE][-+]?[0-9]+)?$")
+
+
 def _loc(mark: Any, file: str) -> Location:
     return Location(file, mark.line + 1, mark.column + 1)
 
@@ -83,6 +92,7 @@ class _Builder:
         self.loader = loader
         self.memo: dict[int, Any] = {}
         self.sizes: dict[int, int] = {}
+        self.max_nesting = limits.get("nesting")
 
     def expanded_size(self, node: yaml.Node) -> int:
         """How many scalars `node` stands for with every alias expanded (memoized)."""
@@ -99,10 +109,9 @@ class _Builder:
         return self.sizes[key]
 
     def build(self, node: yaml.Node, depth: int = 0) -> Any:
-        if depth > MAX_NESTING:
-            raise DiagramError(f"the document nests deeper than {MAX_NESTING} levels",
-                               _loc(node.start_mark, self.file),
-                               hint="flatten the structure; diagrams never need this depth")
+        if depth > self.max_nesting:
+            raise DiagramError(f"the document nests deeper than {self.max_nesting} levels",
+                               _loc(node.start_mark, self.file), hint=limits.how_to_raise("nesting"))
         key = id(node)
         if key in self.memo:  # an alias: share the object, never expand it again
             return self.memo[key]
@@ -141,9 +150,20 @@ class _Builder:
                                _loc(node.start_mark, self.file),
                                hint="diagrams are plain data: use numbers, strings, lists and mappings "
                                     "(quote a value such as a date to make it a string)")
-        value = self.loader.construct_object(node, deep=True)
+        value = self.scalar(node)
         self.memo[key] = value
         return value
+
+    def scalar(self, node: yaml.ScalarNode) -> Any:
+        """A scalar's value; plain decimal numbers and strings skip PyYAML's constructor machinery."""
+        tag, text = node.tag, node.value
+        if tag == _STR:
+            return text
+        if tag == _INT and _PLAIN_INT.match(text):
+            return int(text)
+        if tag == _FLOAT and _PLAIN_FLOAT.match(text):
+            return float(text)
+        return self.loader.construct_object(node, deep=True)
 
 
 def _check_tags(node: yaml.Node, file: str, seen: set[int]) -> None:
@@ -165,25 +185,66 @@ def _check_tags(node: yaml.Node, file: str, seen: set[int]) -> None:
             _check_tags(v, file, seen)
 
 
+def _compose(text: str) -> tuple[Any, Any]:
+    """The loader and the document's node tree.
+
+    libyaml (PyYAML's C parser) composes about four times faster than the pure-Python
+    parser; a document it refuses is parsed again in Python, whose messages are the
+    documented ones (docs/errors.md), so the fast path changes no error.
+    """
+    if _FastLoader is not None:
+        fast = _FastLoader(text)
+        try:
+            return fast, fast.get_single_node()
+        except yaml.YAMLError:
+            fast.dispose()
+    loader = _Loader(text)
+    return loader, loader.get_single_node()
+
+
+def _check_value_count(text: str, file: str) -> None:
+    """Refuse, before parsing, a file with far more values than the 'yaml_values' limit.
+
+    Every value but the first follows a comma or starts a line, so commas + lines bound
+    the number of values a file writes out; parsing a huge one would take seconds.
+    """
+    limit = limits.get("yaml_values")
+    if len(text) <= limit:
+        return
+    count, pos = 0, -1
+    for m in _SEPARATOR.finditer(text):
+        count += 1
+        if count > limit:
+            pos = m.start()
+            break
+    if pos < 0:
+        return
+    before = text[:pos]
+    line = before.count("\n") + 1
+    raise DiagramError(f"the file writes more than {limit:,} values (lines and list items)",
+                       Location(file, line, pos - (before.rfind("\n") + 1) + 1),
+                       hint=limits.how_to_raise("yaml_values"))
+
+
 def parse_yaml(text: str, file: str = "<diagram>", require_mapping: bool = False) -> Any:
     """Parse YAML text into LocDict/LocList/scalars, or raise a located DiagramError."""
-    if len(text.encode("utf-8", "surrogatepass")) > MAX_FILE_BYTES:
-        raise DiagramError(f"file is larger than {MAX_FILE_BYTES} bytes", Location(file),
-                           hint="diagrams are small; split large tables into separate files")
+    max_bytes = limits.get("file_bytes")
+    if len(text.encode("utf-8", "surrogatepass")) > max_bytes:
+        raise DiagramError(f"file is larger than {max_bytes:,} bytes", Location(file),
+                           hint=limits.how_to_raise("file_bytes"))
+    _check_value_count(text, file)
     loader = None
     try:
-        loader = _Loader(text)
-        node = loader.get_single_node()
+        loader, node = _compose(text)
         if node is None:
             raise DiagramError("the file is empty", Location(file, 1, 1),
                                hint="a diagram starts with 'blockrun: 1'")
         _check_tags(node, file, set())
         builder = _Builder(file, loader)
-        if builder.expanded_size(node) > MAX_EXPANDED_VALUES:
-            raise DiagramError(f"the document's aliases expand to more than {MAX_EXPANDED_VALUES:,} values",
-                               _loc(node.start_mark, file),
-                               hint="YAML anchors and aliases (&a, *a) may repeat data, but not this much; "
-                                    "the limit is MAX_EXPANDED_VALUES")
+        max_values = limits.get("yaml_values")
+        if builder.expanded_size(node) > max_values:
+            raise DiagramError(f"the document's aliases (&a, *a) expand to more than {max_values:,} values",
+                               _loc(node.start_mark, file), hint=limits.how_to_raise("yaml_values"))
         if require_mapping and not isinstance(node, yaml.MappingNode):
             raise DiagramError("a diagram must be a mapping (key: value lines), not "
                                + ("a list" if isinstance(node, yaml.SequenceNode) else "a single value"),
@@ -228,9 +289,9 @@ def read_yaml_file(path: Path, shown: str | None = None, require_mapping: bool =
         raise DiagramError(f"cannot read file: {exc.strerror}", Location(shown)) from None
     if not path.is_file():
         raise DiagramError("not a file", Location(shown))
-    if size > MAX_FILE_BYTES:
-        raise DiagramError(f"file is larger than the limit of {MAX_FILE_BYTES} bytes", Location(shown),
-                           hint="diagrams are small; this is probably not a diagram")
+    if size > limits.get("file_bytes"):
+        raise DiagramError(f"file is larger than {limits.get('file_bytes'):,} bytes", Location(shown),
+                           hint=limits.how_to_raise("file_bytes"))
     try:
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError as exc:

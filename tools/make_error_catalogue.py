@@ -60,7 +60,10 @@ GROUPS = [
      "A subsystem is `{type: Subsystem, diagram: file.yaml or an inline diagram, params: {...}}`; "
      "its Inport and Outport blocks are its ports. Errors inside a subsystem file point into that "
      "file."),
-    ("cli", "Command line", "Errors in the arguments of `blockrun`; they exit with status 2 too."),
+    ("cli", "Command line", "Errors in the arguments of `blockrun`; they exit with status 2 too. "
+     "tests/engine/test_cli_catalogue.py has a bad-value case for every option of every command."),
+    ("limits", "Resource limits", "A diagram that would take too much time or memory is refused before "
+     "the work starts; the limits, their defaults and how to raise them are in [Resource limits](limits.md)."),
     ("runtime", "Runtime faults",
      "A numeric fault while stepping (NaN, an infinite value) stops the run with exit status 1. "
      "It names the block, the port, the time and the step, and the samples recorded so far are "
@@ -267,8 +270,25 @@ EXAMPLES = [
     Example("cli", "An unknown block type in `blockrun blocks`", "", {}, ["blockrun blocks Gian"],
             "Use a type name from `blockrun blocks`."),
     Example("cli", "An unknown solver",
-            "Choices are checked by the argument parser, which prints the usage and exits with 2.", {},
+            "Choices are checked by the argument parser; like every usage error it is one line and "
+            "exit code 2.", {},
             ["blockrun run osc.yaml --solver rk5"], "Use `euler`, `heun` or `rk4`."),
+    Example("cli", "An option the command does not have", "", {},
+            ["blockrun run osc.yaml --t_end 5"], "Check the spelling with `blockrun run --help` "
+            "(options use dashes: `--t-end`)."),
+    Example("limits", "A resource limit",
+            "Every limit ([Resource limits](limits.md)) says which limit was hit and how to raise it; "
+            "here `--limit blocks=2` lowers one to show the message.", {},
+            ["blockrun validate osc.yaml --limit blocks=2"],
+            "If you trust the file, raise the limit: `--limit blocks=N` or `BLOCKRUN_LIMIT_BLOCKS=N`."),
+    Example("limits", "The recorded output would be too large",
+            "Before a run starts, the size of what it records is estimated (rows x columns x instances x "
+            "bytes per value) and checked against the `output_bytes` limit (2 GB).", {},
+            ["blockrun run osc.yaml --t-end 1e6"],
+            "Record every K-th step (`--record-every K`; the hint gives the smallest K that fits), record "
+            "fewer signals, or pass `--force`."),
+    Example("limits", "An unknown limit", "", {}, ["blockrun validate osc.yaml --limit blcks=20000"],
+            "Use a limit name from [Resource limits](limits.md); the hint names the nearest."),
     Example("runtime", "NaN: the square root of a negative number",
             "Sqrt of a negative input is NaN; the run stops at the first step whose output is not a "
             "number, before recording it.",
@@ -400,11 +420,13 @@ def group_of(name: str) -> str:
 
 def console(command: str, code: int, output: str, where: str) -> str:
     body = f"$ {command}\n{output.rstrip()}\n$ echo $?\n{code}"
-    return f"```console dir={where}\n{body}\n```"
+    return f"<!-- dir={where} -->\n```console\n{body}\n```"
 
 
 def fence(lang: str, attr: str, text: str) -> str:
-    return f"```{lang} {attr}\n{text.rstrip(chr(10))}\n```"
+    """A fenced block; `attr` (case=NAME) goes in an HTML comment above it, where the test finds it
+    and Markdown ignores it (an attribute after the language would stop it being a fence)."""
+    return f"<!-- {attr} -->\n```{lang}\n{text.rstrip(chr(10))}\n```"
 
 
 def case_section(path: Path) -> str:

@@ -76,5 +76,5 @@ record:
   vz: vel.out3
   phi: ang.out1
   psi: ang.out3
-  z_d: controller.z_d
+  z_d: {signal: controller.z_d, unit: m}
   omega_star: controller.omega_star

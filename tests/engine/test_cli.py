@@ -228,10 +228,9 @@ def test_out_is_an_existing_file(tmp_path: Path, capsys: pytest.CaptureFixture[s
 
 @pytest.mark.parametrize("argv", [["--solver", "rk5"], ["--format", "xml"], ["--bogus"]])
 def test_bad_options_are_usage_errors(argv: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    with pytest.raises(SystemExit) as exc:
-        main(["run", str(MASS), "--out", str(tmp_path), *argv])
-    assert exc.value.code == 2
-    assert "usage:" in capsys.readouterr().err
+    assert main(["run", str(MASS), "--out", str(tmp_path), *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("<command line>: error: ") and "hint: see 'blockrun run --help'" in err, err
 
 
 def test_no_command_prints_help_and_exits_2(capsys: pytest.CaptureFixture[str]) -> None:

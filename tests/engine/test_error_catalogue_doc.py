@@ -7,10 +7,10 @@ document is checked against the engine, not against the script).
 
 Marked code blocks are what is checked:
 
-    ```yaml case=NAME.yaml       a catalogue file, equal to tests/diagrams/bad/NAME.yaml
-    ```yaml file=NAME.yaml       an example file, written to a temporary folder
-    ```console dir=catalogue     commands run in tests/diagrams/bad/ ...
-    ```console dir=examples      ... or in the folder of the example files
+    <!-- case=NAME.yaml --> then ```yaml      a catalogue file, equal to tests/diagrams/bad/NAME.yaml
+    <!-- file=NAME.yaml --> then ```yaml      an example file, written to a temporary folder
+    <!-- dir=catalogue --> then ```console    commands run in tests/diagrams/bad/ ...
+    <!-- dir=examples --> then ```console     ... or in the folder of the example files
 
 A console block is '$ blockrun ...' lines each followed by its output (stdout then stderr),
 and '$ echo $?' followed by the exit code. Absolute paths of the folder appear as <dir>, and
@@ -38,7 +38,7 @@ BAD = ROOT / "tests" / "diagrams" / "bad"
 CASES = sorted(BAD.glob("*.yaml"))
 COLUMNS = "80"  # argparse's usage lines are wrapped to the terminal width
 
-FENCE = re.compile(r"^```(\w+)(?: (\w+)=(\S+))?[ \t]*\n(.*?)^```[ \t]*$", re.M | re.S)
+FENCE = re.compile(r"^(?:<!-- (\w+)=(\S+) -->\n)?```(\w+)[ \t]*\n(.*?)^```[ \t]*$", re.M | re.S)
 
 
 @dataclass
@@ -67,7 +67,7 @@ def blocks() -> list[Block]:
     if not DOC.exists():
         return []
     text = DOC.read_text(encoding="utf-8")
-    return [Block(m.group(1), m.group(2) or "", m.group(3) or "", m.group(4),
+    return [Block(m.group(3), m.group(1) or "", m.group(2) or "", m.group(4),
                   text.count("\n", 0, m.start()) + 1) for m in FENCE.finditer(text)]
 
 

@@ -161,8 +161,9 @@ def test_minmax(function, n, inputs):
 
 def test_minmax_propagates_nan_like_numpy():
     # a NaN input: numpy's minimum gives NaN whichever operand it is, so must the fused code
+    # (made by a block: a NaN param is refused)
     text = _doc(_b("MinMax", ["nan", "a"], function="min", n=2), ["out"],
-                {"nan": {"type": "Constant", "value": float("nan")}}).replace("NaN", ".nan")
+                {"nan": {"type": "Expression", "expression": "x * inf", "inputs": ["zs"]}})
     plan = compile(load_text(text, "<test>"))
     ref = Simulation(plan)
     fused = FusedSimulation(plan)

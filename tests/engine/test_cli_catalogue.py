@@ -1,0 +1,151 @@
+"""The command-line half of the bad-input catalogue: a bad value for every option of every
+command. Each case must end like a refused diagram: exit 2, nothing on stdout, one error line
+(`<command line>: error: ...`, or `FILE:LINE:COL: error: ...` when the error is inside a file
+the option names) and at most one hint line, never a traceback.
+
+`test_every_option_has_a_case` reads the options from the parser itself, so an option added
+later without a case here fails the suite.
+"""
+from __future__ import annotations
+
+import argparse
+import re
+from pathlib import Path
+
+import pytest
+
+from blockrun.engine.cli import _parser, main
+
+ROOT = Path(__file__).resolve().parents[2]
+MASS = str(ROOT / "diagrams" / "mass_spring.yaml")
+
+# (command, option or "<positional name>", argv after the command, substring of the error line).
+# In argv, {tmp} is a fresh folder, {file} an existing plain file, {run} a finished run's folder.
+CASES: list[tuple[str, str, list[str], str]] = [
+    ("", "--version", ["--version=3"], "ignored explicit argument '3'"),
+    ("", "<command>", ["--bogus"], "unrecognized arguments: --bogus"),
+    ("run", "<diagram>", ["{tmp}/missing.yaml"], "file not found"),
+    ("run", "--set", [MASS, "--set", "w"], "--set 'w': expected NAME=VALUE"),
+    ("run", "--set", [MASS, "--set", "nosuch=1"], "the diagram has no param 'nosuch'"),
+    ("run", "--set", [MASS, "--set", "w=[1, 2"], "invalid YAML"),
+    ("run", "--t-end", [MASS, "--t-end", "ten"], "--t-end 'ten' is not a number"),
+    ("run", "--t-end", [MASS, "--t-end", "-1"], "t_end must be >= 0"),
+    ("run", "--dt", [MASS, "--dt", "0"], "dt must be positive"),
+    ("run", "--dt", [MASS, "--dt", "fast"], "--dt 'fast' is not a number"),
+    ("run", "--solver", [MASS, "--solver", "rk5"], "argument --solver: invalid choice: 'rk5'"),
+    ("run", "--limit", [MASS, "--limit", "blcks=1"], "unknown limit 'blcks'"),
+    ("run", "--out", [MASS, "--out", "{file}"], "cannot create the output folder"),
+    ("run", "--format", [MASS, "--format", "xml"], "argument --format: invalid choice: 'xml'"),
+    ("run", "--force", [MASS, "--force=yes"], "ignored explicit argument 'yes'"),
+    ("run", "--plot", [MASS, "--plot=yes"], "ignored explicit argument 'yes'"),
+    ("run", "--plot-format", [MASS, "--plot-format", "gif"], "argument --plot-format: invalid choice: 'gif'"),
+    ("run", "--quiet", [MASS, "--quiet=yes"], "ignored explicit argument 'yes'"),
+    ("run", "--backend", [MASS, "--backend", "gpu"], "argument --backend: invalid choice: 'gpu'"),
+    ("run", "--on-fault", [MASS, "--on-fault", "ignore"], "argument --on-fault: invalid choice: 'ignore'"),
+    ("run", "--record-every", [MASS, "--record-every", "0"], "--record-every must be at least 1"),
+    ("run", "--record-every", [MASS, "--record-every", "often"], "argument --record-every: invalid int value"),
+    ("run", "--sweep", [MASS, "--sweep", "w"], "--sweep 'w': expected NAME=V1,V2,..."),
+    ("run", "--sweep", [MASS, "--sweep", "nosuch=1,2"], "the diagram has no param 'nosuch'"),
+    ("run", "--sweep-file", [MASS, "--sweep-file", "{tmp}/missing.csv"], "--sweep-file"),
+    ("run", "--sweep-file", [MASS, "--sweep-file", "{csv}"], "row has 1 values for 2 columns"),
+    ("validate", "<diagram>", ["{tmp}/missing.yaml"], "file not found"),
+    ("validate", "--set", [MASS, "--set", "=1"], "expected NAME=VALUE"),
+    ("validate", "--t-end", [MASS, "--t-end", "1/0"], "--t-end '1/0' is not a number"),
+    ("validate", "--dt", [MASS, "--dt", "-0.1"], "dt must be positive"),
+    ("validate", "--solver", [MASS, "--solver", "euler2"], "invalid choice: 'euler2'"),
+    ("validate", "--limit", [MASS, "--limit", "blocks=-3"], "expected a positive integer"),
+    ("blocks", "<type>", ["Gian"], "unknown block type 'Gian'"),
+    ("blocks", "<type>", ["Gain", "Sum"], "unrecognized arguments: Sum"),
+    ("schema", "<none>", ["extra"], "unrecognized arguments: extra"),
+    ("compile", "<diagram>", ["{tmp}/missing.yaml"], "file not found"),
+    ("compile", "--set", [MASS, "--set", "kx.gian=1"], "a Gain block has no parameter 'gian'"),
+    ("compile", "--t-end", [MASS, "--t-end", "x"], "is not a number"),
+    ("compile", "--dt", [MASS, "--dt", "nan"], "--dt 'nan' is not a number"),
+    ("compile", "--solver", [MASS, "--solver", "rk45"], "invalid choice: 'rk45'"),
+    ("compile", "--limit", [MASS, "--limit", "steps"], "expected NAME=VALUE"),
+    ("compile", "--emit", [MASS, "--emit", "c"], "argument --emit: invalid choice: 'c'"),
+    ("compile", "--batch", [MASS, "--batch", "0"], "--batch must be at least 1"),
+    ("plot", "<outdir>", ["{tmp}/no_run"], "no_run"),
+    ("plot", "--format", ["{run}", "--format", "bmp"], "argument --format: invalid choice: 'bmp'"),
+    ("plot", "--out", ["{run}", "--out", "{file}"], "cannot"),
+    ("plot", "--diagram", ["{run}", "--diagram", "{tmp}/missing.yaml"], "file not found"),
+    ("plot", "--quiet", ["{run}", "--quiet=1"], "ignored explicit argument '1'"),
+    ("plot", "--limit", ["{run}", "--limit", "nesting=deep"], "expected a positive integer"),
+    ("graph", "<diagram>", ["{tmp}/missing.yaml", "-o", "{tmp}/g.svg"], "file not found"),
+    ("graph", "--output", [MASS], "the following arguments are required: -o/--output"),
+    ("graph", "--output", [MASS, "-o", "{file}/g.svg"], "cannot write"),
+    ("graph", "--format", [MASS, "-o", "{tmp}/g.svg", "--format", "jpg"], "invalid choice: 'jpg'"),
+    ("graph", "--expand", [MASS, "-o", "{tmp}/g.svg", "--expand=all"], "ignored explicit argument 'all'"),
+    ("graph", "--quiet", [MASS, "-o", "{tmp}/g.svg", "--quiet=no"], "ignored explicit argument 'no'"),
+    ("graph", "--limit", [MASS, "-o", "{tmp}/g.svg", "--limit", "blocks=2"], "more than 2 blocks"),
+]
+
+
+def _subparsers() -> dict[str, argparse.ArgumentParser]:
+    ap = _parser()
+    action = next(a for a in ap._actions if isinstance(a, argparse._SubParsersAction))
+    return {"": ap, **action.choices}
+
+
+def _options(parser: argparse.ArgumentParser) -> set[str]:
+    names = set()
+    for action in parser._actions:
+        if isinstance(action, (argparse._HelpAction, argparse._SubParsersAction)):
+            continue
+        if action.option_strings:
+            names.add(max(action.option_strings, key=len))
+        else:
+            names.add(f"<{action.dest}>")
+    return names
+
+
+def test_every_option_has_a_case() -> None:
+    covered = {(cmd, opt) for cmd, opt, _, _ in CASES}
+    missing = []
+    for cmd, parser in _subparsers().items():
+        opts = _options(parser) or {"<none>"}
+        if cmd == "":
+            opts = {o for o in opts} | {"<command>"}
+        missing += [(cmd, o) for o in sorted(opts) if (cmd, o) not in covered]
+    assert not missing, f"options without a bad-value case: {missing}"
+
+
+@pytest.fixture(scope="module")
+def finished_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("run")
+    assert main(["run", MASS, "--t-end", "0.01", "--out", str(out), "--quiet"]) == 0
+    return out
+
+
+@pytest.mark.parametrize("cmd, opt, argv, message", CASES,
+                         ids=[f"{c or 'blockrun'}{o}-{i}" for i, (c, o, _, _) in enumerate(CASES)])
+def test_bad_option_value(cmd: str, opt: str, argv: list[str], message: str, tmp_path: Path,
+                          finished_run: Path, capfd: pytest.CaptureFixture[str]) -> None:
+    plain = tmp_path / "plain.txt"
+    plain.write_text("not a folder")
+    csv = tmp_path / "sweep.csv"
+    csv.write_text("w,zeta\n1,0.1\n2\n")
+    subst = {"{tmp}": str(tmp_path), "{file}": str(plain), "{run}": str(finished_run), "{csv}": str(csv)}
+
+    def fill(a: str) -> str:
+        for k, v in subst.items():
+            a = a.replace(k, v)
+        return a
+    args = ([cmd] if cmd else []) + [fill(a) for a in argv]
+    if cmd == "run" and "--out" not in argv:
+        args += ["--out", str(tmp_path / "out")]
+    try:
+        code = main(args)
+    except BaseException as exc:  # noqa: BLE001 - any escape is the defect under test
+        out, err = capfd.readouterr()
+        pytest.fail(f"main({args}) raised {type(exc).__name__}: {exc}\n{err}")
+    out, err = capfd.readouterr()
+    assert "Traceback" not in out + err
+    assert code == 2, f"exit {code}\n{err}"
+    assert out == "", out
+    lines = err.rstrip("\n").split("\n")
+    assert 1 <= len(lines) <= 2, err
+    assert re.match(r"^(<command line>|.+?:\d+:\d+|.+?): error: ", lines[0]), lines[0]
+    assert message in lines[0], f"expected {message!r} in:\n{lines[0]}"
+    if len(lines) == 2:
+        assert lines[1].startswith("  hint: "), err

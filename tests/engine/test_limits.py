@@ -1,0 +1,214 @@
+"""Resource limits (engine/limits.py): every limit is hit by a case, refused with exit 2 and one
+located line whose hint names the limit and how to raise it, within 1 s; raising the limit
+(--limit, BLOCKRUN_LIMIT_*, limits.raised) lets the same input through; docs/limits.md lists
+every limit with its default.
+
+The one-second bound is the issue's requirement for hostile input (a refusal must be quick,
+not a hang); it is measured in-process, around `main()`, so interpreter start-up is not in it.
+"""
+from __future__ import annotations
+
+import re
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import pytest
+
+from blockrun.engine import limits
+from blockrun.engine.cli import main
+
+ROOT = Path(__file__).resolve().parents[2]
+REFUSAL_SECONDS = 1.0
+
+
+@dataclass
+class Case:
+    """A diagram (written by `make` into a folder) that hits `limit`, and what the error says."""
+
+    limit: str
+    make: Callable[[Path], Path]
+    message: str
+    raise_to: int | None = None          # with this limit value the case passes `validate`
+    argv: list[str] = field(default_factory=lambda: ["validate"])
+
+
+def _one(name: str, text: str) -> Callable[[Path], Path]:
+    def make(folder: Path) -> Path:
+        path = folder / name
+        path.write_text(text, encoding="utf-8")
+        return path
+    return make
+
+
+CONST = "  c: {type: Constant, value: 1}\n"
+
+
+def _includes(folder: Path) -> Path:
+    """A chain of 18 subsystem files, each including the next."""
+    for i in range(18):
+        body = ("blocks:\n  i: {type: Inport}\n  o: {type: Outport, inputs: [i]}\n" if i == 17 else
+                f"blocks:\n  i: {{type: Inport}}\n  s: {{type: Subsystem, diagram: level{i + 1}.yaml, inputs: [i]}}\n"
+                "  o: {type: Outport, inputs: [s]}\n")
+        (folder / f"level{i}.yaml").write_text("blockrun: 1\n" + body)
+    top = folder / "top.yaml"
+    top.write_text("blockrun: 1\nblocks:\n  c: {type: Constant, value: 1}\n"
+                   "  s: {type: Subsystem, diagram: level0.yaml, inputs: [c]}\n")
+    return top
+
+
+def _vector(n: int) -> str:
+    return "[" + ", ".join("1" for _ in range(n)) + "]"
+
+
+CASES = {
+    "file_bytes": Case("file_bytes", _one("big.yaml", "blockrun: 1\n# " + "x" * 5_000_001 + "\nblocks:\n" + CONST),
+                       "file is larger than 5,000,000 bytes", raise_to=6_000_000),
+    "nesting": Case("nesting", _one("deep.yaml", "blockrun: 1\nparams:\n  p: " + "[" * 70 + "1" + "]" * 70
+                                    + "\nblocks:\n" + CONST),
+                    "nests deeper than 64 levels"),
+    "yaml_values": Case("yaml_values", _one("lines.yaml", "blockrun: 1\nparams:\n  v:\n" + "    - 1\n" * 100_001
+                                            + "blocks:\n" + CONST),
+                        "more than 100,000 values", raise_to=200_000),
+    "yaml_values-aliases": Case("yaml_values", lambda folder: ROOT / "tests/diagrams/bad/yaml_alias_bomb.yaml",
+                                "aliases (&a, *a) expand to more than 100,000 values"),
+    "blocks": Case("blocks", _one("many.yaml", "blockrun: 1\nblocks:\n"
+                                  + "".join(f"  c{i}: {{type: Constant, value: 1}}\n" for i in range(10_001))),
+                   "more than 10,000 blocks", raise_to=10_001),
+    "include_depth": Case("include_depth", _includes, "subsystems nest deeper than 16 files", raise_to=20),
+    "signal_size": Case("signal_size", _one("wide.yaml", "blockrun: 1\nparams:\n  v: " + _vector(1000) + "\nblocks:\n"
+                                            + "".join(f"  c{i}: {{type: Constant, value: v}}\n" for i in range(101))
+                                            + "  m: {type: Mux, n: 101, inputs: ["
+                                            + ", ".join(f"c{i}" for i in range(101)) + "]}\n"),
+                        "would have 101,000 elements, more than 100,000", raise_to=101_000),
+    "ports": Case("ports", _one("ports.yaml", "blockrun: 1\nblocks:\n" + CONST + "  m: {type: Mux, n: 10**6}\n"),
+                  "more than 1,000 ports"),
+    "steps": Case("steps", _one("steps.yaml", "blockrun: 1\nsimulation: {t_end: 1.0e6, dt: 1.0e-9}\nblocks:\n" + CONST),
+                  "steps, more than 2,000,000,000"),
+    "expr_length": Case("expr_length", _one("long.yaml", "blockrun: 1\nparams:\n  p: " + "+".join(["1"] * 1001)
+                                            + "\nblocks:\n" + CONST),
+                        "expression is longer than 2,000 characters"),
+    "expr_nodes": Case("expr_nodes", _one("nodes.yaml", "blockrun: 1\nparams:\n  a: 1\n  p: " + "+".join(["a"] * 600)
+                                          + "\nblocks:\n" + CONST),
+                       "more than 500 operations", raise_to=2000),
+    "expr_parens": Case("expr_parens", _one("parens.yaml", "blockrun: 1\nparams:\n  p: '" + "(" * 50 + "1"
+                                            + ")" * 50 + "'\nblocks:\n" + CONST),
+                        "nests more than 40 parentheses deep", raise_to=60),
+    "expr_cost": Case("expr_cost", _one("cost.yaml", "blockrun: 1\nparams:\n  v: " + _vector(20_000) + "\n  m: ["
+                                        + ", ".join("[1]" for _ in range(20_000)) + "]\n  big: m * v\nblocks:\n"
+                                        + CONST),
+                      "more than 100,000,000 element operations"),
+    "output_bytes": Case("output_bytes", _one("long_run.yaml", "blockrun: 1\nsimulation: {t_end: 1.0e5, dt: 1.0e-3}\n"
+                                              "blocks:\n" + CONST + "record: {c: c}\n"),
+                         "the run would record about 4.8 GB", argv=["run", "--out", "{folder}/out"]),
+}
+
+
+def _run(argv: list[str], capfd: pytest.CaptureFixture[str]) -> tuple[int, str, str, float]:
+    t0 = time.perf_counter()
+    code = main(argv)
+    elapsed = time.perf_counter() - t0
+    out, err = capfd.readouterr()
+    return code, out, err, elapsed
+
+
+def _argv(case: Case, folder: Path, path: Path, extra: list[str] = ()) -> list[str]:
+    head = [a.replace("{folder}", str(folder)) for a in case.argv]
+    return head[:1] + [str(path)] + head[1:] + list(extra)
+
+
+def test_every_limit_has_a_case() -> None:
+    assert {c.limit for c in CASES.values()} == set(limits.LIMITS)
+
+
+@pytest.mark.parametrize("key", CASES)
+def test_limit_is_refused_quickly_with_a_located_message(key: str, tmp_path: Path,
+                                                         capfd: pytest.CaptureFixture[str]) -> None:
+    case = CASES[key]
+    path = case.make(tmp_path)
+    code, out, err, elapsed = _run(_argv(case, tmp_path, path), capfd)
+    assert "Traceback" not in out + err
+    assert code == 2, err
+    lines = err.rstrip("\n").split("\n")
+    assert len(lines) == 2, err
+    assert re.match(r"^.+?(:\d+:\d+)?: error: ", lines[0]), lines[0]
+    assert case.message in lines[0], lines[0]
+    assert lines[1].startswith("  hint: ") and f"--limit {case.limit}=" in lines[1], lines[1]
+    if case.limit != "output_bytes":
+        assert f"BLOCKRUN_LIMIT_{case.limit.upper()}=N" in lines[1], lines[1]
+    else:
+        assert "--record-every" in lines[1] and "--force" in lines[1], lines[1]
+        assert not (tmp_path / "out" / "signals.csv").exists(), "a refused run must not start writing"
+    assert elapsed < REFUSAL_SECONDS, f"refused after {elapsed:.2f} s"
+
+
+RAISABLE = [k for k, c in CASES.items() if c.raise_to is not None]
+
+
+@pytest.mark.parametrize("key", RAISABLE)
+def test_raising_the_limit_lets_the_input_through(key: str, tmp_path: Path,
+                                                  capfd: pytest.CaptureFixture[str]) -> None:
+    case = CASES[key]
+    path = case.make(tmp_path)
+    code, out, err, _ = _run(_argv(case, tmp_path, path, ["--limit", f"{case.limit}={case.raise_to}"]), capfd)
+    assert code == 0, err
+    assert ": ok (" in out
+
+
+def test_environment_variable_and_python_api_raise_a_limit(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                           capfd: pytest.CaptureFixture[str]) -> None:
+    path = CASES["expr_nodes"].make(tmp_path)
+    assert _run(["validate", str(path)], capfd)[0] == 2
+    monkeypatch.setenv("BLOCKRUN_LIMIT_EXPR_NODES", "2000")
+    assert _run(["validate", str(path)], capfd)[0] == 0
+    monkeypatch.delenv("BLOCKRUN_LIMIT_EXPR_NODES")
+    from blockrun.engine.compiler import compile
+    from blockrun.engine.diagram import load
+    from blockrun.engine.errors import DiagramError
+    with pytest.raises(DiagramError, match="more than 500 operations"):
+        compile(load(path))
+    with limits.raised(expr_nodes=2000):
+        assert compile(load(path)).n_steps > 0
+    assert limits.get("expr_nodes") == 500, "raised() restores the previous value"
+
+
+def test_force_runs_past_the_output_limit(tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "d.yaml"
+    path.write_text("blockrun: 1\nsimulation: {t_end: 1.0, dt: 1.0e-3}\nblocks:\n" + CONST + "record: {c: c}\n")
+    out = tmp_path / "out"
+    code, _, err, _ = _run(["run", str(path), "--out", str(out), "--limit", "output_bytes=1000"], capfd)
+    assert code == 2 and "--record-every 56 (or more)" in err, err
+    code, _, err, _ = _run(["run", str(path), "--out", str(out), "--limit", "output_bytes=1000",
+                            "--record-every", "56", "--quiet"], capfd)
+    assert code == 0, err
+    code, _, err, _ = _run(["run", str(path), "--out", str(out), "--limit", "output_bytes=1000", "--force",
+                            "--quiet"], capfd)
+    assert code == 0, err
+    assert len((out / "signals.csv").read_text().splitlines()) == 1 + 1001
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--limit", "blcks=10"], "unknown limit 'blcks' (did you mean 'blocks'?)"),
+    (["--limit", "blocks=ten"], "limit 'blocks': expected a positive integer, got 'ten'"),
+    (["--limit", "blocks=0"], "limit 'blocks': expected a positive integer, got '0'"),
+    (["--limit", "blocks"], "--limit 'blocks': expected NAME=VALUE"),
+])
+def test_malformed_limit_option(argv: list[str], message: str, capfd: pytest.CaptureFixture[str]) -> None:
+    code, out, err, _ = _run(["validate", str(ROOT / "diagrams/mass_spring.yaml"), *argv], capfd)
+    assert code == 2 and out == ""
+    assert err.startswith("<command line>: error: ") and message in err.splitlines()[0], err
+
+
+def test_malformed_environment_limit(monkeypatch: pytest.MonkeyPatch, capfd: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.setenv("BLOCKRUN_LIMIT_BLOCKS", "lots")
+    code, _, err, _ = _run(["validate", str(ROOT / "diagrams/mass_spring.yaml")], capfd)
+    assert code == 2 and "environment variable BLOCKRUN_LIMIT_BLOCKS" in err, err
+
+
+def test_limits_are_documented() -> None:
+    text = (ROOT / "docs" / "limits.md").read_text(encoding="utf-8")
+    for lim in limits.LIMITS.values():
+        row = next((line for line in text.splitlines() if line.startswith(f"| `{lim.name}` |")), None)
+        assert row is not None, f"docs/limits.md has no row for {lim.name}"
+        assert f"{lim.default:,}" in row, f"docs/limits.md: {lim.name} default {lim.default:,} not in {row}"
