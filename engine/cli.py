@@ -111,6 +111,9 @@ def _parser() -> argparse.ArgumentParser:
     plot.add_argument("outdir", metavar="OUTDIR", help="a run's output folder (signals.csv and run.json)")
     plot.add_argument("--format", choices=("png", "svg", "pdf"), default="png", help="figure file format")
     plot.add_argument("--out", metavar="DIR", help="where to write the figures (default OUTDIR)")
+    plot.add_argument("--compare", metavar="OTHER_OUTDIR",
+                      help="draw another run of the same diagram dotted in the same panels "
+                           "(e.g. the run before you changed a gain)")
     plot.add_argument("--diagram", metavar="FILE",
                       help="take the 'plots:' section from this diagram (default: the run's, from run.json)")
     plot.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
@@ -319,7 +322,11 @@ def cmd_plot(args: argparse.Namespace) -> int:
     if not len(signals.time):
         raise DiagramError(f"{folder}: the run recorded no samples, so there is nothing to plot",
                            Location("<command line>"), hint="check the diagram's 'record' section")
-    paths = plot_run(plots, signals, Path(args.out) if args.out else folder, args.format, name)
+    reference = None
+    if args.compare:
+        _, reference = read_run(args.compare)
+        reference.label = str(args.compare)
+    paths = plot_run(plots, signals, Path(args.out) if args.out else folder, args.format, name, reference)
     if not args.quiet:
         for note in notes:
             print(note, file=sys.stderr)

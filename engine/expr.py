@@ -97,6 +97,12 @@ def _describe(node: ast.AST) -> str:
     return kinds.get(type(node), type(node).__name__)
 
 
+def _is_constant(node: ast.AST) -> bool:
+    """True if `node` uses no names but the predefined constants (pi, e, inf)."""
+    functions = {id(n.func) for n in ast.walk(node) if isinstance(n, ast.Call)}
+    return all(n.id in CONSTANTS for n in ast.walk(node) if isinstance(n, ast.Name) and id(n) not in functions)
+
+
 class _Checker:
     def __init__(self, source: str) -> None:
         self.source = source
@@ -106,6 +112,24 @@ class _Checker:
 
     def fail(self, node: ast.AST, message: str, hint: str = "") -> ExprError:
         return ExprError(message, getattr(node, "col_offset", 0), hint)
+
+    def _folded(self, node: ast.AST, fn: Callable) -> Callable:
+        """`fn`, or its value when `node` uses no names: a constant part such as 9**9**9 is
+        evaluated (and refused) where it is written, also inside an Expression block, instead
+        of turning into inf at run time."""
+        if not _is_constant(node):
+            return fn
+        try:
+            with np.errstate(all="raise"):
+                value = fn({})
+        except FloatingPointError as exc:
+            what = str(exc).replace("encountered in ", "in ")
+            raise self.fail(node, f"the constant part '{ast.unparse(node)}' cannot be evaluated: {what}",
+                            "parts without names are computed when the diagram is loaded; check the "
+                            "formula") from None
+        except (OverflowError, ZeroDivisionError, ValueError) as exc:
+            raise self.fail(node, f"the constant part '{ast.unparse(node)}' cannot be evaluated: {exc}") from None
+        return lambda env: value
 
     def compile(self, node: ast.AST) -> Callable:
         self.count += 1
@@ -141,7 +165,7 @@ class _Checker:
         if isinstance(node, ast.UnaryOp):
             arg = self.compile(node.operand)
             if isinstance(node.op, ast.USub):
-                return lambda env: np.negative(arg(env))
+                return self._folded(node, lambda env: np.negative(arg(env)))
             if isinstance(node.op, ast.UAdd):
                 return arg
             if isinstance(node.op, ast.Not):
@@ -153,7 +177,7 @@ class _Checker:
                 raise self.fail(node, f"operator '{_OPNAMES.get(type(node.op), '?')}' is not allowed",
                                 "use + - * / ** %")
             left, right = self.compile(node.left), self.compile(node.right)
-            return lambda env: op(left(env), right(env))
+            return self._folded(node, lambda env: op(left(env), right(env)))
         if isinstance(node, ast.BoolOp):
             parts = [self.compile(v) for v in node.values]
             combine = np.logical_and if isinstance(node.op, ast.And) else np.logical_or
@@ -203,8 +227,8 @@ class _Checker:
             args = [self.compile(a) for a in node.args]
             if len(args) == 1:
                 a0 = args[0]
-                return lambda env: fn(a0(env))
-            return lambda env: fn(*[a(env) for a in args])
+                return self._folded(node, lambda env: fn(a0(env)))
+            return self._folded(node, lambda env: fn(*[a(env) for a in args]))
         raise self.fail(node, f"{_describe(node)} {'is' if not _describe(node).endswith('s') else 'are'}"
                               " not allowed in expressions",
                         "expressions are numeric: numbers, names, + - * / ** %, comparisons and functions")
@@ -233,11 +257,18 @@ def parse(source: str) -> Expr:
     except SyntaxError as exc:
         col = max((exc.offset or 1) - 1, 0)
         raise ExprError(f"invalid expression: {exc.msg}", col) from None
-    except (ValueError, MemoryError, RecursionError):
+    except (MemoryError, RecursionError):
+        raise ExprError("expression nests too deeply to parse", 0, "split it across several params") from None
+    except ValueError:
         raise ExprError("invalid expression") from None
     checker = _Checker(text)
-    fn = checker.compile(tree.body)
+    try:
+        fn = checker.compile(tree.body)
+    except RecursionError:  # checking recurses once per level: reachable only with a raised expr_nodes
+        raise ExprError("expression nests too deeply to check", 0, "split it across several params") from None
     return Expr(text, tree.body, frozenset(checker.names), fn, checker.count)
+
+
 
 
 def evaluate(expr: Expr, env: Mapping[str, Any]) -> Any:

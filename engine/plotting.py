@@ -49,6 +49,8 @@ class Signals:
     time: np.ndarray
     columns: dict[str, np.ndarray]
     source: str = "<run>"
+    label: str = ""   # how a legend names this run when it is compared with another
+
 
     def get(self, name: str) -> tuple[np.ndarray, list[str]]:
         """Values (T, k) and line labels of a column, or of one element 'column[i]'."""
@@ -153,8 +155,9 @@ def _new_figure(width: float, height: float) -> Any:
     return fig
 
 
-def time_figure(spec: PlotSpec, signals: Signals, title: str) -> Any:
-    """Stacked panels on a shared time axis; commanded[i] dashed in the colour of signals[i]."""
+def time_figure(spec: PlotSpec, signals: Signals, title: str, reference: Signals | None = None) -> Any:
+    """Stacked panels on a shared time axis; commanded[i] dashed in the colour of signals[i];
+    a `reference` run's signals dotted in the same colours (``blockrun plot --compare``)."""
     n = len(spec.panels)
     fig = _new_figure(8.0, 1.2 + 2.0 * n)
     axes = np.atleast_1d(fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0])
@@ -162,7 +165,9 @@ def time_figure(spec: PlotSpec, signals: Signals, title: str) -> Any:
     for ax, panel in zip(axes, spec.panels):
         colour = 0
         for i, name in enumerate(panel.signals):
-            v, labels = _values(signals, name, panel.signal_locs.get(name, panel.loc), panel.unit)
+            loc = panel.signal_locs.get(name, panel.loc)
+            v, labels = _values(signals, name, loc, panel.unit)
+            ref = _values(reference, name, loc, panel.unit)[0] if reference is not None else None
             cmd = None
             if panel.commanded:
                 cname = panel.commanded[i]
@@ -171,6 +176,9 @@ def time_figure(spec: PlotSpec, signals: Signals, title: str) -> Any:
                 ax.plot(t, v[:, j], color=f"C{colour % 10}", lw=1.2, label=labels[j])
                 if cmd is not None and j < cmd[0].shape[1]:
                     ax.plot(t, cmd[0][:, j], "--", color=f"C{colour % 10}", lw=1.0, label=cmd[1][j])
+                if ref is not None and j < ref.shape[1]:
+                    ax.plot(reference.time, ref[:, j], ":", color=f"C{colour % 10}", lw=1.4,
+                            label=f"{labels[j]} ({reference.label})")
                 colour += 1
         ax.set_ylabel(axis_label(panel.label, panel.unit))
         ax.grid(True, lw=0.4, alpha=0.6)
@@ -183,14 +191,19 @@ def time_figure(spec: PlotSpec, signals: Signals, title: str) -> Any:
     return fig
 
 
-def xy_figure(spec: PlotSpec, signals: Signals, title: str) -> Any:
-    """A path: y against x (a top view), or a 3-D trajectory for kind 'xyz'; start and end marked."""
+def xy_figure(spec: PlotSpec, signals: Signals, title: str, reference: Signals | None = None) -> Any:
+    """A path: y against x (a top view), or a 3-D trajectory for kind 'xyz'; start and end marked;
+    a `reference` run's path dotted."""
     three_d = spec.kind == "xyz"
     fig = _new_figure(7.0, 6.5)
     ax = fig.add_subplot(projection="3d") if three_d else fig.add_subplot()
     vals = [_values(signals, spec.axes[a], spec.signal_locs.get(spec.axes[a], spec.loc), spec.unit)[0][:, 0]
             for a in spec.kind]
     ax.plot(*vals, lw=1.2, color="C0", label="path")
+    if reference is not None:
+        ref = [_values(reference, spec.axes[a], spec.signal_locs.get(spec.axes[a], spec.loc), spec.unit)[0][:, 0]
+               for a in spec.kind]
+        ax.plot(*ref, ":", lw=1.4, color="C1", label=f"path ({reference.label})")
     if len(vals[0]):
         ax.plot(*[[v[0]] for v in vals], "o", color="C2", label=f"start (t = {signals.time[0]:g} s)")
         ax.plot(*[[v[-1]] for v in vals], "s", color="C3", label=f"end (t = {signals.time[-1]:g} s)")
@@ -206,14 +219,18 @@ def xy_figure(spec: PlotSpec, signals: Signals, title: str) -> Any:
     return fig
 
 
-def figures(plots: dict[str, PlotSpec], signals: Signals, diagram_name: str = "") -> dict[str, Any]:
-    """One matplotlib Figure per plot entry, by name."""
+def figures(plots: dict[str, PlotSpec], signals: Signals, diagram_name: str = "",
+            reference: Signals | None = None) -> dict[str, Any]:
+    """One matplotlib Figure per plot entry, by name (with a `reference` run dotted, if given)."""
     require_matplotlib()
     out = {}
     for name, spec in plots.items():
         title = spec.title or name
         title = f"{diagram_name}: {title}" if diagram_name else title
-        out[name] = time_figure(spec, signals, title) if spec.kind == "time" else xy_figure(spec, signals, title)
+        if reference is not None:
+            title += f"\n(dotted: {reference.label})"
+        draw = time_figure if spec.kind == "time" else xy_figure
+        out[name] = draw(spec, signals, title, reference)
     return out
 
 
@@ -246,11 +263,11 @@ def _metadata(fmt: str) -> dict[str, Any]:
 
 
 def plot_run(plots: dict[str, PlotSpec] | None, signals: Signals, folder: str | Path, fmt: str = "png",
-             diagram_name: str = "") -> list[Path]:
+             diagram_name: str = "", reference: Signals | None = None) -> list[Path]:
     """Draw a diagram's plots (or every column, when it declares none) and save them."""
     require_matplotlib()
     specs = plots if plots else default_plots(signals)
-    figs = figures(specs, signals, diagram_name)
+    figs = figures(specs, signals, diagram_name, reference)
     try:
         return save(figs, folder, fmt)
     finally:

@@ -69,6 +69,7 @@ CASES: list[tuple[str, str, list[str], str]] = [
     ("plot", "--format", ["{run}", "--format", "bmp"], "argument --format: invalid choice: 'bmp'"),
     ("plot", "--out", ["{run}", "--out", "{file}"], "cannot"),
     ("plot", "--diagram", ["{run}", "--diagram", "{tmp}/missing.yaml"], "file not found"),
+    ("plot", "--compare", ["{run}", "--compare", "{tmp}/no_such_run"], "no such folder"),
     ("plot", "--quiet", ["{run}", "--quiet=1"], "ignored explicit argument '1'"),
     ("plot", "--limit", ["{run}", "--limit", "nesting=deep"], "expected a positive integer"),
     ("graph", "<diagram>", ["{tmp}/missing.yaml", "-o", "{tmp}/g.svg"], "file not found"),

@@ -62,6 +62,11 @@ def _vector(n: int) -> str:
     return "[" + ", ".join("1" for _ in range(n)) + "]"
 
 
+def _balanced_sum(n: int) -> str:
+    """u + u + ... (n terms) as a balanced tree: 2n - 1 operations (names count), little depth."""
+    return "u" if n == 1 else f"({_balanced_sum(n // 2)}+{_balanced_sum(n - n // 2)})"
+
+
 CASES = {
     "file_bytes": Case("file_bytes", _one("big.yaml", "blockrun: 1\n# " + "x" * 5_000_001 + "\nblocks:\n" + CONST),
                        "file is larger than 5,000,000 bytes", raise_to=6_000_000),
@@ -89,7 +94,7 @@ CASES = {
     "expr_length": Case("expr_length", _one("long.yaml", "blockrun: 1\nparams:\n  p: " + "+".join(["1"] * 1001)
                                             + "\nblocks:\n" + CONST),
                         "expression is longer than 2,000 characters"),
-    "expr_nodes": Case("expr_nodes", _one("nodes.yaml", "blockrun: 1\nparams:\n  a: 1\n  p: " + "+".join(["a"] * 600)
+    "expr_nodes": Case("expr_nodes", _one("nodes.yaml", "blockrun: 1\nparams:\n  u: 1\n  p: " + _balanced_sum(260)
                                           + "\nblocks:\n" + CONST),
                        "more than 500 operations", raise_to=2000),
     "expr_parens": Case("expr_parens", _one("parens.yaml", "blockrun: 1\nparams:\n  p: '" + "(" * 50 + "1"
@@ -212,3 +217,51 @@ def test_limits_are_documented() -> None:
         row = next((line for line in text.splitlines() if line.startswith(f"| `{lim.name}` |")), None)
         assert row is not None, f"docs/limits.md has no row for {lim.name}"
         assert f"{lim.default:,}" in row, f"docs/limits.md: {lim.name} default {lim.default:,} not in {row}"
+
+
+# -- injection attempts: refused before anything runs, with a located message, within 1 s --------
+
+INJECTIONS = {
+    "import-system": ("__import__('os').system('touch {marker}')", "only the listed functions can be called"),
+    "class-bases": ("().__class__.__bases__[0].__subclasses__()", "only the listed functions can be called"),
+    "class-attribute": ("u.__class__", "attribute access"),
+    "dunder-name": ("__builtins__", "may not start with '_'"),
+    "attribute": ("pi.real", "attribute access"),
+    "open-file": ("open('{marker}', 'w')", "unknown function 'open'"),
+    "eval": ("eval('1')", "unknown function 'eval'"),
+    "lambda": ("(lambda: 1)()", "only the listed functions can be called"),
+    "comprehension": ("[x for x in (1, 2)]", "comprehensions are not allowed"),
+    "huge-power": ("u * 9**9**9", "overflow"),
+    "huge-literal-power": ("u + 10**10**10", "overflow"),
+    "string": ("'x' * 10**9", "str constants are not allowed"),
+    "deep-parens": ("(" * 50 + "u" + ")" * 50, "nests more than 40 parentheses deep"),
+    "many-operations": (_balanced_sum(260), "more than 500 operations"),
+    "deep-chain": ("+".join(["u"] * 400), "more than 500 operations"),
+    "long": ("u" + " + 1" * 1000, "longer than 2,000 characters"),
+    "starred": ("max(*(u, 2))", "unpacking is not allowed"),
+    "keyword-argument": ("clip(u, a_min=0, a_max=2)", "takes no keyword arguments"),
+    "walrus": ("(y := u)", "assignment is not allowed"),
+}
+
+
+@pytest.mark.parametrize("where", ["param", "Expression"])
+@pytest.mark.parametrize("key", INJECTIONS)
+def test_injection_is_refused_quickly_without_side_effects(key: str, where: str, tmp_path: Path,
+                                                           capfd: pytest.CaptureFixture[str]) -> None:
+    marker = tmp_path / "PWNED"
+    text, message = INJECTIONS[key]
+    expr = text.replace("{marker}", str(marker)).replace('"', '\\"')
+    if where == "param":
+        body = f'blockrun: 1\nparams:\n  u: 1\n  p: "{expr}"\nblocks:\n  c: {{type: Constant, value: p}}\n'
+    else:
+        body = (f'blockrun: 1\nblocks:\n  u: {{type: Constant, value: 1}}\n'
+                f'  e: {{type: Expression, expression: "{expr}", inputs: [u]}}\n')
+    path = tmp_path / "attack.yaml"
+    path.write_text(body)
+    code, out, err, elapsed = _run(["validate", str(path)], capfd)
+    assert code == 2 and out == "" and "Traceback" not in err, err
+    first = err.splitlines()[0]
+    assert re.match(rf"^{re.escape(str(path))}:4:\d+: error: ", first), first
+    assert message in first, first
+    assert not marker.exists()
+    assert elapsed < REFUSAL_SECONDS, f"refused after {elapsed:.2f} s"

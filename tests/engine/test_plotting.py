@@ -357,3 +357,28 @@ def test_the_engine_never_imports_matplotlib_on_import():
             "assert 'matplotlib' not in sys.modules, 'matplotlib imported'\n")
     r = subprocess.run([sys.executable, "-c", code, str(QUAD)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
+
+
+def test_compare_draws_the_other_run_dotted_in_the_same_colours(tmp_path):
+    """`blockrun plot A --compare B`: B's signals dotted beside A's, in the panels of the diagram."""
+    d, sig = run_waves(PLOTTED)
+    ref = Signals(sig.time, {k: 2 * v for k, v in sig.columns.items()}, label="before")
+    figs = figures(d.plots, sig, d.name, reference=ref)
+    ax = figs["angles"].axes[0]
+    lines = {line.get_label(): line for line in ax.get_lines()}
+    assert lines["phi (before)"].get_linestyle() == ":"
+    assert lines["phi (before)"].get_color() == lines["phi"].get_color()
+    np.testing.assert_allclose(lines["phi (before)"].get_ydata(), 2 * lines["phi"].get_ydata())
+    assert "(dotted: before)" in figs["angles"].get_suptitle()
+    path_labels = [line.get_label() for line in figs["path"].axes[0].get_lines()]
+    assert "path (before)" in path_labels
+
+
+def test_plot_compare_from_the_command_line(tmp_path, capsys):
+    diagram = write_waves(tmp_path)
+    assert main([str(diagram), "--out", str(tmp_path / "a"), "-q"]) == 0
+    assert main([str(diagram), "--out", str(tmp_path / "b"), "-q"]) == 0
+    assert main(["plot", str(tmp_path / "b"), "--compare", str(tmp_path / "a"), "--out", str(tmp_path / "c"),
+                 "-q"]) == 0
+    assert sorted(p.name for p in (tmp_path / "c").glob("*.png")) == ["angles.png", "path.png"]
+    assert main(["plot", str(tmp_path / "b"), "--compare", str(tmp_path / "missing")]) == 2
