@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -50,6 +50,20 @@ class Signals:
     columns: dict[str, np.ndarray]
     source: str = "<run>"
     label: str = ""   # how a legend names this run when it is compared with another
+    units: dict[str, str] = field(default_factory=dict)  # column -> unit, from run.json
+
+    def unit(self, name: str) -> str:
+        """The recorded unit of a column, of a vector column ('q': its 'q[0]') or of one element."""
+        m = _ELEMENT.match(name)
+        for key in (name, f"{name}[0]") + ((m.group(1), f"{m.group(1)}[0]") if m else ()):
+            if key in self.units:
+                return self.units[key]
+        return ""
+
+    def unit_of(self, names: Sequence[str]) -> str:
+        """The unit the columns `names` share ("" if unknown or different)."""
+        found = {self.unit(n) for n in names}
+        return found.pop() if len(found) == 1 else ""
 
 
     def get(self, name: str) -> tuple[np.ndarray, list[str]]:
@@ -128,7 +142,8 @@ def default_plots(signals: Signals, name: str = "signals") -> dict[str, PlotSpec
     for start in range(0, len(names), per):
         chunk = names[start:start + per]
         fname = name if start == 0 else f"{name}-{start // per + 1}"
-        panels = [PanelSpec(signals=[c], commanded=[], label=c, unit="", loc=Location()) for c in chunk]
+        panels = [PanelSpec(signals=[c], commanded=[], label=c, unit=signals.unit(c), loc=Location())
+                  for c in chunk]
         plots[fname] = PlotSpec(name=fname, kind="time", title="recorded signals", loc=Location(),
                                 panels=panels)
     return plots
@@ -180,7 +195,8 @@ def time_figure(spec: PlotSpec, signals: Signals, title: str, reference: Signals
                     ax.plot(reference.time, ref[:, j], ":", color=f"C{colour % 10}", lw=1.4,
                             label=f"{labels[j]} ({reference.label})")
                 colour += 1
-        ax.set_ylabel(axis_label(panel.label, panel.unit))
+        # a panel without a unit shows the recorded one (values are not converted then)
+        ax.set_ylabel(axis_label(panel.label, panel.unit or signals.unit_of(panel.signals)))
         ax.grid(True, lw=0.4, alpha=0.6)
         if len(ax.get_lines()) > 1:
             ax.legend(loc="best", fontsize=8, ncol=min(4, len(ax.get_lines())))
@@ -292,7 +308,11 @@ def read_run(folder: str | Path) -> tuple[dict, Signals]:
     if not isinstance(info, dict):
         raise DiagramError(f"{info_path} is not a run description", Location(str(info_path)))
     fmt = info.get("format", "csv")
-    return info, read_signals(folder / f"signals.{fmt if fmt in ('npz', 'parquet') else 'csv'}")
+    signals = read_signals(folder / f"signals.{fmt if fmt in ('npz', 'parquet') else 'csv'}")
+    units = info.get("units")
+    if isinstance(units, dict):
+        signals.units = {str(k): str(v) for k, v in units.items()}
+    return info, signals
 
 
 def diagram_candidates(info: dict) -> Sequence[Path]:

@@ -293,6 +293,7 @@ def run_single(args: argparse.Namespace, d: Any, plan: Any, out: Path) -> int:
         if len(rec):
             streamed = rec.stream is not None
             signals = read_signals(out / f"signals.{args.format}") if streamed else from_recording(rec)
+            signals.units = dict(outcome.info["units"])
             paths = plot_run(d.plots, signals, out, args.plot_format, plan.name)
             if not args.quiet:
                 print(f"{plan.name}: wrote {len(paths)} figure{'s' * (len(paths) != 1)}: "

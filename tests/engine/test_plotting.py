@@ -382,3 +382,19 @@ def test_plot_compare_from_the_command_line(tmp_path, capsys):
                  "-q"]) == 0
     assert sorted(p.name for p in (tmp_path / "c").glob("*.png")) == ["angles.png", "path.png"]
     assert main(["plot", str(tmp_path / "b"), "--compare", str(tmp_path / "missing")]) == 2
+
+
+def test_axes_without_a_declared_unit_show_the_recorded_one(tmp_path):
+    """A run without a plots: section draws every column with its unit from run.json."""
+    d = tmp_path / "u.yaml"
+    d.write_text("blockrun: 1\nsimulation: {t_end: 0.1, dt: 0.01}\nblocks:\n"
+                 "  quad: {type: QuadcopterDynamics, inputs: [w]}\n  w: {type: Constant, value: [1, -1, 1, -1]}\n"
+                 "  g: {type: Gain, gain: 2, inputs: [quad.position]}\n"
+                 "record: {p: quad.position, rates: quad.rates, twice: g, stated: {signal: g, unit: m}}\n")
+    out = tmp_path / "o"
+    assert main([str(d), "--out", str(out), "-q"]) == 0
+    from blockrun.engine.plotting import read_run
+    _, sig = read_run(out)
+    figs = figures(default_plots(sig), sig)
+    ylabels = [ax.get_ylabel() for fig in figs.values() for ax in fig.axes]
+    assert ylabels == ["p [m]", "rates [rad/s]", "twice", "stated [m]"]
