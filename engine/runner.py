@@ -29,10 +29,11 @@ from . import limits
 from .errors import DiagramError, Location, SimulationFault
 
 EXIT_OK, EXIT_RUNTIME, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
-#: Sweeps up to this size run instance by instance: a scalar fused step costs ~17 us for quad_fl,
-#: a numpy batch step ~650 us at N = 4 and ~720 us at N = 100 (benchmarks/batch.py), so one by
-#: one is faster below ~40 instances; it also gives each instance its own progress and status.
-ONE_BY_ONE_MAX = 32
+#: Sweeps up to this size run instance by instance. Measured on quad_fl (fused backend, CPU
+#: time, compile included): 4 instances of a 5 s flight take 0.48 s one by one vs 3.44 s as a
+#: batch; 2 s flights: 16 instances 1.09 vs 1.48 s, 32: 2.16 vs 1.66 s, 64: 4.46 vs 2.03 s.
+#: One by one also gives each instance its own progress line and status.
+ONE_BY_ONE_MAX = 20
 #: Bytes one recorded value takes in each format (CSV: 17 significant digits, sign, exponent, comma).
 BYTES_PER_VALUE = {"csv": 24, "npz": 8, "parquet": 8}
 

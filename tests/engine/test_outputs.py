@@ -133,7 +133,7 @@ def test_small_sweep_runs_one_by_one_with_a_status_per_instance(tmp_path: Path) 
 
 
 def test_one_by_one_equals_the_batch(tmp_path: Path) -> None:
-    values = [str(1 + i / 10) for i in range(40)]          # 40 > ONE_BY_ONE_MAX: a batch
+    values = [str(1 + i / 10) for i in range(40)]          # 40 > ONE_BY_ONE_MAX (20): a batch
     assert main(["run", MASS, "--sweep", "w=" + ",".join(values), "--t-end", "1", "--out", str(tmp_path / "b"),
                  "--quiet"]) == 0
     assert main(["run", MASS, "--sweep", "w=" + ",".join(values[:3]), "--t-end", "1", "--out",
