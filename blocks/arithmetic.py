@@ -14,18 +14,11 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
-from blockrun.engine import Array, Block, ParamsModel, Port, PortCount, Scalar, ShapeError, register
+from blockrun.engine import Array, Block, ParamsModel, Port, PortCount, Scalar, ShapeError, lift, register
 from blockrun.engine.params import check_port_count, field_error
 from blockrun.engine.block import shape_text
 
 
-def _lift(a: np.ndarray, ndim: int) -> np.ndarray:
-    """Right-pad a batch array with singleton axes to `ndim` dims.
-
-    A scalar port arrives as ``(N,)``; without this it would broadcast against a vector
-    ``(N, n)`` along the *batch* axis (silently wrong when N == n).
-    """
-    return a.reshape(a.shape + (1,) * (ndim - a.ndim))
 
 
 def _numbered(prefix: str, count: int) -> tuple[Port, ...]:
@@ -206,9 +199,9 @@ class Sum(_Elementwise):
             total = _collapse(u[0]).sum(axis=1)
             return total if signs == "+" else -total
         nd = max(v.ndim for v in u)
-        out = _lift(u[0], nd) * (1.0 if signs[0] == "+" else -1.0)
+        out = lift(u[0], nd) * (1.0 if signs[0] == "+" else -1.0)
         for s, v in zip(signs[1:], u[1:]):
-            out = out + _lift(v, nd) if s == "+" else out - _lift(v, nd)
+            out = out + lift(v, nd) if s == "+" else out - lift(v, nd)
         return out
 
     def emit_output(self, e, p):
@@ -255,7 +248,7 @@ class Gain(_Elementwise):
     broadcast_params = ("gain",)
 
     def output(self, t, u, x, xd, p):
-        return p.gain * _lift(u[0], p.gain.ndim)
+        return p.gain * lift(u[0], p.gain.ndim)
 
     def emit_output(self, e, p):
         g, x = e.c(p.gain), e.u(0)
@@ -305,10 +298,10 @@ class Product(_Elementwise):
             prod = _collapse(u[0]).prod(axis=1)
             return prod if ops == "*" else 1.0 / prod
         nd = max(v.ndim for v in u)
-        first = _lift(u[0], nd)
+        first = lift(u[0], nd)
         out = first if ops[0] == "*" else 1.0 / first
         for op, v in zip(ops[1:], u[1:]):
-            out = out * _lift(v, nd) if op == "*" else out / _lift(v, nd)
+            out = out * lift(v, nd) if op == "*" else out / lift(v, nd)
         return out
 
     def emit_output(self, e, p):
@@ -414,7 +407,7 @@ class Power(_Elementwise):
     broadcast_params = ("exponent",)
 
     def output(self, t, u, x, xd, p):
-        return np.power(_lift(u[0], p.exponent.ndim), p.exponent)
+        return np.power(lift(u[0], p.exponent.ndim), p.exponent)
 
     def emit_output(self, e, p):
         x, k = e.u(0), e.c1(p.exponent)
@@ -470,7 +463,7 @@ class MinMax(_Elementwise):
             v = _collapse(u[0])
             return v.min(axis=1) if is_min else v.max(axis=1)
         nd = max(v.ndim for v in u)
-        return reduce(np.minimum if is_min else np.maximum, [_lift(v, nd) for v in u])
+        return reduce(np.minimum if is_min else np.maximum, [lift(v, nd) for v in u])
 
     def emit_output(self, e, p):
         pick = fused_minimum if self.params.function == "min" else fused_maximum
@@ -534,7 +527,7 @@ class Saturation(_Elementwise):
     broadcast_params = ("lower", "upper")
 
     def output(self, t, u, x, xd, p):
-        return np.clip(_lift(u[0], p.lower.ndim), p.lower, p.upper)
+        return np.clip(lift(u[0], p.lower.ndim), p.lower, p.upper)
 
     def emit_output(self, e, p):
         x, lo, hi = e.u(0), e.c(p.lower), e.c(p.upper)
@@ -575,7 +568,7 @@ class DeadZone(_Elementwise):
 
     def output(self, t, u, x, xd, p):
         # in - clip(in) rather than np.where(..., 0.0): a nan input stays nan instead of becoming 0
-        v = _lift(u[0], p.lower.ndim)
+        v = lift(u[0], p.lower.ndim)
         return v - np.clip(v, p.lower, p.upper)
 
     def emit_output(self, e, p):
@@ -613,7 +606,7 @@ class Bias(_Elementwise):
     broadcast_params = ("bias",)
 
     def output(self, t, u, x, xd, p):
-        return _lift(u[0], p.bias.ndim) + p.bias
+        return lift(u[0], p.bias.ndim) + p.bias
 
     def emit_output(self, e, p):
         x, b = e.u(0), e.c(p.bias)

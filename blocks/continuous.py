@@ -11,20 +11,17 @@ from typing import Any, Optional
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
-from blockrun.engine import (Array, Block, Matrix, ParamsModel, Port, Scalar, ShapeError, Vector, broadcast,
+from blockrun.engine import (Array, Block, Matrix, ParamsModel, Port, Scalar, ShapeError, Vector, broadcast, lift,
                              register)
 from blockrun.engine.block import shape_text
 from blockrun.engine.params import field_error
 
 
-def _pad(a: np.ndarray, ndim: int) -> np.ndarray:
-    """Right-pad `a` with singleton axes so a scalar-port array ``(N,)`` broadcasts against ``(N, n)``."""
-    return a.reshape(a.shape + (1,) * (ndim - a.ndim))
 
 
 def _fit(a: np.ndarray, shape: tuple) -> np.ndarray:
     """A fresh array of `shape` from `a` (never a view of an engine buffer)."""
-    return np.array(np.broadcast_to(_pad(a, len(shape)), shape), dtype=np.float64)
+    return np.array(np.broadcast_to(lift(a, len(shape)), shape), dtype=np.float64)
 
 
 def _cycle(cells: list, n: int) -> list:
@@ -207,8 +204,8 @@ class Derivative(Block):
         u_prev = xd[:, :-1] if uk.ndim > 1 else xd[:, 0]
         h = t - xd[:, -1]
         ok = h > 0  # NaN (no sample yet) compares False
-        rate = (uk - u_prev) / _pad(np.where(ok, h, 1.0), uk.ndim)
-        return np.where(_pad(ok, uk.ndim), rate, 0.0)
+        rate = (uk - u_prev) / lift(np.where(ok, h, 1.0), uk.ndim)
+        return np.where(lift(ok, uk.ndim), rate, 0.0)
 
     def update(self, t, u, x, xd, p):
         uk = u[0].reshape(p.batch_size, -1)
@@ -277,7 +274,7 @@ class FirstOrderLag(Block):
         return x
 
     def derivative(self, t, u, x, xd, p):
-        return (p.gain * _pad(u[0], x.ndim) - x) / p.time_constant
+        return (p.gain * lift(u[0], x.ndim) - x) / p.time_constant
 
     def emit_output(self, e, p):
         e.out(0, e.x())

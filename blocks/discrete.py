@@ -32,9 +32,6 @@ def _scalar_or_vector(v: Any, name: str) -> Any:
     return v
 
 
-def _pad(a: np.ndarray, ndim: int) -> np.ndarray:
-    """Right-pad `a` with singleton axes so a scalar-port array ``(N,)`` broadcasts against ``(N, n)``."""
-    return a.reshape(a.shape + (1,) * (ndim - a.ndim))
 
 
 def _cycle(cells: list, n: int) -> list:
@@ -101,7 +98,7 @@ class UnitDelay(_Sampled):
         return xd
 
     def update(self, t, u, x, xd, p):
-        return np.array(np.broadcast_to(_pad(u[0], xd.ndim), xd.shape), dtype=np.float64)
+        return np.array(np.broadcast_to(lift(u[0], xd.ndim), xd.shape), dtype=np.float64)
 
     def emit_output(self, e, p):
         e.out(0, e.xd())
@@ -183,7 +180,7 @@ class DiscreteIntegrator(_Sampled):
         return xd
 
     def update(self, t, u, x, xd, p):
-        return xd + (p.gain * p.Ts) * _pad(u[0], xd.ndim)
+        return xd + (p.gain * p.Ts) * lift(u[0], xd.ndim)
 
     def emit_output(self, e, p):
         e.out(0, e.xd())
