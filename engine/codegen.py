@@ -413,37 +413,20 @@ class _Generator:
             cells += self.sig_names[sid]
         return cells
 
-    def generate(self) -> str:
+    def emit_updates_and_stages(self, xs: Sequence[str], live_minor: set) -> list[str] | None:
+        """The rest of a step after the pass at t_k: each discrete state's update from the
+        signals at t_k, the solver's stages (minor passes) and the projection; the new discrete
+        states are written to XD last, after every stage has read the old ones. Returns the
+        names of the new continuous state (None without continuous state)."""
         plan = self.plan
         nx = plan.nx
-        xs = [f"x{i}" for i in range(nx)]
-        head = "t, k, X, XD, H, HOST"
-        out: list[str] = []
-
-        def header(name: str) -> None:
-            self.lines = []
-            self.indent = 1
-            self.emit(f"{', '.join(xs)}{',' if nx else ''} = X" if nx else "pass")
-
-        record_sids = {sid for _, sid in plan.record}
-        # sampled blocks always run at their hits: observe() reads their held outputs later
-        held = {sid for nd in plan.major if nd.period > 1 for sid in nd.outs}
-        live_step = self.live(record_sids | held | self.state_sinks() | self.update_sinks())
-        live_minor = self.live(self.state_sinks(), continuous_only=True)
-        # step
-        header("step")
-        self.major_pass(xs, live_step)
-        rec = self.record_cells()
-        self.emit(f"rec = ({', '.join(rec)}{',' if rec else ''})")
-        # discrete updates from the signals at t_k
         pending = []
         for nd in plan.discrete:
             a, b = self.xd_slices[nd.index]
             if nd.period > 1:
                 self.emit(f"if k % {nd.period} == 0:")
                 self.indent += 1
-            res = self.emit_call(nd, "update", self.x_cells(nd, xs), "t")
-            cells = res["xd"]
+            cells = self.emit_call(nd, "update", self.x_cells(nd, xs), "t")["xd"]
             if len(cells) == 1 and b - a > 1:
                 cells = cells * (b - a)
             names = [f"nxd{j}" for j in range(a, b)]
@@ -457,6 +440,7 @@ class _Generator:
                     self.emit(f"{name} = XD[{j}]")
                 self.indent -= 1
             pending += list(zip(range(a, b), names))
+        new = None
         if nx:
             tab = plan.solver
             h = plan.dt
@@ -479,11 +463,34 @@ class _Generator:
                 for name, cell in zip(new[nd.x_start:nd.x_stop], res["project"]):
                     if name != cell:
                         self.emit(f"{name} = {cell}")
-            xnext = f"({', '.join(new)},)"
-        else:
-            xnext = "X"
         for j, name in pending:
             self.emit(f"XD[{j}] = {name}")
+        return new
+
+    def generate(self) -> str:
+        plan = self.plan
+        nx = plan.nx
+        xs = [f"x{i}" for i in range(nx)]
+        head = "t, k, X, XD, H, HOST"
+        out: list[str] = []
+
+        def header(name: str) -> None:
+            self.lines = []
+            self.indent = 1
+            self.emit(f"{', '.join(xs)}{',' if nx else ''} = X" if nx else "pass")
+
+        record_sids = {sid for _, sid in plan.record}
+        # sampled blocks always run at their hits: observe() reads their held outputs later
+        held = {sid for nd in plan.major if nd.period > 1 for sid in nd.outs}
+        live_step = self.live(record_sids | held | self.state_sinks() | self.update_sinks())
+        live_minor = self.live(self.state_sinks(), continuous_only=True)
+        # step
+        header("step")
+        self.major_pass(xs, live_step)
+        rec = self.record_cells()
+        self.emit(f"rec = ({', '.join(rec)}{',' if rec else ''})")
+        new = self.emit_updates_and_stages(xs, live_minor)
+        xnext = f"({', '.join(new)},)" if new else "X"
         self.emit(f"return {xnext}, rec")
         out.append(f"def step({head}):\n" + "\n".join(self.lines))
 

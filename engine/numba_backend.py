@@ -40,7 +40,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from .block import NUMPY_DTYPES
-from .codegen import Emitter, FusedCode, _Generator, _lit, generate
+from .codegen import Emitter, FusedCode, _Generator, generate
 from .compiler import Node, Plan
 from .recording import Recording
 from .structural import Inport
@@ -184,52 +184,9 @@ class _NumbaGenerator(_Generator):
         self.major_pass(xs, live_step)
         for j, cell in enumerate(self.record_cells()):
             self.emit(f"R[{j}] = {cell}")
-        pending = []
-        for nd in plan.discrete:
-            a, b = self.xd_slices[nd.index]
-            if nd.period > 1:
-                self.emit(f"if k % {nd.period} == 0:")
-                self.indent += 1
-            cells = self.emit_call(nd, "update", self.x_cells(nd, xs), "t")["xd"]
-            if len(cells) == 1 and b - a > 1:
-                cells = cells * (b - a)
-            names = [f"nxd{j}" for j in range(a, b)]
-            for name, cell in zip(names, cells):
-                self.emit(f"{name} = {cell}")
-            if nd.period > 1:
-                self.indent -= 1
-                self.emit("else:")
-                self.indent += 1
-                for j, name in zip(range(a, b), names):
-                    self.emit(f"{name} = XD[{j}]")
-                self.indent -= 1
-            pending += list(zip(range(a, b), names))
-        if nx:
-            tab = plan.solver
-            h = plan.dt
-            ks = [self.derivatives(xs, "t", 0)]
-            for s in range(1, len(tab.c)):
-                for i in range(nx):
-                    terms = "".join(f" + {_lit(h * aij)} * {ks[j][i]}" for j, aij in enumerate(tab.a[s]) if aij)
-                    self.emit(f"y{i} = x{i}{terms}")
-                ts = f"_t{s}"
-                self.emit(f"{ts} = t + {_lit(tab.c[s] * h)}")
-                ys = [f"y{i}" for i in range(nx)]
-                self.minor_pass(ys, ts, live_minor)
-                ks.append(self.derivatives(ys, ts, s))
-            new = [f"n{i}" for i in range(nx)]
-            for i in range(nx):
-                terms = "".join(f" + {_lit(h * bi)} * {ks[j][i]}" for j, bi in enumerate(tab.b))
-                self.emit(f"n{i} = x{i}{terms}")
-            for nd in plan.projecting:
-                res = self.emit_call(nd, "project", new[nd.x_start:nd.x_stop], "t")
-                for name, cell in zip(new[nd.x_start:nd.x_stop], res["project"]):
-                    if name != cell:
-                        self.emit(f"{name} = {cell}")
-            for i, name in enumerate(new):
-                self.emit(f"X[{i}] = {name}")
-        for j, name in pending:
-            self.emit(f"XD[{j}] = {name}")
+        new = self.emit_updates_and_stages(xs, live_minor)
+        for i, name in enumerate(new or ()):
+            self.emit(f"X[{i}] = {name}")
         self.emit("return")
         step = "\n".join(self.lines)
 
