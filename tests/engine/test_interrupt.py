@@ -48,11 +48,11 @@ def _child_setup() -> None:  # pragma: no cover - runs in the child
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def interrupt_run(signame: str, out: Path, running_s: float = RUNNING_S) -> Interrupted:
+def interrupt_run(signame: str, out: Path, running_s: float = RUNNING_S, extra: tuple = ()) -> Interrupted:
     """Start a long run, let it step for `running_s`, send `signame`, wait for the exit."""
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", PYTHONIOENCODING="utf-8")
     argv = [sys.executable, "-m", "blockrun.engine.cli", "run", str(DIAGRAM), "--t-end", "3600",
-            "--out", str(out), "--backend", "fused"]
+            "--out", str(out), "--backend", "fused", *extra]
     proc = subprocess.Popen(argv, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, preexec_fn=_child_setup)
     try:
@@ -161,3 +161,19 @@ def test_interrupt_at_any_moment_keeps_a_consistent_recording(signame: str, tmp_
         steps = json.loads((r.out / "run.json").read_text())["steps"]
         assert steps in (len(data) - 1, len(data)), \
             f"interrupt {i + 1}: {steps} steps were taken but only {len(data)} rows were kept"
+
+
+def test_interrupting_a_sweep_keeps_the_instances_run_so_far(tmp_path: Path) -> None:
+    """A sweep run one by one: the interrupted instance keeps its samples, the rest are 'not run'."""
+    r = interrupt_run("SIGINT", tmp_path / "out", extra=("--sweep", "k1_z=1,2,3", "--record-every", "10"))
+    assert "Traceback" not in r.stderr and r.code == 130, r.stderr
+    assert "0 of 3 instances finished" in r.stderr, r.stderr
+    info = json.loads((r.out / "run.json").read_text())
+    assert info["status"] == "interrupted" and info["statuses"] == ["interrupted", "not run", "not run"]
+    header, data = read_signals(r.out / "instances" / "000")
+    assert header == expected_header() and len(data) > 10
+    assert np.allclose(data[:, 0], np.arange(len(data)) * 10 * DT, rtol=0, atol=1e-9)
+    first = json.loads((r.out / "instances" / "000" / "run.json").read_text())
+    assert first["status"] == "interrupted" and first["rows"] == len(data)
+    summary = (r.out / "summary.csv").read_text().splitlines()
+    assert [line.split(",")[2] for line in summary[1:]] == ["interrupted", "not run", "not run"]
