@@ -95,13 +95,16 @@ class _Builder:
         self.max_nesting = limits.get("nesting")
 
     def expanded_size(self, node: yaml.Node) -> int:
-        """How many scalars `node` stands for with every alias expanded (memoized)."""
+        """How many scalars `node` stands for with every alias expanded (memoized); refuses a
+        tagged mapping or list on the way (one walk does both: large files load faster)."""
         key = id(node)
         if key not in self.sizes:
             self.sizes[key] = 0  # a recursive alias counts as nothing more
             if isinstance(node, yaml.MappingNode):
+                _check_collection_tag(node, _CORE + "map", self.file)
                 total = sum(self.expanded_size(k) + self.expanded_size(v) for k, v in node.value)
             elif isinstance(node, yaml.SequenceNode):
+                _check_collection_tag(node, _CORE + "seq", self.file)
                 total = sum(self.expanded_size(v) for v in node.value)
             else:
                 total = 1
@@ -166,23 +169,10 @@ class _Builder:
         return self.loader.construct_object(node, deep=True)
 
 
-def _check_tags(node: yaml.Node, file: str, seen: set[int]) -> None:
-    if id(node) in seen:
-        return
-    seen.add(id(node))
-    if isinstance(node, yaml.MappingNode):
-        if node.tag != _CORE + "map":
-            raise DiagramError(f"YAML tag '{node.tag}' is not allowed", _loc(node.start_mark, file),
-                               hint="diagrams are plain data: remove the tag")
-        for k, v in node.value:
-            _check_tags(k, file, seen)
-            _check_tags(v, file, seen)
-    elif isinstance(node, yaml.SequenceNode):
-        if node.tag != _CORE + "seq":
-            raise DiagramError(f"YAML tag '{node.tag}' is not allowed", _loc(node.start_mark, file),
-                               hint="diagrams are plain data: remove the tag")
-        for v in node.value:
-            _check_tags(v, file, seen)
+def _check_collection_tag(node: yaml.Node, plain: str, file: str) -> None:
+    if node.tag != plain:
+        raise DiagramError(f"YAML tag '{node.tag}' is not allowed", _loc(node.start_mark, file),
+                           hint="diagrams are plain data: remove the tag")
 
 
 def _compose(text: str) -> tuple[Any, Any]:
@@ -239,7 +229,6 @@ def parse_yaml(text: str, file: str = "<diagram>", require_mapping: bool = False
         if node is None:
             raise DiagramError("the file is empty", Location(file, 1, 1),
                                hint="a diagram starts with 'blockrun: 1'")
-        _check_tags(node, file, set())
         builder = _Builder(file, loader)
         max_values = limits.get("yaml_values")
         if builder.expanded_size(node) > max_values:
