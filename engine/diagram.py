@@ -289,13 +289,24 @@ class _Loader:
         if len(self.stack) >= limits.get("include_depth"):
             raise DiagramError(f"subsystems nest deeper than {limits.get('include_depth')} files",
                                at or Location(shown), hint=limits.how_to_raise("include_depth"))
-        data = read_yaml_file(path, shown, require_mapping=True)
+        data = read_yaml_file(path, shown, require_mapping=True, inspect=self.count_blocks)
         self.stack.append(key)
         try:
             d = self.build(data, shown, path, top=not self.stack[:-1])
         finally:
             self.stack.pop()
         return d
+
+    def count_blocks(self, root: Any, locate: Any) -> None:
+        """Refuse a file whose 'blocks' would pass the 'blocks' limit before it is built (the
+        count also includes the blocks of the subsystem files loaded so far)."""
+        limit = limits.get("blocks")
+        for knode, vnode in getattr(root, "value", ()):
+            if getattr(knode, "value", None) == "blocks" and isinstance(vnode.value, list):
+                over = limit - self.count
+                if len(vnode.value) > over:
+                    raise DiagramError(f"the diagram has more than {limit:,} blocks",
+                                       locate(vnode.value[max(over, 0)][0]), hint=limits.how_to_raise("blocks"))
 
     def build(self, data: Any, file: str, path: Path | None, top: bool = True,
               default_name: str | None = None) -> Diagram:
@@ -491,9 +502,10 @@ def load(path: str | Path) -> Diagram:
 
 def load_text(text: str, file: str = "<diagram>", base_dir: str | Path | None = None) -> Diagram:
     """Load a diagram from YAML text; subsystem paths are relative to `base_dir` (default cwd)."""
-    data = parse_yaml(text, file, require_mapping=True)
+    loader = _Loader()
+    data = parse_yaml(text, file, require_mapping=True, inspect=loader.count_blocks)
     fake_path = Path(base_dir or Path.cwd()) / "__inline__.yaml"
-    d = _Loader().build(data, file, fake_path, default_name="diagram")
+    d = loader.build(data, file, fake_path, default_name="diagram")
     d.path = None if base_dir is None else fake_path
     d.source_text = text
     return d

@@ -8,7 +8,7 @@ any other tag (``!!python/object``, ``!!binary``, a custom ``!thing``) is an err
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import re
 
@@ -216,8 +216,13 @@ def _check_value_count(text: str, file: str) -> None:
                        hint=limits.how_to_raise("yaml_values"))
 
 
-def parse_yaml(text: str, file: str = "<diagram>", require_mapping: bool = False) -> Any:
-    """Parse YAML text into LocDict/LocList/scalars, or raise a located DiagramError."""
+def parse_yaml(text: str, file: str = "<diagram>", require_mapping: bool = False,
+               inspect: Callable[[Any, Callable[[Any], Location]], None] | None = None) -> Any:
+    """Parse YAML text into LocDict/LocList/scalars, or raise a located DiagramError.
+
+    `inspect(node, locate)` sees the checked node tree before it is built into Python values
+    (building is the slow part of loading a big file): it may refuse the document early,
+    e.g. for too many blocks; `locate(node)` gives a node's Location."""
     max_bytes = limits.get("file_bytes")
     if len(text.encode("utf-8", "surrogatepass")) > max_bytes:
         raise DiagramError(f"file is larger than {max_bytes:,} bytes", Location(file),
@@ -238,6 +243,8 @@ def parse_yaml(text: str, file: str = "<diagram>", require_mapping: bool = False
             raise DiagramError("a diagram must be a mapping (key: value lines), not "
                                + ("a list" if isinstance(node, yaml.SequenceNode) else "a single value"),
                                _loc(node.start_mark, file), hint="a diagram starts with 'blockrun: 1'")
+        if inspect is not None:
+            inspect(node, lambda n: _loc(n.start_mark, file))
         return builder.build(node)
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
@@ -266,7 +273,8 @@ def parse_yaml(text: str, file: str = "<diagram>", require_mapping: bool = False
             loader.dispose()
 
 
-def read_yaml_file(path: Path, shown: str | None = None, require_mapping: bool = False) -> Any:
+def read_yaml_file(path: Path, shown: str | None = None, require_mapping: bool = False,
+                   inspect: Callable[[Any, Callable[[Any], Location]], None] | None = None) -> Any:
     """Read and parse a YAML file; missing, unreadable or huge files give a DiagramError."""
     shown = shown or str(path)
     try:
@@ -287,4 +295,4 @@ def read_yaml_file(path: Path, shown: str | None = None, require_mapping: bool =
         raise DiagramError(f"file is not valid UTF-8 (byte {exc.start})", Location(shown)) from None
     except OSError as exc:
         raise DiagramError(f"cannot read file: {exc.strerror}", Location(shown)) from None
-    return parse_yaml(text, shown, require_mapping)
+    return parse_yaml(text, shown, require_mapping, inspect)
