@@ -9,6 +9,8 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa  # the test extra installs it: a missing pyarrow is a failure, not a skip
+import pyarrow.parquet as pq
 import pytest
 
 from blockrun.engine import compile
@@ -16,9 +18,6 @@ from blockrun.engine.cli import main
 from blockrun.engine.diagram import load_text
 from blockrun.engine.progress import ProgressBar
 from blockrun.engine.units import header_units, record_units
-
-pa = pytest.importorskip("pyarrow")
-import pyarrow.parquet as pq  # noqa: E402  (after the importorskip above)
 
 ROOT = Path(__file__).resolve().parents[2]
 QUAD = str(ROOT / "diagrams" / "quad_fl.yaml")
@@ -108,7 +107,6 @@ def test_parquet_of_a_failed_run_keeps_its_samples_and_says_so(tmp_path: Path) -
 
 
 def test_plot_reads_a_parquet_run(tmp_path: Path) -> None:
-    pytest.importorskip("matplotlib")
     out = tmp_path / "m"
     assert main(["run", MASS, "--t-end", "1", "--out", str(out), "--format", "parquet", "--quiet"]) == 0
     assert main(["plot", str(out), "--quiet"]) == 0
