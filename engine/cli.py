@@ -300,9 +300,28 @@ def cmd_compile(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    from .diagram import load
-    from .plotting import diagram_candidates, plot_run, read_run, require_matplotlib
+    from .plotting import require_matplotlib
     require_matplotlib()
+    folder = Path(args.outdir)
+    instances = folder / "instances"
+    if instances.is_dir() and not any((folder / f"signals.{f}").exists() for f in ("csv", "npz", "parquet")):
+        # a sweep's folder: the figures of every instance, each into its own folder
+        for inst in sorted(p for p in instances.iterdir() if p.is_dir()):
+            sub = argparse.Namespace(**vars(args))
+            sub.outdir, sub.out = str(inst), str(Path(args.out) / inst.name) if args.out else None
+            try:
+                _plot_folder(sub)
+            except DiagramError as exc:
+                if "recorded no samples" not in exc.message:
+                    raise
+                print(f"note: {inst} recorded no samples; no figures", file=sys.stderr)
+        return EXIT_OK
+    return _plot_folder(args)
+
+
+def _plot_folder(args: argparse.Namespace) -> int:
+    from .diagram import load
+    from .plotting import diagram_candidates, plot_run, read_run
     folder = Path(args.outdir)
     info, signals = read_run(folder)
     plots, name = None, str(info.get("name", "")) or folder.name
@@ -326,6 +345,8 @@ def cmd_plot(args: argparse.Namespace) -> int:
     if args.compare:
         _, reference = read_run(args.compare)
         reference.label = str(args.compare)
+    if info.get("sweep") or info.get("instance") is not None:
+        name += f" ({', '.join(f'{k}={v}' for k, v in (info.get('sweep') or info.get('overrides') or {}).items())})"
     paths = plot_run(plots, signals, Path(args.out) if args.out else folder, args.format, name, reference)
     if not args.quiet:
         for note in notes:

@@ -289,19 +289,25 @@ def run_single(args: argparse.Namespace, d: Any, plan: Any, out: Path) -> int:
         outcome = run_plan(args, d, plan, out, requested)
     _report(outcome, out, args, plan, f"wrote {out}/signals.{args.format}")
     if args.plot:
-        from .plotting import from_recording, plot_run, read_signals
-        rec = outcome.rec
-        if len(rec):
-            streamed = rec.stream is not None
-            signals = read_signals(out / f"signals.{args.format}") if streamed else from_recording(rec)
-            signals.units = dict(outcome.info["units"])
-            paths = plot_run(d.plots, signals, out, args.plot_format, plan.name)
-            if not args.quiet:
-                print(f"{plan.name}: wrote {len(paths)} figure{'s' * (len(paths) != 1)}: "
-                      + ", ".join(str(p) for p in paths))
-        elif not args.quiet:
-            print("note: nothing was recorded, so there is nothing to plot", file=sys.stderr)
+        _plot_outcome(args, d, plan, outcome, out)
     return outcome.code
+
+
+def _plot_outcome(args: argparse.Namespace, d: Any, plan: Any, outcome: Outcome, out: Path,
+                  what: str = "") -> None:
+    """--plot: the diagram's figures of one run (what it recorded, also if it failed) into `out`."""
+    from .plotting import from_recording, plot_run, read_signals
+    rec = outcome.rec
+    if not len(rec):
+        if not args.quiet:
+            print("note: nothing was recorded, so there is nothing to plot", file=sys.stderr)
+        return
+    signals = read_signals(out / f"signals.{args.format}") if rec.stream is not None else from_recording(rec)
+    signals.units = dict(outcome.info["units"])
+    paths = plot_run(d.plots, signals, out, args.plot_format, plan.name + what)
+    if not args.quiet:
+        print(f"{plan.name}{what}: wrote {len(paths)} figure{'s' * (len(paths) != 1)}: "
+              + ", ".join(str(p) for p in paths))
 
 
 def run_batch(args: argparse.Namespace, d: Any, plan: Any, out: Path) -> int:
@@ -329,6 +335,8 @@ def run_one_by_one(args: argparse.Namespace, d: Any, plans: list[Any], instances
                                extra_info={"instance": i, "sweep": dict(instances[i])})
             outcomes.append(outcome)
             statuses[i], finals[i] = outcome.status, _final_row(outcome.rec)
+            if args.plot:
+                _plot_outcome(args, d, plan, outcome, folder, f" ({_describe(instances[i])})")
             if outcome.status == "failed":
                 print(f"instance {i} ({_describe(instances[i])}): {outcome.message}", file=sys.stderr)
             elif outcome.status == "ok" and not args.quiet and sys.stderr.isatty():
@@ -364,7 +372,6 @@ def run_one_by_one(args: argparse.Namespace, d: Any, plans: list[Any], instances
               f"and {out}/summary.csv")
     if status != "ok" and previous == "ok":
         print(f"note: this replaced the results of an earlier successful run in {out}/", file=sys.stderr)
-    _plot_note(args, out)
     return EXIT_INTERRUPTED if status == "interrupted" else (EXIT_RUNTIME if failed else EXIT_OK)
 
 
@@ -374,5 +381,6 @@ def _describe(overrides: dict) -> str:
 
 def _plot_note(args: argparse.Namespace, out: Path) -> None:
     if args.plot:
-        print(f"note: --plot draws single runs; plot an instance with 'blockrun plot {out}/instances/000'",
+        print(f"note: --plot draws single runs and sweeps run one by one (up to {ONE_BY_ONE_MAX} "
+              f"instances); plot an instance of this batch with 'blockrun plot {out}/instances/000'",
               file=sys.stderr)

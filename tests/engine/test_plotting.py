@@ -398,3 +398,20 @@ def test_axes_without_a_declared_unit_show_the_recorded_one(tmp_path):
     figs = figures(default_plots(sig), sig)
     ylabels = [ax.get_ylabel() for fig in figs.values() for ax in fig.axes]
     assert ylabels == ["p [m]", "rates [rad/s]", "twice", "stated [m]"]
+
+
+def test_sweeps_are_plotted_instance_by_instance(tmp_path, capsys):
+    """--plot on a sweep run one by one, and 'blockrun plot' of a sweep's folder (also a batch):
+    each instance's figures in its own folder, titled with its swept values."""
+    diagram = write_waves(tmp_path)
+    out = tmp_path / "sw"
+    assert main([str(diagram), "--sweep", "phi_d.value=0.1,0.2", "--out", str(out), "--plot"]) == 0
+    for i in ("000", "001"):
+        assert sorted(p.name for p in (out / "instances" / i).glob("*.png")) == ["angles.png", "path.png"]
+    assert "waves (phi_d.value=0.2): wrote 2 figures" in capsys.readouterr().out
+    batch = tmp_path / "batch"
+    values = ",".join(str(0.01 * i) for i in range(25))  # more than one by one: a batch
+    assert main([str(diagram), "--sweep", f"phi_d.value={values}", "--out", str(batch), "-q"]) == 0
+    assert main(["plot", str(batch), "--out", str(tmp_path / "figs"), "-q"]) == 0
+    assert sorted(p.name for p in (tmp_path / "figs").iterdir()) == [f"{i:03d}" for i in range(25)]
+    assert sorted(p.name for p in (tmp_path / "figs" / "024").glob("*.png")) == ["angles.png", "path.png"]
