@@ -248,9 +248,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.record_every < 1:
         raise DiagramError("--record-every must be at least 1", Location("<command line>"))
     if args.format == "parquet":
-        from .recording import ParquetUnavailable, _pyarrow
+        from .recording import ParquetUnavailable, require_pyarrow
         try:
-            _pyarrow()
+            require_pyarrow()
         except ParquetUnavailable as exc:
             raise DiagramError(f"--format parquet: {exc}", Location("<command line>"),
                                hint="or use --format csv (the default) or npz") from None

@@ -225,7 +225,8 @@ class ParquetUnavailable(RuntimeError):
     """pyarrow is not installed."""
 
 
-def _pyarrow() -> Any:
+def require_pyarrow() -> Any:
+    """The pyarrow module (with pyarrow.parquet loaded), or ParquetUnavailable with the install hint."""
     try:
         import pyarrow
         import pyarrow.parquet
@@ -237,7 +238,7 @@ def _pyarrow() -> Any:
 def parquet_schema(header: list[str], units: dict[str, str], metadata: dict | None = None) -> Any:
     """One float64 column per header entry, each with its unit in the field metadata
     (b"unit"); the run's metadata as JSON under the schema key b"blockrun"."""
-    pa = _pyarrow()
+    pa = require_pyarrow()
     fields = [pa.field(name, pa.float64(), nullable=False,
                        metadata={b"unit": units.get(name, "").encode()}) for name in header]
     meta = {PARQUET_METADATA_KEY: json.dumps(metadata, default=_json_default).encode()} if metadata else None
@@ -251,7 +252,7 @@ class ParquetStream:
     before `close` and how the run ended goes into the file's key-value metadata."""
 
     def __init__(self, path: Path, header: list[str], units: dict[str, str], metadata: dict | None = None) -> None:
-        pa = _pyarrow()
+        pa = require_pyarrow()
         self.path = Path(path)
         fd, self.tmp = _temporary_beside(self.path)
         os.close(fd)
@@ -277,7 +278,7 @@ def write_parquet(rec: Recording, path: Path, units: dict[str, str], metadata: d
                   instance: int = 0) -> None:
     """One instance's table as Parquet: `units` in the field metadata, `metadata` (the run's
     run.json) as JSON in the schema metadata."""
-    pa = _pyarrow()
+    pa = require_pyarrow()
     table = rec.table(instance)
     schema = parquet_schema(rec.header(), units, metadata)
     if metadata is not None:
@@ -291,7 +292,7 @@ def write_parquet(rec: Recording, path: Path, units: dict[str, str], metadata: d
 def read_parquet(path: Path) -> tuple[list[str], np.ndarray, dict[str, str], dict]:
     """(header, table (T, C), units, run metadata) of a signals.parquet file; the metadata is
     the run's description merged with how it ended (as in run.json)."""
-    pa = _pyarrow()
+    pa = require_pyarrow()
     table = pa.parquet.read_table(path)
     header = list(table.column_names)
     data = np.column_stack([table.column(n).to_numpy() for n in header]) if header else np.zeros((0, 0))

@@ -195,7 +195,8 @@ def run_plan(args: argparse.Namespace, d: Any, plan: Any, out: Path, requested: 
                 first_fault=getattr(sim, "first_fault", None) and sim.first_fault.format(),
                 rows=len(rec), wall_time_s=round(wall, 6))
     if streamed:
-        stream.metadata = info  # Parquet keeps how the run ended in the file's footer; CSV ignores it
+        if isinstance(stream, ParquetStream):
+            stream.metadata = info  # how the run ended goes into the file's footer
         rec.close()
     elif plan.n > 1:
         _write_batch_instances(rec, plan, out, args, units, info)
