@@ -6,7 +6,8 @@ and how to raise it:
 
 - on the command line: ``--limit NAME=VALUE`` (repeatable, any command that loads a diagram);
 - in the environment: ``BLOCKRUN_LIMIT_<NAME>=VALUE`` (for example ``BLOCKRUN_LIMIT_BLOCKS=20000``);
-- from Python: ``with limits.raised(blocks=20_000): ...`` or ``limits.configure(blocks=20_000)``.
+- from Python: ``with limits.raised(blocks=20_000): ...`` or ``limits.configure(blocks=20_000)``
+  (both set the limit for the whole process, not per thread).
 
 The command line wins over the environment, the environment over the default.
 `LIMITS` is the table the documentation (docs/limits.md) is checked against.
@@ -14,6 +15,7 @@ The command line wins over the environment, the environment over the default.
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import os
 from dataclasses import dataclass
 from typing import Iterator, Mapping
@@ -161,20 +163,22 @@ class CostMeter:
                                 f"(this expression alone: {cost:,})", "expr_cost")
 
 
-_meter: list[CostMeter] = []
+_meter: contextvars.ContextVar[CostMeter | None] = contextvars.ContextVar("blockrun_expr_cost_meter", default=None)
 
 
 @contextlib.contextmanager
 def metering() -> Iterator[CostMeter]:
-    """Share one `CostMeter` among every param evaluated inside the ``with`` (one diagram's elaboration)."""
-    meter = CostMeter() if not _meter else _meter[-1]
-    _meter.append(meter)
+    """Share one `CostMeter` among every param evaluated inside the ``with`` (one diagram's
+    elaboration; a nested ``with`` shares the outer meter). Per thread and task (a ContextVar)."""
+    outer = _meter.get()
+    meter_ = outer if outer is not None else CostMeter()
+    token = _meter.set(meter_)
     try:
-        yield meter
+        yield meter_
     finally:
-        _meter.pop()
+        _meter.reset(token)
 
 
 def meter() -> CostMeter:
     """The active meter (a fresh one per call outside `metering`: each expression is then checked alone)."""
-    return _meter[-1] if _meter else CostMeter()
+    return _meter.get() or CostMeter()
