@@ -100,8 +100,9 @@ CASES = {
     "expr_parens": Case("expr_parens", _one("parens.yaml", "blockrun: 1\nparams:\n  p: '" + "(" * 50 + "1"
                                             + ")" * 50 + "'\nblocks:\n" + CONST),
                         "nests more than 40 parentheses deep", raise_to=60),
-    "expr_cost": Case("expr_cost", _one("cost.yaml", "blockrun: 1\nparams:\n  v: " + _vector(20_000) + "\n  m: ["
-                                        + ", ".join("[1]" for _ in range(20_000)) + "]\n  big: m * v\nblocks:\n"
+    # (10000, 1) x (10000,): 1e8 elements, 3e8 element operations with the two names
+    "expr_cost": Case("expr_cost", _one("cost.yaml", "blockrun: 1\nparams:\n  v: " + _vector(10_000) + "\n  m: ["
+                                        + ", ".join("[1]" for _ in range(10_000)) + "]\n  big: m * v\nblocks:\n"
                                         + CONST),
                       "more than 100,000,000 element operations"),
     "output_bytes": Case("output_bytes", _one("long_run.yaml", "blockrun: 1\nsimulation: {t_end: 1.0e5, dt: 1.0e-3}\n"
