@@ -163,8 +163,10 @@ def _resolve_sim(d: Diagram, el: Elaborated, t_end: Any, dt: Any, solver: Any) -
     steps = t_v / dt_v
     n_steps = int(math.floor(steps + 1e-9))
     if n_steps > limits.get("steps"):
-        raise DiagramError(f"t_end / dt = {steps:.3g} steps, more than {limits.get('steps'):,}",
-                           d.sim_loc("t_end") if t_end is None else Location("<command line>"),
+        # point at what the file set: its t_end, else its dt (t_end came from the caller)
+        where = (d.sim_loc("t_end") if t_end is None else d.sim_loc("dt") if dt is None
+                 else Location("<command line>"))
+        raise DiagramError(f"t_end / dt = {steps:.3g} steps, more than {limits.get('steps'):,}", where,
                            hint="increase dt or shorten t_end; " + limits.how_to_raise("steps"))
     sol = solver if solver is not None else d.sim_value("solver", "rk4")
     if sol not in SOLVER_NAMES:

@@ -266,3 +266,22 @@ def test_injection_is_refused_quickly_without_side_effects(key: str, where: str,
     assert message in first, first
     assert not marker.exists()
     assert elapsed < REFUSAL_SECONDS, f"refused after {elapsed:.2f} s"
+
+
+def test_too_many_steps_points_at_what_the_file_set(tmp_path: Path) -> None:
+    """Found by the fuzzer: with t_end given by the caller (the fuzzer's compile(d, t_end=0.01)),
+    a tiny dt in the file must be the located culprit, not '<command line>'."""
+    from blockrun.engine.compiler import compile
+    from blockrun.engine.diagram import load
+    from blockrun.engine.errors import DiagramError
+    path = tmp_path / "tiny_dt.yaml"
+    path.write_text("blockrun: 1\nsimulation:\n  t_end: 1.0\n  dt: 1.0e-12\nblocks:\n" + CONST)
+    with pytest.raises(DiagramError, match="steps, more than") as info:
+        compile(load(path), t_end=0.01)
+    assert (info.value.loc.file, info.value.loc.line) == (str(path), 4)
+    with pytest.raises(DiagramError) as info:
+        compile(load(path))
+    assert info.value.loc.line == 3  # the file's own t_end
+    with pytest.raises(DiagramError) as info:
+        compile(load(path), t_end=1.0, dt=1e-12)
+    assert info.value.loc.file == "<command line>"
