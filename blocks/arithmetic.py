@@ -14,7 +14,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
-from blockrun.engine import Array, Block, ParamsModel, Port, PortCount, Scalar, ShapeError, lift, register
+from blockrun.engine import Block, ParamsModel, Port, PortCount, Scalar, ScalarOrVector, ShapeError, lift, register
 from blockrun.engine.params import check_port_count, field_error
 from blockrun.engine.block import shape_text
 
@@ -28,11 +28,6 @@ def _numbered(prefix: str, count: int) -> tuple[Port, ...]:
 def _collapse(a: np.ndarray) -> np.ndarray:
     """View a scalar ``(N,)`` or vector ``(N, n)`` batch as ``(N, n)`` (n = 1 for a scalar)."""
     return a.reshape(a.shape[0], -1)
-
-
-def _at_most_vector(name: str, value) -> None:
-    if np.ndim(value) > 1:
-        raise ValueError(f"{name} must be a number or a list of numbers, not a matrix")
 
 
 # -- fused code helpers (see engine/codegen.py: a cell is the expression of one signal element) --
@@ -224,13 +219,8 @@ class Sum(_Elementwise):
 
 
 class _GainParams(ParamsModel):
-    gain: Array = Field(1.0, description="gain (scalar, or a vector of the input's length) [output unit / input unit]")
-
-    @field_validator("gain")
-    @classmethod
-    def _check(cls, v):
-        _at_most_vector("gain", v)
-        return v
+    gain: ScalarOrVector = Field(1.0, description="gain (scalar, or a vector of the input's length) "
+                                                  "[output unit / input unit]")
 
 
 @register
@@ -496,14 +486,8 @@ def _check_bounds(p) -> None:
 
 
 class _SaturationParams(ParamsModel):
-    lower: Array = Field(-1.0, description="lower limit (scalar or vector) [unit of in]")
-    upper: Array = Field(1.0, description="upper limit (scalar or vector), >= lower [unit of in]")
-
-    @field_validator("lower", "upper")
-    @classmethod
-    def _vec(cls, v, info):
-        _at_most_vector(info.field_name, v)
-        return v
+    lower: ScalarOrVector = Field(-1.0, description="lower limit (scalar or vector) [unit of in]")
+    upper: ScalarOrVector = Field(1.0, description="upper limit (scalar or vector), >= lower [unit of in]")
 
     @model_validator(mode="after")
     def _check(self):
@@ -535,14 +519,9 @@ class Saturation(_Elementwise):
 
 
 class _DeadZoneParams(ParamsModel):
-    lower: Array = Field(-0.5, description="start of the dead zone (scalar or vector) [unit of in]")
-    upper: Array = Field(0.5, description="end of the dead zone (scalar or vector), >= lower [unit of in]")
-
-    @field_validator("lower", "upper")
-    @classmethod
-    def _vec(cls, v, info):
-        _at_most_vector(info.field_name, v)
-        return v
+    lower: ScalarOrVector = Field(-0.5, description="start of the dead zone (scalar or vector) [unit of in]")
+    upper: ScalarOrVector = Field(0.5, description="end of the dead zone (scalar or vector), >= lower "
+                                                   "[unit of in]")
 
     @model_validator(mode="after")
     def _check(self):
@@ -581,13 +560,7 @@ class DeadZone(_Elementwise):
 
 
 class _BiasParams(ParamsModel):
-    bias: Array = Field(0.0, description="offset added to the input (scalar or vector) [unit of in]")
-
-    @field_validator("bias")
-    @classmethod
-    def _check(cls, v):
-        _at_most_vector("bias", v)
-        return v
+    bias: ScalarOrVector = Field(0.0, description="offset added to the input (scalar or vector) [unit of in]")
 
 
 @register

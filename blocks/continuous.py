@@ -11,8 +11,8 @@ from typing import Any, Optional
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
-from blockrun.engine import (Array, Block, Matrix, ParamsModel, Port, Scalar, ShapeError, Vector, broadcast, lift,
-                             register)
+from blockrun.engine import (Block, Matrix, ParamsModel, Port, Scalar, ScalarOrVector, ShapeError, Vector,
+                             broadcast, lift, register)
 from blockrun.engine.block import shape_text
 from blockrun.engine.params import field_error
 
@@ -53,24 +53,13 @@ def _signal(e: Any, p: Any, cell: str) -> str:
     return f"np.zeros({p.batch_size})" if e.batch and cell == "(0.0)" else cell
 
 
-def _scalar_or_vector(value: Any, name: str) -> Any:
-    if isinstance(value, list) and any(isinstance(v, list) for v in value):
-        raise ValueError(f"{name} must be a number or a list of numbers (a vector), not a matrix")
-    return value
-
-
 # ----------------------------------------------------------------------------------------------
 
 
 class _IntegratorParams(ParamsModel):
-    initial: Array = Field(0.0, description="initial state x(0) (scalar, or a vector) [unit of out]")
+    initial: ScalarOrVector = Field(0.0, description="initial state x(0) (scalar, or a vector) [unit of out]")
     lower: Optional[Scalar] = Field(None, description="lower limit of the state, none if omitted [unit of out]")
     upper: Optional[Scalar] = Field(None, description="upper limit of the state, none if omitted [unit of out]")
-
-    @field_validator("initial")
-    @classmethod
-    def _vec(cls, v: Any) -> Any:
-        return _scalar_or_vector(v, "initial")
 
     @model_validator(mode="after")
     def _limits(self) -> "_IntegratorParams":
@@ -230,8 +219,8 @@ class Derivative(Block):
 
 class _LagParams(ParamsModel):
     time_constant: Scalar = Field(1.0, description="time constant tau, > 0 [s]")
-    gain: Array = Field(1.0, description="static gain K (scalar or vector) [output unit / input unit]")
-    initial: Array = Field(0.0, description="initial output x(0) (scalar or vector) [output unit]")
+    gain: ScalarOrVector = Field(1.0, description="static gain K (scalar or vector) [output unit / input unit]")
+    initial: ScalarOrVector = Field(0.0, description="initial output x(0) (scalar or vector) [output unit]")
 
     @field_validator("time_constant")
     @classmethod
@@ -239,11 +228,6 @@ class _LagParams(ParamsModel):
         if not (v > 0 and math.isfinite(v)):
             raise ValueError(f"time_constant must be a finite number > 0 s, got {v}")
         return v
-
-    @field_validator("gain", "initial")
-    @classmethod
-    def _vec(cls, v: Any, info) -> Any:
-        return _scalar_or_vector(v, info.field_name)
 
 
 @register

@@ -7,12 +7,13 @@ diagram's base step dt. Time is in seconds.
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any
+from typing import Annotated
 
 import numpy as np
-from pydantic import AfterValidator, Field, field_validator
+from pydantic import AfterValidator, Field
 
-from blockrun.engine import INHERIT, Array, Block, ParamsModel, Port, Scalar, ShapeError, broadcast, lift, register
+from blockrun.engine import (INHERIT, Block, ParamsModel, Port, Scalar, ScalarOrVector, ShapeError, broadcast, lift,
+                             register)
 
 _TS_DOC = "sample time Ts > 0, or -1 for the diagram's base step [s]"
 
@@ -26,10 +27,6 @@ def _check_sample_time(v: float) -> float:
 SampleTime = Annotated[Scalar, AfterValidator(_check_sample_time)]
 
 
-def _scalar_or_vector(v: Any, name: str) -> Any:
-    if isinstance(v, list) and any(isinstance(e, list) for e in v):
-        raise ValueError(f"{name} must be a number or a list of numbers (a vector), not a matrix")
-    return v
 
 
 
@@ -62,12 +59,7 @@ class _Sampled(Block):
 
 class _DelayParams(ParamsModel):
     sample_time: SampleTime = Field(INHERIT, description=_TS_DOC)
-    initial: Array = Field(0.0, description="output before the first update (scalar or vector) [unit of in]")
-
-    @field_validator("initial")
-    @classmethod
-    def _vec(cls, v: Any) -> Any:
-        return _scalar_or_vector(v, "initial")
+    initial: ScalarOrVector = Field(0.0, description="output before the first update (scalar or vector) [unit of in]")
 
 
 @register
@@ -142,13 +134,8 @@ class ZeroOrderHold(_Sampled):
 
 class _DIntParams(ParamsModel):
     sample_time: SampleTime = Field(INHERIT, description=_TS_DOC)
-    gain: Array = Field(1.0, description="gain K (scalar or vector) [output unit / (input unit s)]")
-    initial: Array = Field(0.0, description="initial state x[0] (scalar or vector) [output unit]")
-
-    @field_validator("gain", "initial")
-    @classmethod
-    def _vec(cls, v: Any, info) -> Any:
-        return _scalar_or_vector(v, info.field_name)
+    gain: ScalarOrVector = Field(1.0, description="gain K (scalar or vector) [output unit / (input unit s)]")
+    initial: ScalarOrVector = Field(0.0, description="initial state x[0] (scalar or vector) [output unit]")
 
 
 @register
@@ -195,12 +182,7 @@ class DiscreteIntegrator(_Sampled):
 
 
 class _TrackHoldParams(ParamsModel):
-    initial: Array = Field(0.0, description="value held until `track` is first true [unit of in]")
-
-    @field_validator("initial")
-    @classmethod
-    def _check_initial(cls, v: Any) -> Any:
-        return _scalar_or_vector(v, "initial")
+    initial: ScalarOrVector = Field(0.0, description="value held until `track` is first true [unit of in]")
 
 
 @register

@@ -17,7 +17,7 @@ from typing import Annotated, Literal, Union
 import numpy as np
 from pydantic import AfterValidator, BeforeValidator, Field, WithJsonSchema, model_validator
 
-from blockrun.engine import Array, Block, ParamsModel, Port, Scalar, Vector, register
+from blockrun.engine import Block, ParamsModel, Port, Scalar, ScalarOrVector, Vector, register
 from blockrun.engine.params import _EXPR_SCHEMA, NUMERIC, _num_schema, _reject_bool, _vec_schema, field_error
 
 #: Relative tolerance of jump times (see the module docstring).
@@ -89,19 +89,6 @@ def pick(cells: list, k: str) -> str:
     return f"({', '.join(cells)},)[{k}]"
 
 
-def _scalar_or_vector(value):
-    """Signals are scalars or vectors: reject matrices and empty lists."""
-    if isinstance(value, list):
-        if not value:
-            raise ValueError("expected a number or a non-empty list of numbers, got []")
-        if any(isinstance(v, list) for v in value):
-            raise ValueError("expected a number or a list of numbers (a scalar or a vector), "
-                             "got a list of lists: signals cannot be matrices")
-    return value
-
-
-#: A numeric param that sets a signal value: a number or a vector (not a matrix).
-Signal = Annotated[Array, AfterValidator(_scalar_or_vector)]
 
 
 def _finite_times(value, info):
@@ -118,7 +105,7 @@ Times = Annotated[Vector, AfterValidator(_finite_times)]
 
 
 class _ConstantParams(ParamsModel):
-    value: Signal = Field(0.0, description="the output value, a number or a vector [output unit]")
+    value: ScalarOrVector = Field(0.0, description="the output value, a number or a vector [output unit]")
 
 
 @register
@@ -142,8 +129,8 @@ class Constant(Block):
 
 class _StepParams(ParamsModel):
     time: Time = Field(1.0, description="time of the jump [s]")
-    before: Signal = Field(0.0, description="output before the jump, a number or a vector [output unit]")
-    after: Signal = Field(1.0, description="output from the jump on, a number or a vector [output unit]")
+    before: ScalarOrVector = Field(0.0, description="output before the jump, a number or a vector [output unit]")
+    after: ScalarOrVector = Field(1.0, description="output from the jump on, a number or a vector [output unit]")
 
 
 @register
@@ -192,9 +179,9 @@ class Step(Block):
 
 
 class _RampParams(ParamsModel):
-    slope: Signal = Field(1.0, description="rate of rise after `start`, a number or a vector [unit/s]")
+    slope: ScalarOrVector = Field(1.0, description="rate of rise after `start`, a number or a vector [unit/s]")
     start: Time = Field(0.0, description="time the ramp starts [s]")
-    initial: Signal = Field(0.0, description="output up to `start`, a number or a vector [unit]")
+    initial: ScalarOrVector = Field(0.0, description="output up to `start`, a number or a vector [unit]")
 
 
 @register
@@ -224,10 +211,10 @@ class Ramp(Block):
 
 
 class _SineParams(ParamsModel):
-    amplitude: Signal = Field(1.0, description="peak amplitude, a number or a vector [output unit]")
+    amplitude: ScalarOrVector = Field(1.0, description="peak amplitude, a number or a vector [output unit]")
     frequency: Scalar = Field(1.0, description="frequency [Hz]")
     phase: Scalar = Field(0.0, description="phase at t = 0 [rad]")
-    bias: Signal = Field(0.0, description="offset added to the sine, a number or a vector [output unit]")
+    bias: ScalarOrVector = Field(0.0, description="offset added to the sine, a number or a vector [output unit]")
 
 
 @register

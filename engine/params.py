@@ -98,6 +98,18 @@ Vector = Annotated[list[float], BeforeValidator(_reject_bool), NUMERIC, WithJson
 Matrix = Annotated[list[list[float]], BeforeValidator(_reject_bool), NUMERIC, WithJsonSchema(_mat_schema)]
 Array = Annotated[Union[float, list[float], list[list[float]]], BeforeValidator(_reject_bool), NUMERIC,
                   WithJsonSchema({"anyOf": [_num_schema, _vec_schema, _mat_schema]})]
+def _scalar_or_vector(value: Any, info: ValidationInfo) -> Any:
+    if isinstance(value, list):
+        if not value:
+            raise ValueError(f"{info.field_name} must be a number or a non-empty list of numbers, got []")
+        if any(isinstance(v, list) for v in value):
+            raise ValueError(f"{info.field_name} must be a number or a list of numbers (a vector), not a matrix")
+    return value
+
+
+#: A numeric param with one value per element of a signal: a number or a non-empty vector, never
+#: a matrix (signals are scalars or vectors).
+ScalarOrVector = Annotated[Array, AfterValidator(_scalar_or_vector)]
 Integer = Annotated[int, BeforeValidator(_evaluate),
                     WithJsonSchema({"anyOf": [{"type": "integer"}, _EXPR_SCHEMA]})]
 Boolean = Annotated[bool, BeforeValidator(_evaluate), WithJsonSchema({"type": "boolean"})]
