@@ -12,12 +12,12 @@ Omega > 0, rotors 2 and 4 with Omega < 0 (ERRATA 4); rotor i sits in the body fr
 from __future__ import annotations
 
 import math
-from typing import Any, Optional
+from typing import Annotated, Any, Optional
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import AfterValidator, Field, ValidationInfo
 
-from blockrun.engine import Array, Block, ParamsModel, Port, Scalar, ShapeError, Vector, register
+from blockrun.engine import Block, ParamsModel, Port, Scalar, ScalarOrVector, ShapeError, Vector, register
 from blockrun.engine.block import broadcast, shape_text
 
 #: Table 1's idle speed, 3246 rpm, in rad/s (ERRATA 3).
@@ -70,16 +70,31 @@ def motor_inertia(Ms: Any, tc: Any, Omega_idle: Any) -> Any:
     return Ms * tc / Omega_idle
 
 
-def _positive(name: str, v: float, unit: str) -> float:
-    if not (math.isfinite(v) and v > 0):
-        raise ValueError(f"{name} must be a finite number > 0 [{unit}], got {v}")
-    return v
+def _positive(unit: str) -> Any:
+    """A Scalar param that must be finite and > 0 (`unit` for the message)."""
+    def check(v: float, info: ValidationInfo) -> float:
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f"{info.field_name} must be a finite number > 0 [{unit}], got {v}")
+        return v
+    return Annotated[Scalar, AfterValidator(check)]
 
 
-def _non_negative(name: str, v: float, unit: str) -> float:
-    if not (math.isfinite(v) and v >= 0):
-        raise ValueError(f"{name} must be a finite number >= 0 [{unit}], got {v}")
-    return v
+def _non_negative(unit: str) -> Any:
+    """A Scalar param that must be finite and >= 0."""
+    def check(v: float, info: ValidationInfo) -> float:
+        if not (math.isfinite(v) and v >= 0):
+            raise ValueError(f"{info.field_name} must be a finite number >= 0 [{unit}], got {v}")
+        return v
+    return Annotated[Scalar, AfterValidator(check)]
+
+
+def _vec3(unit: str) -> Any:
+    """A Vector param of exactly 3 values."""
+    def check(v: list, info: ValidationInfo) -> list:
+        if len(v) != 3:
+            raise ValueError(f"{info.field_name} must be a vector of 3 values [{unit}], got {len(v)}")
+        return v
+    return Annotated[Vector, AfterValidator(check)]
 
 
 def _four_rotors(in_shapes) -> None:
@@ -93,20 +108,10 @@ def _four_rotors(in_shapes) -> None:
 
 
 class _RotorParams(ParamsModel):
-    k: Scalar = Field(1.9851e-4, description="lift constant, thrust of a rotor T_i = k Omega_i^2, > 0 [kg m]")
-    b: Scalar = Field(7.436e-6, description="rotor drag constant, reaction torque b Omega_i^2, >= 0 [kg m^2]")
-    lx: Scalar = Field(0.2, description="rotor position along X_B (rotors at +-lx), > 0 [m]")
-    ly: Scalar = Field(0.25, description="rotor position along Y_B (rotors at +-ly), > 0 [m]")
-
-    @field_validator("k", "lx", "ly")
-    @classmethod
-    def _pos(cls, v: float, info) -> float:
-        return _positive(info.field_name, v, {"k": "kg m"}.get(info.field_name, "m"))
-
-    @field_validator("b")
-    @classmethod
-    def _nonneg(cls, v: float) -> float:
-        return _non_negative("b", v, "kg m^2")
+    k: _positive("kg m") = Field(1.9851e-4, description="lift constant, thrust of a rotor T_i = k Omega_i^2, > 0 [kg m]")
+    b: _non_negative("kg m^2") = Field(7.436e-6, description="rotor drag constant, reaction torque b Omega_i^2, >= 0 [kg m^2]")
+    lx: _positive("m") = Field(0.2, description="rotor position along X_B (rotors at +-lx), > 0 [m]")
+    ly: _positive("m") = Field(0.25, description="rotor position along Y_B (rotors at +-ly), > 0 [m]")
 
 
 @register
@@ -147,50 +152,18 @@ class RotorForces(Block):
 # ----------------------------------------------------------------------------------------------
 
 
-def _vec3(name: str, v: list, unit: str) -> list:
-    if len(v) != 3:
-        raise ValueError(f"{name} must be a vector of 3 values [{unit}], got {len(v)}")
-    return v
-
-
 class _DynamicsParams(_RotorParams):
-    m: Scalar = Field(5.0, description="mass, > 0 [kg]")
-    g: Scalar = Field(9.8, description="gravity acceleration, acting along -Z, >= 0 [m/s^2]")
-    Ix: Scalar = Field(0.078, description="moment of inertia about X_B, > 0 [kg m^2]")
-    Iy: Scalar = Field(0.078, description="moment of inertia about Y_B, > 0 [kg m^2]")
-    Iz: Scalar = Field(0.1367, description="moment of inertia about Z_B, > 0 [kg m^2]")
-    kd: Scalar = Field(0.1536, description="air drag coefficient, f_d = -kd |v| v, >= 0 [kg/m]")
-    position0: Vector = Field([0.0, 0.0, 0.0], description="initial position (x, y, z) [m]")
-    velocity0: Vector = Field([0.0, 0.0, 0.0], description="initial velocity (vx, vy, vz) [m/s]")
-    angles0: Vector = Field([0.0, 0.0, 0.0], description="initial angles (phi, theta, psi) [rad]")
-    rates0: Vector = Field([0.0, 0.0, 0.0],
+    m: _positive("kg") = Field(5.0, description="mass, > 0 [kg]")
+    g: _non_negative("m/s^2") = Field(9.8, description="gravity acceleration, acting along -Z, >= 0 [m/s^2]")
+    Ix: _positive("kg m^2") = Field(0.078, description="moment of inertia about X_B, > 0 [kg m^2]")
+    Iy: _positive("kg m^2") = Field(0.078, description="moment of inertia about Y_B, > 0 [kg m^2]")
+    Iz: _positive("kg m^2") = Field(0.1367, description="moment of inertia about Z_B, > 0 [kg m^2]")
+    kd: _non_negative("kg/m") = Field(0.1536, description="air drag coefficient, f_d = -kd |v| v, >= 0 [kg/m]")
+    position0: _vec3("m") = Field([0.0, 0.0, 0.0], description="initial position (x, y, z) [m]")
+    velocity0: _vec3("m/s") = Field([0.0, 0.0, 0.0], description="initial velocity (vx, vy, vz) [m/s]")
+    angles0: _vec3("rad") = Field([0.0, 0.0, 0.0], description="initial angles (phi, theta, psi) [rad]")
+    rates0: _vec3("rad/s") = Field([0.0, 0.0, 0.0],
                            description="initial angle rates (phi_dot, theta_dot, psi_dot) [rad/s]")
-
-    @field_validator("m")
-    @classmethod
-    def _mass(cls, v: float) -> float:
-        return _positive("m", v, "kg")
-
-    @field_validator("Ix", "Iy", "Iz")
-    @classmethod
-    def _inertia(cls, v: float, info) -> float:
-        return _positive(info.field_name, v, "kg m^2")
-
-    @field_validator("g")
-    @classmethod
-    def _gravity(cls, v: float) -> float:
-        return _non_negative("g", v, "m/s^2")
-
-    @field_validator("kd")
-    @classmethod
-    def _drag(cls, v: float) -> float:
-        return _non_negative("kd", v, "kg/m")
-
-    @field_validator("position0", "velocity0", "angles0", "rates0")
-    @classmethod
-    def _three(cls, v: list, info) -> list:
-        unit = {"position0": "m", "velocity0": "m/s", "angles0": "rad", "rates0": "rad/s"}[info.field_name]
-        return _vec3(info.field_name, v, unit)
 
 
 @register
@@ -303,40 +276,13 @@ class QuadcopterDynamics(Block):
 
 
 class _MotorParams(ParamsModel):
-    Ms: Scalar = Field(200.0, description="motor starting torque, > 0 (cancels out of the dynamics) [N m]")
-    Omega_idle: Scalar = Field(OMEGA_IDLE_DEFAULT,
+    Ms: _positive("N m") = Field(200.0, description="motor starting torque, > 0 (cancels out of the dynamics) [N m]")
+    Omega_idle: _positive("rad/s") = Field(OMEGA_IDLE_DEFAULT,
                                description="idle speed at U = 1, > 0; Table 1's 3246 rpm, type rpm(3246) [rad/s]")
-    tc: Scalar = Field(0.1, description="motor time constant, > 0 [s]")
-    u_max: Optional[Scalar] = Field(None, description="voltage limit, U clipped to [-u_max, u_max] before "
+    tc: _positive("s") = Field(0.1, description="motor time constant, > 0 [s]")
+    u_max: Optional[_positive("normalized volts")] = Field(None, description="voltage limit, U clipped to [-u_max, u_max] before "
                                                       "eq. (8), > 0; no limit if omitted (as in the paper) [-]")
-    initial: Array = Field(0.0, description="initial rotor speed Omega(0) (scalar, or a vector) [rad/s]")
-
-    @field_validator("Ms")
-    @classmethod
-    def _torque(cls, v: float) -> float:
-        return _positive("Ms", v, "N m")
-
-    @field_validator("Omega_idle")
-    @classmethod
-    def _idle(cls, v: float) -> float:
-        return _positive("Omega_idle", v, "rad/s")
-
-    @field_validator("tc")
-    @classmethod
-    def _tc(cls, v: float) -> float:
-        return _positive("tc", v, "s")
-
-    @field_validator("u_max")
-    @classmethod
-    def _limit(cls, v: Optional[float]) -> Optional[float]:
-        return None if v is None else _positive("u_max", v, "normalized volts")
-
-    @field_validator("initial")
-    @classmethod
-    def _vec(cls, v: Any) -> Any:
-        if isinstance(v, list) and any(isinstance(e, list) for e in v):
-            raise ValueError("initial must be a number or a list of numbers (a vector) [rad/s], not a matrix")
-        return v
+    initial: ScalarOrVector = Field(0.0, description="initial rotor speed Omega(0) (scalar, or a vector) [rad/s]")
 
 
 @register
