@@ -9,10 +9,10 @@
     blockrun blocks [TYPE]
     blockrun schema
     blockrun compile DIAGRAM.yaml --emit python    the generated fused step code
-    blockrun plot OUTDIR [--format png|svg|pdf] [--out DIR] [--diagram FILE]   figures of a run
+    blockrun plot OUTDIR [--format png|svg|pdf] [--out DIR] [--diagram FILE] [--compare OTHER]   figures of a run
     blockrun graph DIAGRAM.yaml -o FILE [--format svg|png|dot|mermaid] [--expand]   its picture
 
-Exit codes: 0 ok, 1 runtime failure, 2 invalid diagram or usage.
+Exit codes: 0 ok, 1 runtime failure, 2 invalid diagram or usage, 130 interrupted (SIGINT/SIGTERM).
 """
 from __future__ import annotations
 
