@@ -1,5 +1,5 @@
 # The documentation site: pip install -e '.[docs]', then 'mkdocs serve' or 'mkdocs build --strict'.
-# The block reference pages (docs/blocks/) are generated: python -m blockrun.engine.docgen
+# The block reference pages (docs/blocks/) are generated: python -m blockrun.engine.app.docgen
 site_name: blockrun
 site_description: Fixed-step block-diagram simulation from YAML
 docs_dir: docs
@@ -19,6 +19,7 @@ nav:
   - Semantics: semantics.md
   - Embedding: embedding.md
   - Writing a block: extending.md
+  - Architecture: architecture.md
   - Flying it live: live.md
   - Editing diagrams: editor.md
   - Block reference:

@@ -36,7 +36,7 @@ def _blockrun(backend: str, stepping: bool = False) -> Maker:
 
     plan = compile(load_text(chain_yaml()))
     if backend == "numba":
-        from blockrun.engine.numba_backend import NumbaSimulation
+        from blockrun.engine.backends.numba_backend import NumbaSimulation
         sim = NumbaSimulation(plan)  # compiles (or loads the disk cache) now: not timed
     else:
         sim = (FusedSimulation if backend == "fused" else Simulation)(plan)

@@ -33,7 +33,7 @@ def _blockrun(backend: str):
 
     plan = compile(load(QUAD_FL))
     if backend == "numba":
-        from blockrun.engine.numba_backend import NumbaSimulation
+        from blockrun.engine.backends.numba_backend import NumbaSimulation
         return NumbaSimulation(plan)  # compiles (or loads the disk cache) now: not timed
     return (FusedSimulation if backend == "fused" else Simulation)(plan)
 

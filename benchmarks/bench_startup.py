@@ -28,7 +28,7 @@ def _blockrun_command() -> list[str]:
     found = shutil.which("blockrun")
     if found:
         return [found]
-    return [sys.executable, "-c", "import sys; from blockrun.engine.cli import main; sys.exit(main())"]
+    return [sys.executable, "-c", "import sys; from blockrun.engine.app.cli import main; sys.exit(main())"]
 
 
 def _timed(argv: list[str]) -> float:

@@ -14,8 +14,8 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from blockrun.engine import Block, ParamsModel, Port, PortCount, Scalar, ScalarOrVector, ShapeError, lift, ops, register
-from blockrun.engine.params import check_port_count, field_error
-from blockrun.engine.block import shape_text
+from blockrun.engine.model.params import check_port_count, field_error
+from blockrun.engine.model.block import shape_text
 
 
 def _numbered(prefix: str, count: int) -> tuple[Port, ...]:

@@ -13,8 +13,8 @@ from pydantic import Field, field_validator, model_validator
 
 from blockrun.engine import (Block, Matrix, ParamsModel, Port, Scalar, ScalarOrVector, ShapeError, Vector,
                              broadcast, lift, ops, register)
-from blockrun.engine.block import shape_text
-from blockrun.engine.params import field_error
+from blockrun.engine.model.block import shape_text
+from blockrun.engine.model.params import field_error
 
 
 def _fit(a: np.ndarray, shape: tuple) -> np.ndarray:

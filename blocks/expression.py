@@ -9,9 +9,9 @@ from pydantic import Field, ValidationInfo, field_validator, model_validator
 from pydantic.json_schema import SkipJsonSchema
 
 from blockrun.engine import Block, ParamsModel, Port, ShapeError, Vector, broadcast, lift, register
-from blockrun.engine import expr as _expr
-from blockrun.engine.params import field_error
-from blockrun.engine.tracegen import probe
+from blockrun.engine.base import expr as _expr
+from blockrun.engine.model.params import field_error
+from blockrun.engine.plan.tracegen import probe
 
 
 def _names_in_order(e: _expr.Expr) -> list[str]:

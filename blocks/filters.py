@@ -16,8 +16,8 @@ from pydantic import AfterValidator, Field, ValidationInfo, model_validator
 
 from blockrun.engine import (INHERIT, Boolean, Matrix, ParamsModel, Port, ScalarOrVector, ShapeError, Vector,
                              broadcast, lift, register)
-from blockrun.engine.block import param_error, shape_text
-from blockrun.engine.params import field_error
+from blockrun.engine.model.block import param_error, shape_text
+from blockrun.engine.model.params import field_error
 
 from .discrete import _TS_DOC, SampleTime, _Sampled
 from .navsensors import FIELD_WORLD

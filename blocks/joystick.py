@@ -14,7 +14,7 @@ from pydantic import Field, field_validator, model_validator
 
 from blockrun.blocks.sources import _jump_edge, batch_cells, count_le, pick
 from blockrun.engine import Block, Matrix, ParamsModel, Port, Scalar, register
-from blockrun.engine.params import field_error
+from blockrun.engine.model.params import field_error
 
 STICKS = ("left_x", "left_y", "right_x", "right_y")
 

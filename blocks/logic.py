@@ -13,7 +13,7 @@ import numpy as np
 from pydantic import BeforeValidator, Field, WithJsonSchema, model_validator
 
 from blockrun.engine import Block, ParamsModel, Port, PortCount, register
-from blockrun.engine.params import NUMERIC, _num_schema, _reject_bool, field_error
+from blockrun.engine.model.params import NUMERIC, _num_schema, _reject_bool, field_error
 
 
 def _aligned(arrays, out_shape):

@@ -25,8 +25,9 @@ from typing import Annotated
 import numpy as np
 from pydantic import AfterValidator, Field, ValidationInfo
 
-from blockrun.engine import INHERIT, ParamsModel, Port, Scalar, ShapeError, limits, register
-from blockrun.engine.block import param_error, shape_text
+from blockrun.engine import INHERIT, ParamsModel, Port, Scalar, ShapeError, register
+from blockrun.engine.base import limits
+from blockrun.engine.model.block import param_error, shape_text
 
 from .discrete import SampleTime, _Sampled
 from .quadcopter import _non_negative, _positive

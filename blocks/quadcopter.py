@@ -18,7 +18,7 @@ import numpy as np
 from pydantic import AfterValidator, Field, ValidationInfo
 
 from blockrun.engine import Block, ParamsModel, Port, Scalar, ScalarOrVector, ShapeError, Vector, ops, register
-from blockrun.engine.block import broadcast, shape_text
+from blockrun.engine.model.block import broadcast, shape_text
 
 #: Table 1's idle speed, 3246 rpm, in rad/s (ERRATA 3).
 OMEGA_IDLE_DEFAULT = 3246.0 * 2.0 * math.pi / 60.0

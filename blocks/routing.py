@@ -11,8 +11,8 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from blockrun.engine import Block, Integer, ParamsModel, Port, PortCount, ShapeError, register
-from blockrun.engine.block import shape_text
-from blockrun.engine.params import field_error
+from blockrun.engine.model.block import shape_text
+from blockrun.engine.model.params import field_error
 
 
 def _width(shape: tuple) -> int:

@@ -31,8 +31,8 @@ import numpy as np
 from pydantic import AfterValidator, Field, ValidationInfo, model_validator
 
 from blockrun.engine import INHERIT, Array, Block, ParamsModel, Port, Scalar, ShapeError, register
-from blockrun.engine.block import shape_text
-from blockrun.engine.params import field_error
+from blockrun.engine.model.block import shape_text
+from blockrun.engine.model.params import field_error
 
 # -- the noise generator -------------------------------------------------------------------------
 

@@ -18,7 +18,7 @@ import numpy as np
 from pydantic import AfterValidator, BeforeValidator, Field, WithJsonSchema, model_validator
 
 from blockrun.engine import Block, ParamsModel, Port, Scalar, ScalarOrVector, Vector, ops, register
-from blockrun.engine.params import _EXPR_SCHEMA, NUMERIC, _num_schema, _reject_bool, _vec_schema, field_error
+from blockrun.engine.model.params import _EXPR_SCHEMA, NUMERIC, _num_schema, _reject_bool, _vec_schema, field_error
 
 #: Relative tolerance of jump times (see the module docstring).
 JUMP_TOL = 1e-9

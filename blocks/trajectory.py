@@ -14,7 +14,7 @@ import numpy as np
 from pydantic import AfterValidator, Field, ValidationInfo, model_validator
 
 from blockrun.engine import Block, Matrix, ParamsModel, Port, Scalar, Vector, register
-from blockrun.engine.params import field_error
+from blockrun.engine.model.params import field_error
 
 from .quadcopter import _non_negative, _positive
 from .sources import check_increasing

@@ -13,7 +13,7 @@ import numpy as np
 from pydantic import Field
 
 from blockrun.engine import Block, Boolean, ParamsModel, Port, ShapeError, register
-from blockrun.engine.block import shape_text
+from blockrun.engine.model.block import shape_text
 
 
 class _NoParams(ParamsModel):

@@ -1,11 +1,11 @@
 """blockrun's engine: load a YAML diagram, compile it once, step it cheaply."""
 from __future__ import annotations
 
-from .block import INHERIT, Block, Port, ShapeError, broadcast, lift
-from .errors import DiagramError, DiagramWarning, Location, SimulationFault
-from .params import Array, Boolean, Integer, Matrix, ParamsModel, PortCount, Scalar, ScalarOrVector, Vector
-from .registry import register
-from .traceops import ops
+from .model.block import INHERIT, Block, Port, ShapeError, broadcast, lift
+from .base.errors import DiagramError, DiagramWarning, Location, SimulationFault
+from .model.params import Array, Boolean, Integer, Matrix, ParamsModel, PortCount, Scalar, ScalarOrVector, Vector
+from .model.registry import register
+from .model.traceops import ops
 
 __all__ = [
     "INHERIT", "Block", "Port", "ShapeError", "broadcast", "lift", "DiagramError", "DiagramWarning", "Location",
@@ -17,18 +17,18 @@ __all__ = [
 
 def __getattr__(name: str):  # lazy: keeps `import blockrun.engine` light for block modules
     if name in ("load", "load_text"):
-        from . import diagram
+        from .format import diagram
         return getattr(diagram, name)
     if name == "compile":
-        from .compiler import compile
+        from .plan.compiler import compile
         return compile
     if name == "Simulation":
-        from .simulation import Simulation
+        from .backends.simulation import Simulation
         return Simulation
     if name == "FusedSimulation":
-        from .fused import FusedSimulation
+        from .backends.fused import FusedSimulation
         return FusedSimulation
     if name in ("NumbaSimulation", "BackendUnavailable"):
-        from . import numba_backend
+        from .backends import numba_backend
         return getattr(numba_backend, name)
     raise AttributeError(name)

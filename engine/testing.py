@@ -16,9 +16,9 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from . import registry
-from .block import NUMPY_DTYPES, Block
-from .params import numeric_fields
+from .model import registry
+from .model.block import NUMPY_DTYPES, Block
+from .model.params import numeric_fields
 
 
 def _block_class(kind: str | type[Block]) -> type[Block]:

@@ -123,7 +123,7 @@ CASES: dict[str, tuple[str, str]] = {
     "param_boolean_value": ("structure", "Give the param a number, an expression string or a list."),
     "record_duplicate_column": ("structure", "Give each record column its own name, e.g. "
                                              "`record: {g1: g, g2: g}`."),
-    # names (engine/names.py)
+    # names (engine/base/names.py)
     "block_name_trailing_newline": ("names", "Remove the line break (a quoted key such as `\"c\\n\"` "
                                              "carries it): `c`."),
     "block_name_bidi": ("names", "Remove the invisible bidirectional-control character; it makes a "
@@ -428,10 +428,10 @@ def run_blockrun(command: str, folder: Path, subprocess_only: bool = False) -> t
     assert argv[0] == "blockrun", command
     if subprocess_only:
         env = dict(os.environ, COLUMNS=COLUMNS, PYTHONIOENCODING="utf-8")
-        r = subprocess.run([sys.executable, "-m", "blockrun.engine.cli", *argv[1:]], cwd=folder, env=env,
+        r = subprocess.run([sys.executable, "-m", "blockrun.engine.app.cli", *argv[1:]], cwd=folder, env=env,
                            capture_output=True, text=True, timeout=60)
         return r.returncode, normalize(r.stdout + r.stderr, folder)
-    from blockrun.engine.cli import main
+    from blockrun.engine.app.cli import main
     out, err = io.StringIO(), io.StringIO()
     old_cwd, old_columns = os.getcwd(), os.environ.get("COLUMNS")
     os.environ["COLUMNS"] = COLUMNS

@@ -12,7 +12,7 @@ from scipy import signal
 
 from blockrun.blocks.continuous import Derivative, FirstOrderLag, Integrator, StateSpace, TransferFunction
 from blockrun.engine import ShapeError, compile, load_text
-from blockrun.engine.fused import FusedSimulation
+from blockrun.engine.backends.fused import FusedSimulation
 from blockrun.engine.testing import BlockUnderTest
 
 S_VALUES = [1j, 0.5 + 2j, -3 + 0.1j, 2.0, -0.7 - 5j]

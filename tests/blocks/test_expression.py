@@ -8,12 +8,12 @@ import pydantic
 import pytest
 
 from blockrun.engine import DiagramError, Simulation, compile, load_text
-from blockrun.engine.params import Scope
+from blockrun.engine.model.params import Scope
 from blockrun.engine.testing import BlockUnderTest
 
 
 def make(expression, scope=None, **kw):
-    from blockrun.engine import registry
+    from blockrun.engine.model import registry
     cls = registry.get("Expression")
     model = cls.Params.model_validate(dict(expression=expression, **kw), context={"scope": scope})
     return cls(model)

@@ -200,7 +200,7 @@ def test_at_small_angles_it_flies_figure_4_like_the_small_angle_model():
     from pathlib import Path
 
     from blockrun.engine import load
-    from blockrun.engine.fused import FusedSimulation
+    from blockrun.engine.backends.fused import FusedSimulation
     root = Path(__file__).resolve().parents[2] / "diagrams"
     text = (root / "quad_fl.yaml").read_text()
     small = FusedSimulation(compile(load(str(root / "quad_fl.yaml")))).run()

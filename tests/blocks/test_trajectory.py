@@ -13,7 +13,7 @@ from scipy.linalg import null_space
 
 from blockrun.blocks.trajectory import ORDERS, min_derivative_coefficients
 from blockrun.engine import DiagramError, Simulation, compile, load_text
-from blockrun.engine.fused import FusedSimulation
+from blockrun.engine.backends.fused import FusedSimulation
 from blockrun.engine.testing import BlockUnderTest
 
 WAYPOINTS = {"kind": "waypoints", "times": [0.0, 1.0, 2.5, 4.0],

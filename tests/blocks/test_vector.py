@@ -9,7 +9,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from blockrun.engine import DiagramError, Simulation, SimulationFault, compile, load_text
-from blockrun.engine.fused import FusedSimulation
+from blockrun.engine.backends.fused import FusedSimulation
 from blockrun.engine.testing import BlockUnderTest
 
 RNG = np.random.default_rng(12)

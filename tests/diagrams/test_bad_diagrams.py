@@ -25,12 +25,12 @@ from pathlib import Path
 
 import pytest
 
-from blockrun.engine.cli import main
+from blockrun.engine.app.cli import main
 
 BAD = Path(__file__).parent / "bad"
 CASES = sorted(BAD.glob("*.yaml"))
 
-# A few also run as a real `python -m blockrun.engine.cli` process (relative path, cwd = bad/):
+# A few also run as a real `python -m blockrun.engine.app.cli` process (relative path, cwd = bad/):
 # where a real process could differ from main() in this one (code that would run, recursion
 # depth, the encoding of bytes that are not UTF-8); every case runs in process above.
 SUBPROCESS_CASES = {"python_tag", "expression_import", "recursive_a", "not_utf8"}
@@ -147,7 +147,7 @@ def _limit_memory() -> None:  # pragma: no cover - runs in the child
 def _run_child(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", PYTHONIOENCODING="utf-8")
     try:
-        return subprocess.run([sys.executable, "-m", "blockrun.engine.cli", *args], cwd=cwd, env=env,
+        return subprocess.run([sys.executable, "-m", "blockrun.engine.app.cli", *args], cwd=cwd, env=env,
                               capture_output=True, text=True, timeout=SUBPROCESS_TIMEOUT_S,
                               preexec_fn=_limit_memory if os.name == "posix" else None)
     except subprocess.TimeoutExpired:

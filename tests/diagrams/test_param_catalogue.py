@@ -42,15 +42,16 @@ from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
 import pytest
 
-from blockrun.engine import limits, registry
-from blockrun.engine.cli import main
-from blockrun.engine.edit.yamltext import number_text
-from blockrun.engine.params import NumericMarker, check_port_count
+from blockrun.engine.base import limits
+from blockrun.engine.model import registry
+from blockrun.engine.app.cli import main
+from blockrun.engine.app.edit.yamltext import number_text
+from blockrun.engine.model.params import NumericMarker, check_port_count
 
 #: Block types whose params are covered elsewhere (see the module docstring).
 EXCLUDED = {"Subsystem"}
 
-#: The most ports a parameter may create (the `ports` limit, engine/limits.py).
+#: The most ports a parameter may create (the `ports` limit, engine/base/limits.py).
 MAX_PORTS = limits.get("ports")
 
 #: The name of the block under test in every generated diagram.

@@ -20,8 +20,8 @@ from scipy import signal
 from scipy.linalg import expm
 
 from blockrun.engine import compile, load, load_text
-from blockrun.engine.fused import FusedSimulation as Simulation  # the fast backend; tests/engine/test_fused.py checks it against the interpreter
-from blockrun.engine.cli import main
+from blockrun.engine.backends.fused import FusedSimulation as Simulation  # the fast backend; tests/engine/test_fused.py checks it against the interpreter
+from blockrun.engine.app.cli import main
 
 DIAGRAMS = Path(__file__).resolve().parents[2] / "diagrams"
 FLAGSHIP = DIAGRAMS / "quad_fl.yaml"

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from blockrun.engine import DiagramError, compile, load
-from blockrun.engine.fused import FusedSimulation as Simulation
+from blockrun.engine.backends.fused import FusedSimulation as Simulation
 
 DIAGRAMS = Path(__file__).resolve().parents[2] / "diagrams"
 G = 9.8

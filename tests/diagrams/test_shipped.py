@@ -8,7 +8,7 @@ import pytest
 from scipy import signal
 
 from blockrun.engine import Simulation, compile, load
-from blockrun.engine.cli import main
+from blockrun.engine.app.cli import main
 
 DIAGRAMS = Path(__file__).resolve().parents[2] / "diagrams"
 SHIPPED = sorted(DIAGRAMS.glob("*.yaml"))

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from blockrun.engine.cli import main
-from blockrun.engine.edit import Workspace, apply, save
+from blockrun.engine.app.cli import main
+from blockrun.engine.app.edit import Workspace, apply, save
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import json
 
-from blockrun.engine.cli import main
+from blockrun.engine.app.cli import main
 
 
 def _edits(tmp_path, ops, text=None):

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from blockrun.engine.edit import Workspace, apply
-from blockrun.engine.errors import DiagramError
+from blockrun.engine.app.edit import Workspace, apply
+from blockrun.engine.base.errors import DiagramError
 
 CASES = [
     ({"op": "conect", "from": "x", "to": "kx"}, "unknown op 'conect'", "did you mean 'connect'?"),

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from blockrun.engine import Simulation, compile, load_text
-from blockrun.engine.errors import DiagramError
-from blockrun.engine.schema import diagram_schema
-from blockrun.engine.yamlio import parse_yaml
+from blockrun.engine.base.errors import DiagramError
+from blockrun.engine.format.schema import diagram_schema
+from blockrun.engine.format.yamlio import parse_yaml
 
 BASE = textwrap.dedent("""\
     blockrun: 1

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from blockrun.engine.edit import Workspace, apply, save
-from blockrun.engine.edit.document import Document
+from blockrun.engine.app.edit import Workspace, apply, save
+from blockrun.engine.app.edit.document import Document
 
 from .conftest import ROOT
 

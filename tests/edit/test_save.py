@@ -6,8 +6,8 @@ import os
 
 import pytest
 
-from blockrun.engine.edit import Workspace, apply, backup_path, save
-from blockrun.engine.errors import DiagramError
+from blockrun.engine.app.edit import Workspace, apply, backup_path, save
+from blockrun.engine.base.errors import DiagramError
 
 SET_W = [{"op": "set", "path": "params.w", "value": 3}]
 

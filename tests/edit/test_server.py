@@ -1,4 +1,4 @@
-"""The editor page's server (engine/live/editor.py): the level models of quad_fl, ops through
+"""The editor page's server (engine/app/live/editor.py): the level models of quad_fl, ops through
 `apply`, save and its refusals, undo/redo, the guard; served for real by uvicorn in a thread on
 a free port (stopped in teardown), asked with urllib (every wait bounded)."""
 from __future__ import annotations
@@ -10,16 +10,16 @@ from pathlib import Path
 
 import pytest
 
-from blockrun.engine.cli import main
-from blockrun.engine.edit.model import layered_layout
+from blockrun.engine.app.cli import main
+from blockrun.engine.app.edit.model import layered_layout
 
 TIMEOUT_S = 30
 
 
 class EditServer:
     def __init__(self, path: Path, host: str = "127.0.0.1") -> None:
-        from blockrun.engine.live.editor import EditSession, make_app
-        from blockrun.engine.live.server import Guard, LocalServer
+        from blockrun.engine.app.live.editor import EditSession, make_app
+        from blockrun.engine.app.live.server import Guard, LocalServer
         self.session = EditSession(path)
         self.guard = Guard(host)
         self.server = LocalServer(make_app(self.session, self.guard), host=host, port=0, token=self.guard.token)
@@ -243,7 +243,7 @@ def test_a_file_that_does_not_load_is_served_as_its_error_alone(edit_server, tmp
 
 
 def test_the_palette_lists_every_registered_block_by_family(edit_server, quad):
-    from blockrun.engine import registry
+    from blockrun.engine.model import registry
     rows = edit_server(quad).request("api/palette")["blocks"]
     assert sorted(r["type"] for r in rows) == sorted(registry.all_types())
     assert rows == sorted(rows, key=lambda r: (r["family"], r["type"]))
@@ -253,7 +253,7 @@ def test_the_palette_lists_every_registered_block_by_family(edit_server, quad):
 
 def test_a_save_that_cannot_write_is_refused_and_the_edits_stay(edit_server, quad, monkeypatch):
     import errno
-    from blockrun.engine.live import editor
+    from blockrun.engine.app.live import editor
 
     def full_disk(ws, allow_invalid=False):
         raise OSError(errno.ENOSPC, "No space left on device", str(quad))

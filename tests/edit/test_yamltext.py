@@ -5,8 +5,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from blockrun.engine.edit.yamltext import _same, flow_text, same_value, scalar_text
-from blockrun.engine.yamlio import parse_yaml
+from blockrun.engine.app.edit.yamltext import _same, flow_text, same_value, scalar_text
+from blockrun.engine.format.yamlio import parse_yaml
 
 TRICKY = ["yes", "No", "ON", "null", "~", "", "1", "-1", "1.0", "0x10", "012", "1_000", "1:30", "2001-12-14",
           ".inf", "-.inf", ".nan", "1e3", "true", "False", "a: b", "a:b", "#x", "x #y", "-", "- a", "[a]", "{a}",
@@ -50,7 +50,7 @@ def test_same_value_compares_values_not_spellings():
 
 
 def test_an_aligned_comment_keeps_its_column():
-    from blockrun.engine.edit.yamltext import splice_aligned
+    from blockrun.engine.app.edit.yamltext import splice_aligned
     line = "  a3: {inputs: [p_z, d_z]}      # eq. (16)\n"
     at = line.index("p_z")
     assert splice_aligned(line, at, at + 3, "p_alt") == "  a3: {inputs: [p_alt, d_z]}    # eq. (16)\n"

@@ -1,7 +1,7 @@
 """Cache folders are used only when private (issue 17, item 1: code from a planted numba cache).
 
 A cache holds files blockrun executes or unpickles, so a folder someone else can write into
-would let them run code as you. `blockrun.engine.cachedir` gives a folder only if it is yours,
+would let them run code as you. `blockrun.engine.backends.cachedir` gives a folder only if it is yours,
 mode 0700, not a symlink and reached through folders nobody else can change; otherwise there
 is no disk cache and one `CacheWarning` says why. The planted-cache tests put files that
 would create a marker file when executed or unpickled where the old code read them, and
@@ -26,9 +26,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from blockrun.engine import cachedir, compile, load_text
-from blockrun.engine.cachedir import CacheWarning, NotPrivate, private_cache_dir, private_dir
-from blockrun.engine.fused import FusedSimulation
+from blockrun.engine.backends import cachedir
+from blockrun.engine import compile, load_text
+from blockrun.engine.backends.cachedir import CacheWarning, NotPrivate, private_cache_dir, private_dir
+from blockrun.engine.backends.fused import FusedSimulation
 
 OTHER_UID = 65534  # nobody
 needs_root = pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() != 0,
@@ -176,7 +177,7 @@ def test_a_read_only_home_gives_no_cache_and_says_so(tmp_path):
     home.mkdir()
     child = textwrap.dedent("""
         import os, warnings
-        from blockrun.engine.cachedir import private_cache_dir
+        from blockrun.engine.backends.cachedir import private_cache_dir
         os.environ.pop("XDG_CACHE_HOME", None)
         warnings.simplefilter("always")
         print(private_cache_dir("numba", without="no cache"))
@@ -217,8 +218,8 @@ def test_private_dir_raises_with_the_reason(tmp_path):
 
 import numba  # noqa: E402  (the `test` extra installs it)
 
-from blockrun.engine import numba_backend  # noqa: E402
-from blockrun.engine.numba_backend import NumbaSimulation, _NumbaGenerator  # noqa: E402
+from blockrun.engine.backends import numba_backend  # noqa: E402
+from blockrun.engine.backends.numba_backend import NumbaSimulation, _NumbaGenerator  # noqa: E402
 
 
 class _Payload:
@@ -353,7 +354,7 @@ def test_a_suspicious_file_in_numbas_cache_folder_turns_the_disk_cache_off(tmp_p
 
 
 def test_the_cli_says_why_there_is_no_cache_and_runs(tmp_path, monkeypatch, capsys):
-    from blockrun.engine import cli
+    from blockrun.engine.app import cli
 
     monkeypatch.setattr(numba_backend, "_MODULES", {})
     (tmp_path / "xdg").write_text("")

@@ -1,6 +1,6 @@
 """The ``blockrun`` command line: run, validate, blocks, schema; files written; exit codes.
 
-Most tests call `blockrun.engine.cli.main` in-process (tmp_path for outputs, capsys for
+Most tests call `blockrun.engine.app.cli.main` in-process (tmp_path for outputs, capsys for
 the streams); a few run the real console script to check exit codes of a process.
 """
 from __future__ import annotations
@@ -17,8 +17,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from blockrun.engine import Simulation, compile, load, registry
-from blockrun.engine.cli import main
+from blockrun.engine import Simulation, compile, load
+from blockrun.engine.model import registry
+from blockrun.engine.app.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 MASS = ROOT / "diagrams" / "mass_spring.yaml"
@@ -468,7 +469,7 @@ def test_schema_is_json_covering_every_type(capsys: pytest.CaptureFixture[str]) 
 
 
 def _child(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
-    exe = [str(CONSOLE_SCRIPT)] if CONSOLE_SCRIPT.exists() else [sys.executable, "-m", "blockrun.engine.cli"]
+    exe = [str(CONSOLE_SCRIPT)] if CONSOLE_SCRIPT.exists() else [sys.executable, "-m", "blockrun.engine.app.cli"]
     return subprocess.run([*exe, *args], cwd=cwd, capture_output=True, text=True, timeout=120)
 
 
@@ -490,7 +491,7 @@ def test_process_exit_codes(tmp_path: Path) -> None:
 
 
 def test_module_entry_point(tmp_path: Path) -> None:
-    r = subprocess.run([sys.executable, "-m", "blockrun.engine.cli", "--version"], cwd=tmp_path,
+    r = subprocess.run([sys.executable, "-m", "blockrun.engine.app.cli", "--version"], cwd=tmp_path,
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and r.stdout.startswith("blockrun ")
 
@@ -661,7 +662,7 @@ def test_the_summary_line_names_run_json_as_well_as_the_signals(tmp_path, capsys
     assert f"wrote {out}/signals.csv and run.json" in capsys.readouterr().out
     assert main(["run", str(MASS), "--t-end", "0.01", "--sweep", "w=1,2", "--out", str(out)]) == 0
     assert f"{out}/summary.csv and run.json" in capsys.readouterr().out
-    from blockrun.engine import runner
+    from blockrun.engine.app import runner
     monkeypatch.setattr(runner, "ONE_BY_ONE_MAX", 1)  # two instances then run as one batch
     assert main(["run", str(MASS), "--t-end", "0.01", "--sweep", "w=1,2", "--out", str(out)]) == 0
     assert f"{out}/summary.csv and run.json" in capsys.readouterr().out

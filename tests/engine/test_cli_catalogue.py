@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from blockrun.engine.cli import _parser, main
+from blockrun.engine.app.cli import _parser, main
 
 ROOT = Path(__file__).resolve().parents[2]
 MASS = str(ROOT / "diagrams" / "mass_spring.yaml")

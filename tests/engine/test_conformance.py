@@ -15,10 +15,11 @@ import json
 import numpy as np
 import pytest
 
-from blockrun.engine import DiagramError, Simulation, compile, load_text, registry
-from blockrun.engine.codegen import generate
-from blockrun.engine.fused import FusedSimulation
-from blockrun.engine.numba_backend import BackendUnavailable, NumbaSimulation
+from blockrun.engine import DiagramError, Simulation, compile, load_text
+from blockrun.engine.model import registry
+from blockrun.engine.plan.codegen import generate
+from blockrun.engine.backends.fused import FusedSimulation
+from blockrun.engine.backends.numba_backend import BackendUnavailable, NumbaSimulation
 
 TYPES = {n: c for n, c in registry.all_types().items() if not c.structural}
 EMITS = ("emit_output", "emit_derivative", "emit_update", "emit_project")

@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from blockrun.engine import docgen, registry
+from blockrun.engine.app import docgen
+from blockrun.engine.model import registry
 
 ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs"
@@ -38,7 +39,7 @@ def nav_pages(nav) -> list[str]:
 
 def test_generated_block_pages_are_up_to_date():
     problems = docgen.stale(DOCS / "blocks", docgen.pages())
-    assert not problems, "\n".join(problems) + "\nregenerate them: python -m blockrun.engine.docgen"
+    assert not problems, "\n".join(problems) + "\nregenerate them: python -m blockrun.engine.app.docgen"
 
 
 def test_block_pages_cover_every_core_block_once():

@@ -1,4 +1,4 @@
-"""The one run driver (engine/driver.py) and the backend protocol: every backend is run by the
+"""The one run driver (engine/backends/driver.py) and the backend protocol: every backend is run by the
 same code, so chunking, recording, stop, progress, fault location and ``on_fault`` behave the
 same on the interpreter, fused scalar and batch code, numba, and a minimal backend written here."""
 from __future__ import annotations
@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 
 from blockrun.engine import Simulation, SimulationFault, compile
-from blockrun.engine import driver
-from blockrun.engine.cli import main
-from blockrun.engine.codegen import generate
-from blockrun.engine.fused import FusedSimulation
-from blockrun.engine.layout import State
-from blockrun.engine.numba_backend import NumbaSimulation
-from blockrun.engine.recording import Recording
+from blockrun.engine.backends import driver
+from blockrun.engine.app.cli import main
+from blockrun.engine.plan.codegen import generate
+from blockrun.engine.backends.fused import FusedSimulation
+from blockrun.engine.plan.layout import State
+from blockrun.engine.backends.numba_backend import NumbaSimulation
+from blockrun.engine.output.recording import Recording
 
 COUNTER = """
 blockrun: 1
@@ -93,6 +93,9 @@ class Counter:
 
     def restore(self, snap: tuple) -> None:
         self.k, self.xv = snap
+
+    def reference(self) -> Simulation:
+        return Simulation(self.plan)
 
 
 def test_a_minimal_backend_is_chunked_recorded_and_matches_the_interpreter(diagram_text):

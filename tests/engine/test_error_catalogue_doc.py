@@ -30,7 +30,7 @@ from pathlib import Path
 
 import pytest
 
-from blockrun.engine.cli import main
+from blockrun.engine.app.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 DOC = ROOT / "docs" / "errors.md"
@@ -115,7 +115,7 @@ def run_blockrun(command: str, folder: Path, monkeypatch: pytest.MonkeyPatch) ->
     monkeypatch.setenv("COLUMNS", COLUMNS)
     if argv[1:2] == ["validate"] and folder == BAD and subprocess_only(argv[2]):
         env = dict(os.environ, PYTHONIOENCODING="utf-8")
-        r = subprocess.run([sys.executable, "-m", "blockrun.engine.cli", *argv[1:]], cwd=folder, env=env,
+        r = subprocess.run([sys.executable, "-m", "blockrun.engine.app.cli", *argv[1:]], cwd=folder, env=env,
                            capture_output=True, text=True, timeout=60)
         return r.returncode, normalize(r.stdout + r.stderr, folder)
     monkeypatch.chdir(folder)

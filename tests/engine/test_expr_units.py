@@ -1,7 +1,7 @@
 """Units typed into numbers (#16 item 3): the message says numbers are SI and what to write."""
 import pytest
 
-from blockrun.engine import expr
+from blockrun.engine.base import expr
 
 
 @pytest.mark.parametrize("text, hint", [

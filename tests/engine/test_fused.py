@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from blockrun.engine import Simulation, SimulationFault, compile, load
-from blockrun.engine.cli import main
-from blockrun.engine.codegen import generate
-from blockrun.engine.fused import FusedSimulation
+from blockrun.engine.app.cli import main
+from blockrun.engine.plan.codegen import generate
+from blockrun.engine.backends.fused import FusedSimulation
 
 DIAGRAMS = Path(__file__).resolve().parents[2] / "diagrams"
 SHIPPED = sorted(DIAGRAMS.glob("*.yaml"))
@@ -218,8 +218,8 @@ def test_signals_too_wide_for_generated_code_run_interpreted(tmp_path, monkeypat
     run.json records what ran, and numba refuses with the reason."""
     import json
 
-    from blockrun.engine import codegen
-    from blockrun.engine.cli import main
+    from blockrun.engine.plan import codegen
+    from blockrun.engine.app.cli import main
     monkeypatch.setattr(codegen, "MAX_FUSED_ELEMENTS", 6)
     path = tmp_path / "wide.yaml"
     path.write_text("blockrun: 1\nsimulation: {t_end: 0.01, dt: 0.001}\nblocks:\n"

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from blockrun.engine import Simulation, SimulationFault, compile, load_text
-from blockrun.engine.fused import FusedSimulation
+from blockrun.engine.backends.fused import FusedSimulation
 
 SOURCES = {
     "a": {"type": "Sine", "amplitude": 1.5, "frequency": 3.0, "phase": 0.3, "bias": 0.2},

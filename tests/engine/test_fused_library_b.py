@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 
 from blockrun.engine import Simulation, compile, load, load_text
-from blockrun.engine.codegen import generate
-from blockrun.engine.fused import FusedSimulation
+from blockrun.engine.plan.codegen import generate
+from blockrun.engine.backends.fused import FusedSimulation
 
 FAST = {"t_end": 0.5, "dt": 0.01, "solver": "rk4"}
 ROOT = Path(__file__).resolve().parents[2]

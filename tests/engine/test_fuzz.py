@@ -42,7 +42,7 @@ from hypothesis import HealthCheck, find, given, note, seed, settings
 from hypothesis import strategies as st
 
 from blockrun.engine import DiagramError, FusedSimulation, SimulationFault, compile, load
-from blockrun.engine.registry import all_types
+from blockrun.engine.model.registry import all_types
 
 ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = ROOT / "diagrams"
@@ -606,7 +606,7 @@ def test_fuzz_found_case(path: Path) -> None:
     assert expects, f"{path.name}: no '# expect:' line"
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", PYTHONIOENCODING="utf-8")
     try:
-        r = subprocess.run([sys.executable, "-m", "blockrun.engine.cli", "validate", path.name], cwd=path.parent,
+        r = subprocess.run([sys.executable, "-m", "blockrun.engine.app.cli", "validate", path.name], cwd=path.parent,
                            env=env, capture_output=True, text=True, timeout=CHILD_TIMEOUT_S,
                            preexec_fn=_limit_child_memory if os.name == "posix" else None)
     except subprocess.TimeoutExpired:

@@ -6,9 +6,10 @@ import re
 import shutil
 from pathlib import Path
 
-from blockrun.engine import graph, load, load_text
-from blockrun.engine.cli import main
-from blockrun.engine.elaborate import elaborate
+from blockrun.engine.output import graph
+from blockrun.engine import load, load_text
+from blockrun.engine.app.cli import main
+from blockrun.engine.plan.elaborate import elaborate
 
 ROOT = Path(__file__).resolve().parents[2]
 MASS = ROOT / "diagrams" / "mass_spring.yaml"

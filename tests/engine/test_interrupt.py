@@ -51,7 +51,7 @@ def _child_setup() -> None:  # pragma: no cover - runs in the child
 def interrupt_run(signame: str, out: Path, running_s: float = RUNNING_S, extra: tuple = ()) -> Interrupted:
     """Start a long run, let it step for `running_s`, send `signame`, wait for the exit."""
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", PYTHONIOENCODING="utf-8")
-    argv = [sys.executable, "-m", "blockrun.engine.cli", "run", str(DIAGRAM), "--t-end", "3600",
+    argv = [sys.executable, "-m", "blockrun.engine.app.cli", "run", str(DIAGRAM), "--t-end", "3600",
             "--out", str(out), "--backend", "fused", *extra]
     proc = subprocess.Popen(argv, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, preexec_fn=_child_setup)

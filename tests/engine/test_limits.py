@@ -1,4 +1,4 @@
-"""Resource limits (engine/limits.py): every limit is hit by a case, refused with exit 2 and one
+"""Resource limits (engine/base/limits.py): every limit is hit by a case, refused with exit 2 and one
 located line whose hint names the limit and how to raise it, within 1 s; raising the limit
 (--limit, BLOCKRUN_LIMIT_*, limits.raised) lets the same input through; docs/limits.md lists
 every limit with its default.
@@ -16,8 +16,8 @@ from typing import Callable
 
 import pytest
 
-from blockrun.engine import limits
-from blockrun.engine.cli import main
+from blockrun.engine.base import limits
+from blockrun.engine.app.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 # CPU seconds of this process (not wall time: a loaded machine must not fail the test); a refusal
@@ -195,9 +195,9 @@ def test_environment_variable_and_python_api_raise_a_limit(tmp_path: Path, monke
     monkeypatch.setenv("BLOCKRUN_LIMIT_EXPR_NODES", "2000")
     assert _run(["validate", str(path)], capfd)[0] == 0
     monkeypatch.delenv("BLOCKRUN_LIMIT_EXPR_NODES")
-    from blockrun.engine.compiler import compile
-    from blockrun.engine.diagram import load
-    from blockrun.engine.errors import DiagramError
+    from blockrun.engine.plan.compiler import compile
+    from blockrun.engine.format.diagram import load
+    from blockrun.engine.base.errors import DiagramError
     with pytest.raises(DiagramError, match="more than 500 operations"):
         compile(load(path))
     with limits.raised(expr_nodes=2000):
@@ -297,9 +297,9 @@ def test_injection_is_refused_quickly_without_side_effects(key: str, where: str,
 def test_too_many_steps_points_at_what_the_file_set(tmp_path: Path) -> None:
     """Found by the fuzzer: with t_end given by the caller (the fuzzer's compile(d, t_end=0.01)),
     a tiny dt in the file must be the located culprit, not '<command line>'."""
-    from blockrun.engine.compiler import compile
-    from blockrun.engine.diagram import load
-    from blockrun.engine.errors import DiagramError
+    from blockrun.engine.plan.compiler import compile
+    from blockrun.engine.format.diagram import load
+    from blockrun.engine.base.errors import DiagramError
     path = tmp_path / "tiny_dt.yaml"
     path.write_text("blockrun: 1\nsimulation:\n  t_end: 1.0\n  dt: 1.0e-12\nblocks:\n" + CONST)
     with pytest.raises(DiagramError, match="steps, more than") as info:
@@ -320,9 +320,9 @@ def test_too_many_steps_points_at_what_the_file_set(tmp_path: Path) -> None:
     (None, 5e-324, "t_end / dt = beyond any float"),
 ])
 def test_step_counts_that_overflow_are_refused_not_raised(t_end, dt, message, tmp_path: Path) -> None:
-    from blockrun.engine.compiler import compile
-    from blockrun.engine.diagram import load
-    from blockrun.engine.errors import DiagramError
+    from blockrun.engine.plan.compiler import compile
+    from blockrun.engine.format.diagram import load
+    from blockrun.engine.base.errors import DiagramError
     path = tmp_path / "d.yaml"
     path.write_text("blockrun: 1\nsimulation:\n  t_end: 1.0e+300\n  dt: 0.001\nblocks:\n" + CONST)
     with pytest.raises(DiagramError, match=re.escape(message)):
@@ -331,8 +331,8 @@ def test_step_counts_that_overflow_are_refused_not_raised(t_end, dt, message, tm
 
 def test_blocks_limit_reached_through_repeated_includes_points_at_the_include(tmp_path: Path) -> None:
     """Each include of sub.yaml is fine alone; the one that passes the limit is the culprit."""
-    from blockrun.engine.diagram import load
-    from blockrun.engine.errors import DiagramError
+    from blockrun.engine.format.diagram import load
+    from blockrun.engine.base.errors import DiagramError
     (tmp_path / "sub.yaml").write_text("blockrun: 1\nblocks:\n  u: {type: Inport}\n"
                                        "  g: {type: Gain, gain: 2.0, inputs: [u]}\n  y: {type: Outport, inputs: [g]}\n")
     top = tmp_path / "top.yaml"
@@ -350,7 +350,7 @@ def test_blocks_limit_reached_through_repeated_includes_points_at_the_include(tm
 def test_checking_an_expression_is_linear_in_its_size(monkeypatch: pytest.MonkeyPatch) -> None:
     """Constant folding asked 'does this subtree use names?' at every level by walking the
     subtree again: a 450-deep unary chain took ~100,000 node visits. Now each node is asked once."""
-    from blockrun.engine import expr
+    from blockrun.engine.base import expr
     calls = []
     original = expr._Checker._is_constant
     monkeypatch.setattr(expr._Checker, "_is_constant", lambda self, node: calls.append(1) or original(self, node))
@@ -364,8 +364,9 @@ def test_checking_an_expression_is_linear_in_its_size(monkeypatch: pytest.Monkey
 
 def test_an_expression_shared_by_many_blocks_is_checked_and_evaluated_once(monkeypatch: pytest.MonkeyPatch) -> None:
     """9,999 blocks sharing one 300-node expression took over 20 s (each checked and evaluated it)."""
-    from blockrun.engine import expr, load_text
-    from blockrun.engine.compiler import compile
+    from blockrun.engine.base import expr
+    from blockrun.engine import load_text
+    from blockrun.engine.plan.compiler import compile
     evaluations = []
     original = expr.evaluate
     monkeypatch.setattr(expr, "evaluate", lambda e, env: evaluations.append(e.source) or original(e, env))

@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parents[2]
 # long flight's extra rows and steps cost, with imports, compile and buffers already counted.
 _PEAKS = """
 import resource, sys
-from blockrun.engine.cli import main
+from blockrun.engine.app.cli import main
 diagram, out = sys.argv[1:3]
 for t_end in sys.argv[3:]:
     code = main(["run", diagram, "--t-end", t_end, "--out", out + "/" + t_end, "--quiet"])

@@ -8,7 +8,8 @@ from pathlib import Path
 import pydantic
 import pytest
 
-from blockrun.engine import Block, ParamsModel, Port, registry
+from blockrun.engine import Block, ParamsModel, Port
+from blockrun.engine.model import registry
 
 ROOT = Path(__file__).resolve().parents[2]
 TYPES = registry.all_types()
@@ -87,7 +88,7 @@ def test_block_class_checks_at_definition():
 
 def test_engine_and_blocks_never_import_under_bare_names():
     import blockrun.blocks  # noqa: F401
-    import blockrun.engine.cli  # noqa: F401
+    import blockrun.engine.app.cli  # noqa: F401
     assert "engine" not in sys.modules and "blocks" not in sys.modules
 
 

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from blockrun.engine import DiagramError, compile, load_text
-from blockrun.engine.cli import main
-from blockrun.engine.metrics import MetricsAccumulator
+from blockrun.engine.app.cli import main
+from blockrun.engine.format.metrics import MetricsAccumulator
 
 WAVE = """
 blockrun: 1
@@ -33,8 +33,8 @@ def _metrics(body: str, **batch) -> tuple[dict, np.ndarray]:
     """Run WAVE with `body` as its metrics; return the metrics' values and the recorded times."""
     d = load_text(WAVE.format(metrics=body))
     plan = compile(d, **batch)
-    from blockrun.engine.fused import FusedSimulation
-    from blockrun.engine.recording import Recording
+    from blockrun.engine.backends.fused import FusedSimulation
+    from blockrun.engine.output.recording import Recording
     rec = Recording(plan)
     rec.metrics = MetricsAccumulator(d.metrics, plan)
     FusedSimulation(plan).run(recording=rec)

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from blockrun.engine import DiagramError
-from blockrun.engine.cli import main
-from blockrun.engine.montecarlo import derived_seed, instances, parse_vary
+from blockrun.engine.app.cli import main
+from blockrun.engine.app.montecarlo import derived_seed, instances, parse_vary
 
 NOISY = """
 blockrun: 1
@@ -137,8 +137,8 @@ def test_traces_are_written_only_with_keep_traces_and_change_nothing_else(noisy,
 def test_a_lean_run_keeps_only_the_last_row_in_memory(noisy):
     """Without traces a batch keeps no table: the summary's final values come from the last row."""
     from blockrun.engine import compile, load
-    from blockrun.engine.fused import FusedSimulation
-    from blockrun.engine.recording import Recording
+    from blockrun.engine.backends.fused import FusedSimulation
+    from blockrun.engine.output.recording import Recording
     plan = compile(load(str(noisy)), batch=3)
     lean, full = Recording(plan, keep=False), Recording(plan)
     FusedSimulation(plan).run(recording=lean)

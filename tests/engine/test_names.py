@@ -1,4 +1,4 @@
-"""The one rule for names (engine/names.py): what it admits is safe wherever a name is written
+"""The one rule for names (engine/base/names.py): what it admits is safe wherever a name is written
 (generated code, CSV headers, DOT and Mermaid, file names, messages), and nothing a run
 writes leaves its output folder."""
 from __future__ import annotations
@@ -15,19 +15,19 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from blockrun.engine import compile, load_text
-from blockrun.engine import names
-from blockrun.engine.block import Port
-from blockrun.engine.cli import main
-from blockrun.engine.codegen import generate
-from blockrun.engine.diagram import PlotSpec, load
-from blockrun.engine.errors import DiagramError, Location, SimulationFault, printable
-from blockrun.engine.expr import CONSTANTS, FUNCTIONS
-from blockrun.engine.fused import FusedSimulation
-from blockrun.engine.graph import build_graph, to_dot, to_mermaid
-from blockrun.engine.plotting import read_signals
-from blockrun.engine.recording import write_csv
-from blockrun.engine.runner import ONE_BY_ONE_MAX
-from blockrun.engine.schema import diagram_schema
+from blockrun.engine.base import names
+from blockrun.engine.model.block import Port
+from blockrun.engine.app.cli import main
+from blockrun.engine.plan.codegen import generate
+from blockrun.engine.format.diagram import PlotSpec, load
+from blockrun.engine.base.errors import DiagramError, Location, SimulationFault, printable
+from blockrun.engine.base.expr import CONSTANTS, FUNCTIONS
+from blockrun.engine.backends.fused import FusedSimulation
+from blockrun.engine.output.graph import build_graph, to_dot, to_mermaid
+from blockrun.engine.output.plotting import read_signals
+from blockrun.engine.output.recording import write_csv
+from blockrun.engine.app.runner import ONE_BY_ONE_MAX
+from blockrun.engine.format.schema import diagram_schema
 
 PROPERTY = settings(max_examples=25, deadline=None, database=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
@@ -287,7 +287,7 @@ def test_the_write_guard_refuses_a_symlink_out_of_the_folder(tmp_path):
 def test_figures_are_written_through_the_guard(tmp_path):
     """plotting.save checks each figure's path even for a plot spec that did not come from the loader."""
     pytest.importorskip("matplotlib")
-    from blockrun.engine.plotting import Signals, plot_run
+    from blockrun.engine.output.plotting import Signals, plot_run
     signals = Signals(np.array([0.0, 1.0]), {"x": np.array([0.0, 1.0])})
     folder = tmp_path / "run"
     spec = PlotSpec(name="../escaped", kind="time", title="", loc=Location())

@@ -15,10 +15,10 @@ import pytest
 import numba  # noqa: E402,F401  (the `test` extra installs it: these tests always run)
 
 from blockrun.engine import DiagramError, Simulation, SimulationFault, compile, load  # noqa: E402
-from blockrun.engine.codegen import generate  # noqa: E402
-from blockrun.engine.fused import FusedSimulation  # noqa: E402
-from blockrun.engine.numba_backend import BackendUnavailable, NumbaSimulation, compile_numba  # noqa: E402
-from blockrun.engine.recording import Recording  # noqa: E402
+from blockrun.engine.plan.codegen import generate  # noqa: E402
+from blockrun.engine.backends.fused import FusedSimulation  # noqa: E402
+from blockrun.engine.backends.numba_backend import BackendUnavailable, NumbaSimulation, compile_numba  # noqa: E402
+from blockrun.engine.output.recording import Recording  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 DIAGRAMS = ROOT / "diagrams"
@@ -162,7 +162,7 @@ import json, sys
 from blockrun.engine import compile, load
 plan = compile(load(sys.argv[1]))
 assert "numba" not in sys.modules
-from blockrun.engine.numba_backend import NumbaSimulation
+from blockrun.engine.backends.numba_backend import NumbaSimulation
 assert "numba" not in sys.modules          # importing the backend does not import numba
 sim = NumbaSimulation(plan)                # default cache: $XDG_CACHE_HOME/blockrun/numba
 stats = [f.stats for f in (sim.code.step, sim.code.observe, sim.code.run_chunk)]

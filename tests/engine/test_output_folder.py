@@ -1,7 +1,7 @@
 """The output folder describes exactly one run, and writing it never loses earlier results.
 
 A run writes into a private folder beside --out and puts it in place of --out at the end
-(engine/outdir.py). These tests cover: no stale files of an earlier run (a smaller sweep, a
+(engine/output/outdir.py). These tests cover: no stale files of an earlier run (a smaller sweep, a
 single run after a sweep), the refusal of a folder holding files blockrun did not write, the
 crash windows of the replacement (leftovers put back or removed), and write failures: a full
 disk (a 256 kB tmpfs, and a simulated one that needs no mount), a read-only file system (a
@@ -23,8 +23,8 @@ from typing import Iterator
 
 import pytest
 
-from blockrun.engine import outdir
-from blockrun.engine.cli import main
+from blockrun.engine.output import outdir
+from blockrun.engine.app.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 MASS = str(ROOT / "diagrams" / "mass_spring.yaml")
@@ -195,7 +195,7 @@ def test_a_planted_leftover_of_another_user_is_not_adopted(tmp_path: Path) -> No
 # -- summary.csv of an interrupted sweep (item 19) ---------------------------------------------------
 
 def test_every_summary_row_has_every_column(tmp_path: Path) -> None:
-    from blockrun.engine.runner import _write_summary
+    from blockrun.engine.app.runner import _write_summary
     path = tmp_path / "summary.csv"
     _write_summary(path, [{"w": "1"}, {"w": "2"}, {"w": "3"}], ["interrupted", "not run", "not run"],
                    [[1.0, 2.0], [], []], ["time", "x", "v"])
@@ -235,7 +235,7 @@ class _FullAfter:
 @pytest.fixture
 def disk_full_after(monkeypatch: pytest.MonkeyPatch):
     """Call with a byte count: every file blockrun writes then fails once that many bytes are written."""
-    from blockrun.engine import recording
+    from blockrun.engine.output import recording
     real = os.fdopen
 
     def arm(limit: int) -> None:
@@ -358,7 +358,7 @@ def test_a_full_standard_output_is_an_error_not_a_traceback(argv: list[str], tmp
     if argv[0] == "run":
         argv = [*argv, "--out", str(tmp_path / "r")]
     with open("/dev/full", "w") as full:
-        r = subprocess.run([sys.executable, "-m", "blockrun.engine.cli", *argv], stdout=full,
+        r = subprocess.run([sys.executable, "-m", "blockrun.engine.app.cli", *argv], stdout=full,
                            stderr=subprocess.PIPE, text=True, timeout=60, cwd=tmp_path)
     assert r.returncode == 1, r.stderr
     assert r.stderr.strip().splitlines()[-1] == "error: cannot write to standard output: No space left on device"

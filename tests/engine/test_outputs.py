@@ -14,10 +14,10 @@ import pyarrow.parquet as pq
 import pytest
 
 from blockrun.engine import compile
-from blockrun.engine.cli import main
-from blockrun.engine.diagram import load_text
-from blockrun.engine.progress import ProgressBar
-from blockrun.engine.units import header_units, record_units
+from blockrun.engine.app.cli import main
+from blockrun.engine.format.diagram import load_text
+from blockrun.engine.output.progress import ProgressBar
+from blockrun.engine.base.units import header_units, record_units
 
 ROOT = Path(__file__).resolve().parents[2]
 QUAD = str(ROOT / "diagrams" / "quad_fl.yaml")
@@ -99,7 +99,7 @@ def test_parquet_of_a_failed_run_keeps_its_samples_and_says_so(tmp_path: Path) -
                  "  minus: {type: Gain, gain: -1.0, inputs: [t]}\n  x: {type: Bias, bias: 1.0, inputs: [minus]}\n"
                  "  r: {type: Sqrt, inputs: [x]}\nrecord: {r: r, t: t}\n")   # sqrt(1 - t): NaN after t = 1
     assert main(["run", str(d), "--out", str(tmp_path / "o"), "--format", "parquet", "--quiet"]) == 1
-    from blockrun.engine.recording import read_parquet
+    from blockrun.engine.output.recording import read_parquet
     run = read_parquet(tmp_path / "o" / "signals.parquet")
     assert run.header == ["time", "r", "t"] and run.units["t"] == "s" and run.units["r"] == ""
     assert run.info["status"] == "failed" and "r.out: output of Sqrt block is NaN" in run.info["message"]
@@ -154,7 +154,7 @@ def test_sweep_instances_in_parquet_and_npz(tmp_path: Path) -> None:
         out = tmp_path / fmt
         assert main(["run", MASS, "--sweep", "w=1,2", "--t-end", "0.5", "--format", fmt, "--out", str(out),
                      "--quiet"]) == 0
-        from blockrun.engine.plotting import read_signals
+        from blockrun.engine.output.plotting import read_signals
         s = read_signals(out / "instances" / "001" / f"signals.{fmt}")
         assert len(s.time) == 501 and s.columns["x"].shape == (501,)
 
@@ -168,8 +168,8 @@ def test_progress_line_names_the_instance() -> None:
 
 
 def test_parquet_without_pyarrow_is_a_usage_error_before_the_run(tmp_path: Path, monkeypatch, capsys) -> None:
-    from blockrun.engine import recording
-    from blockrun.engine.cli import main
+    from blockrun.engine.output import recording
+    from blockrun.engine.app.cli import main
 
     def missing() -> None:
         raise recording.ParquetUnavailable("Parquet output needs pyarrow: pip install 'blockrun[parquet]'")
@@ -187,7 +187,7 @@ def test_a_kept_recording_holds_eight_bytes_a_value(tmp_path):
     import tracemalloc
 
     from blockrun.engine import compile, load
-    from blockrun.engine.recording import Recording
+    from blockrun.engine.output.recording import Recording
     plan = compile(load(str(ROOT / "diagrams" / "mass_spring.yaml")))
     rec = Recording(plan)
     row = [np.zeros((1,) + (s or ())) for s in rec.shapes]

@@ -16,9 +16,9 @@ import pytest
 from matplotlib.colors import to_rgb
 
 from blockrun.engine import DiagramError, Simulation, compile, load, load_text
-from blockrun.engine.cli import main
-from blockrun.engine.fused import FusedSimulation
-from blockrun.engine.plotting import (Signals, default_plots, figures, from_recording, plot_run,
+from blockrun.engine.app.cli import main
+from blockrun.engine.backends.fused import FusedSimulation
+from blockrun.engine.output.plotting import (Signals, default_plots, figures, from_recording, plot_run,
                                       read_signals)
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -364,8 +364,8 @@ def test_missing_matplotlib_is_a_usage_error_with_the_install_hint(tmp_path, cap
 
 
 def test_the_engine_never_imports_matplotlib_on_import():
-    code = ("import sys\nimport blockrun.engine, blockrun.engine.cli, blockrun.engine.plotting, "
-            "blockrun.engine.graph, blockrun.engine.progress, blockrun.engine.docgen\n"
+    code = ("import sys\nimport blockrun.engine, blockrun.engine.app.cli, blockrun.engine.output.plotting, "
+            "blockrun.engine.output.graph, blockrun.engine.output.progress, blockrun.engine.app.docgen\n"
             "from blockrun.engine import compile, load\n"
             "compile(load(sys.argv[1]))\n"
             "assert 'matplotlib' not in sys.modules, 'matplotlib imported'\n")
@@ -411,7 +411,7 @@ def test_axes_without_a_declared_unit_show_the_recorded_one(tmp_path):
                  "record: {p: quad.position, rates: quad.rates, twice: g, stated: {signal: g, unit: m}}\n")
     out = tmp_path / "o"
     assert main([str(d), "--out", str(out), "-q"]) == 0
-    from blockrun.engine.plotting import read_run
+    from blockrun.engine.output.plotting import read_run
     _, sig = read_run(out)
     figs = figures(default_plots(sig), sig)
     ylabels = [ax.get_ylabel() for fig in figs.values() for ax in fig.axes]
@@ -421,7 +421,7 @@ def test_axes_without_a_declared_unit_show_the_recorded_one(tmp_path):
 def test_sweeps_are_plotted_instance_by_instance(tmp_path, capsys, monkeypatch):
     """--plot on a sweep run one by one, and 'blockrun plot --each' of a sweep's folder (also a
     batch): each instance's figures in its own folder, titled with its swept values."""
-    from blockrun.engine import runner
+    from blockrun.engine.app import runner
     diagram = write_waves(tmp_path)
     out = tmp_path / "sw"
     assert main([str(diagram), "--sweep", "phi_d.value=0.1,0.2", "--out", str(out), "--plot"]) == 0
@@ -462,9 +462,9 @@ def test_labels_that_are_not_valid_mathtext_are_drawn_as_typed(tmp_path, capsys)
 def test_a_sweep_folder_is_plotted_with_every_instance_in_the_same_panels(tmp_path, capsys):
     """#14 item 5: few instances as lines coloured by the swept value (with a colour bar), many as
     the mean and the 5-95 % band; a histogram per metric."""
-    from blockrun.engine.diagram import load
-    from blockrun.engine.ensemble import OVERLAY_MAX, ensemble_time_figure
-    from blockrun.engine.plotting import read_run
+    from blockrun.engine.format.diagram import load
+    from blockrun.engine.output.ensemble import OVERLAY_MAX, ensemble_time_figure
+    from blockrun.engine.output.plotting import read_run
     metrics = "metrics:\n  peak: max(phi)\n  late: final(phi)\n"
     diagram = tmp_path / "waves.yaml"
     diagram.write_text(waves(PLOTTED) + metrics)

@@ -10,10 +10,10 @@ from pathlib import Path
 import pytest
 
 from blockrun.engine import compile, load
-from blockrun.engine import progress as progress_mod
-from blockrun.engine.cli import main
-from blockrun.engine.fused import FusedSimulation
-from blockrun.engine.progress import ProgressBar, progress_for
+from blockrun.engine.output import progress as progress_mod
+from blockrun.engine.app.cli import main
+from blockrun.engine.backends.fused import FusedSimulation
+from blockrun.engine.output.progress import ProgressBar, progress_for
 
 ROOT = Path(__file__).resolve().parents[2]
 MASS = ROOT / "diagrams" / "mass_spring.yaml"

@@ -7,9 +7,9 @@ from pathlib import Path
 import jsonschema
 import pytest
 
-from blockrun.engine import registry
-from blockrun.engine.schema import diagram_schema
-from blockrun.engine.yamlio import read_yaml_file
+from blockrun.engine.model import registry
+from blockrun.engine.format.schema import diagram_schema
+from blockrun.engine.format.yamlio import read_yaml_file
 
 ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = sorted((ROOT / "diagrams").rglob("*.yaml"))

@@ -139,7 +139,7 @@ def test_embedding_inports_and_outports(diagram_text):
 
 @pytest.mark.parametrize("backend", ["interpreted", "fused"])
 def test_output_reads_record_columns_when_there_is_no_outport(backend, diagram_text):
-    from blockrun.engine.runner import simulation_for
+    from blockrun.engine.app.runner import simulation_for
     plan = compile(diagram_text("""
     blockrun: 1
     simulation: {dt: 0.1, solver: euler}
@@ -194,7 +194,7 @@ def test_nan_stops_the_run_naming_block_port_and_time(diagram_text):
     record: {y: y}
     """))
     sim = Simulation(plan)
-    from blockrun.engine.recording import Recording
+    from blockrun.engine.output.recording import Recording
     rec = Recording(plan)
     with pytest.raises(SimulationFault) as err:
         sim.run(recording=rec)
@@ -218,7 +218,7 @@ record: {y: y}
 def test_step_raises_the_located_fault_once_the_state_is_nan(backend, diagram_text):
     """docs/embedding.md: numeric faults while stepping raise SimulationFault, from step() too."""
     from blockrun.engine import SimulationFault
-    from blockrun.engine.runner import simulation_for
+    from blockrun.engine.app.runner import simulation_for
     sim = simulation_for(compile(diagram_text(SQRT_INTO_STATE)), backend)
     sim.step(50)                      # t = 0.5: sqrt(0) is still fine
     with pytest.raises(SimulationFault) as err:
@@ -232,7 +232,7 @@ def test_step_raises_the_located_fault_once_the_state_is_nan(backend, diagram_te
                                             (float("inf"), "got inf"), ("soon", "t_end must be a number of seconds"),
                                             (1e300, "steps, more than 2,000,000,000 steps")])
 def test_run_to_a_t_end_that_is_not_a_time_says_so(backend, t_end, message, diagram_text):
-    from blockrun.engine.runner import simulation_for
+    from blockrun.engine.app.runner import simulation_for
     sim = simulation_for(compile(diagram_text(SQRT_INTO_STATE)), backend)
     with pytest.raises(ValueError, match=message):
         sim.run(t_end=t_end)

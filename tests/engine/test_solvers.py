@@ -69,7 +69,7 @@ def test_step_source_keeps_rk4_order(run_text):
 
 
 def test_the_stage_program_is_the_tableau_with_the_step_multiplied_out():
-    from blockrun.engine.solvers import SOLVERS
+    from blockrun.engine.model.solvers import SOLVERS
     h = 0.1
     prog = SOLVERS["rk4"].program(h)
     assert [s.offset for s in prog.stages] == [0.5 * h, 0.5 * h, 1.0 * h]
@@ -83,8 +83,8 @@ def test_a_new_tableau_runs_the_same_on_the_interpreter_and_in_generated_code():
     for (Ralston's third-order method) gives the same bits on both, at its own accuracy."""
     import dataclasses
 
-    from blockrun.engine.fused import FusedSimulation
-    from blockrun.engine.solvers import Tableau
+    from blockrun.engine.backends.fused import FusedSimulation
+    from blockrun.engine.model.solvers import Tableau
     ralston = Tableau("ralston3", (0.0, 0.5, 0.75), ((), (0.5,), (0.0, 0.75)), (2 / 9, 1 / 3, 4 / 9), 3)
     plan = dataclasses.replace(compile(load(MASS_SPRING), dt=0.01, t_end=2.0), solver=ralston)
     a, b = Simulation(plan).run(), FusedSimulation(plan).run()
@@ -94,9 +94,9 @@ def test_a_new_tableau_runs_the_same_on_the_interpreter_and_in_generated_code():
 
 
 def test_solver_names_come_from_solvers_py(capsys):
-    from blockrun.engine.cli import main
-    from blockrun.engine.schema import diagram_schema
-    from blockrun.engine.solvers import SOLVER_NAMES, SOLVERS
+    from blockrun.engine.app.cli import main
+    from blockrun.engine.format.schema import diagram_schema
+    from blockrun.engine.model.solvers import SOLVER_NAMES, SOLVERS
     assert SOLVER_NAMES == tuple(SOLVERS) == ("euler", "heun", "rk4")
     assert main(["run", str(MASS_SPRING), "--solver", "rk5"]) == 2
     assert "choose from euler, heun, rk4" in capsys.readouterr().err.replace("'", "")

@@ -1,4 +1,4 @@
-"""The tracer (engine/trace.py) and the code it gives (engine/tracegen.py): numpy's results,
+"""The tracer (engine/model/trace.py) and the code it gives (engine/plan/tracegen.py): numpy's results,
 bit for bit, from the generated scalar and batch code; clear errors for what cannot be traced."""
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from blockrun.engine import ops
-from blockrun.engine.trace import TraceError, refs, traced_param
-from blockrun.engine.tracegen import _Renderer
+from blockrun.engine.model.trace import TraceError, refs, traced_param
+from blockrun.engine.plan.tracegen import _Renderer
 
 
 class _Gen:

@@ -12,11 +12,11 @@ from pathlib import Path
 import pytest
 import yaml
 
-from blockrun.engine import yamlio
-from blockrun.engine.cli import main
-from blockrun.engine.diagram import load, load_text
-from blockrun.engine.errors import DiagramError
-from blockrun.engine.yamlio import parse_yaml
+from blockrun.engine.format import yamlio
+from blockrun.engine.app.cli import main
+from blockrun.engine.format.diagram import load, load_text
+from blockrun.engine.base.errors import DiagramError
+from blockrun.engine.format.yamlio import parse_yaml
 
 ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = sorted((ROOT / "diagrams").rglob("*.yaml"))

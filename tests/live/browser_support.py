@@ -48,7 +48,7 @@ def launch_browser(playwright):
 
 def blockrun_command() -> list[str]:
     exe = shutil.which("blockrun", path=str(Path(sys.executable).parent)) or shutil.which("blockrun")
-    return [exe] if exe else [sys.executable, "-c", "from blockrun.engine.cli import main; raise SystemExit(main())"]
+    return [exe] if exe else [sys.executable, "-c", "from blockrun.engine.app.cli import main; raise SystemExit(main())"]
 
 
 class ServerProcess:

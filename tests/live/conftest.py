@@ -104,10 +104,10 @@ class FlyServer:
     """A LiveRuntime and its fly app served by uvicorn in a thread."""
 
     def __init__(self, diagram, host="127.0.0.1", out=None, **kw) -> None:
-        from blockrun.engine.live.fly import make_app
-        from blockrun.engine.live.flights import FlightRecorder
-        from blockrun.engine.live.runtime import LiveRuntime
-        from blockrun.engine.live.server import Guard, LocalServer
+        from blockrun.engine.app.live.fly import make_app
+        from blockrun.engine.app.live.flights import FlightRecorder
+        from blockrun.engine.app.live.runtime import LiveRuntime
+        from blockrun.engine.app.live.server import Guard, LocalServer
         rec = FlightRecorder(out, diagram_arg=str(QUAD)) if out is not None else None
         self.rt = LiveRuntime(diagram, recorder=rec, **kw)
         self.guard = Guard(host)

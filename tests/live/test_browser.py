@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 from PIL import Image  # matplotlib's dependency (the test extra)
 
-from blockrun.engine.cli import main
+from blockrun.engine.app.cli import main
 
 from .browser_support import ROOT, FlyProcess, stick_centre, wait_for, wait_server
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from blockrun.engine import load
-from blockrun.engine.cli import main
+from blockrun.engine.app.cli import main
 
 from .browser_support import ROOT, ServerProcess, wait_for
 

@@ -10,14 +10,14 @@ import sys
 
 import pytest
 
-from blockrun.engine.cli import main
+from blockrun.engine.app.cli import main
 
 from .conftest import QUAD, Client
 
 
 def _fly(tmp_path, *extra):
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    return subprocess.Popen([sys.executable, "-m", "blockrun.engine.cli", "fly", str(QUAD), "--port", "0",
+    return subprocess.Popen([sys.executable, "-m", "blockrun.engine.app.cli", "fly", str(QUAD), "--port", "0",
                              "--out", str(tmp_path / "live"), "--speed", "4", *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
 

@@ -1,4 +1,4 @@
-"""The live apps are an app layer: the engine core never imports blockrun.engine.live (only the
+"""The live apps are an app layer: the engine core never imports blockrun.engine.app.live (only the
 command line does, lazily), and importing the engine does not import the server stack."""
 from __future__ import annotations
 
@@ -17,8 +17,8 @@ def test_no_engine_module_but_the_cli_imports_the_live_package():
 
 
 def test_running_a_diagram_does_not_load_the_server_stack():
-    code = ("import sys; from blockrun.engine.cli import main; "
+    code = ("import sys; from blockrun.engine.app.cli import main; "
             "main(['validate', 'diagrams/mass_spring.yaml']); "
-            "print(sorted(m for m in ('starlette', 'uvicorn', 'websockets', 'blockrun.engine.live') if m in sys.modules))")
+            "print(sorted(m for m in ('starlette', 'uvicorn', 'websockets', 'blockrun.engine.app.live') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ENGINE.parent, timeout=60)
     assert out.stdout.strip().endswith("[]"), out.stdout + out.stderr

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from blockrun.engine import DiagramError, compile
-from blockrun.engine.live.runtime import BoundaryRows, LiveRuntime, replay
-from blockrun.engine.live.sticks import StickTrace, host_slots, read_trace
-from blockrun.engine.recording import Recording
+from blockrun.engine.app.live.runtime import BoundaryRows, LiveRuntime, replay
+from blockrun.engine.app.live.sticks import StickTrace, host_slots, read_trace
+from blockrun.engine.output.recording import Recording
 
 
 class HandClock:
@@ -203,7 +203,7 @@ def test_a_flight_replays_bit_for_bit(quad, backend, tmp_path, monkeypatch):
         rt.stop()
     fl = rt.flights[0]
     assert fl.steps == 1000 and len(fl.trace.rows) >= 3
-    from blockrun.engine.runner import simulation_for
+    from blockrun.engine.app.runner import simulation_for
     plan = compile(quad, params=fl.overrides)
     rec = Recording(plan)
     replay(simulation_for(plan, backend), fl.trace, fl.trace.end, rec)

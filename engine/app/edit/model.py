@@ -1,0 +1,259 @@
+"""What the editor page draws of one diagram level: its blocks (type, params as written, ports
+with dtype, shape and unit), wires, subsystems, positions and the engine's errors.
+
+`level_model(ws, chain, plan, error)` reads the level's blocks from the edited texts (the
+params are the text written in the file, so an expression stays an expression) and the types
+of the ports from the compiled `plan` (None when the diagram does not compile: the ports are
+then named without types). Positions come from the level's ``layout:`` section; the blocks it
+does not place are laid out by `layered_layout`.
+"""
+from __future__ import annotations
+
+import functools
+from typing import Any
+
+import yaml
+
+from ...format.diagram import BlockSpec
+from ...base.errors import DiagramError
+from ...output.graph import feedback_wires
+from ...base.units import signal_units
+from . import yamltext as yt
+from .ports import spec_ports
+from .values import field_kind
+from .workspace import Level, Workspace
+
+#: Canvas geometry of a block box [canvas units, the unit of ``layout:``].
+BLOCK_WIDTH = 120
+PORT_PITCH = 18
+HEADER = 30
+COLUMN_GAP = 80
+ROW_GAP = 30
+
+
+def block_height(n_ports: int) -> int:
+    return HEADER + PORT_PITCH * max(n_ports, 1) + 6
+
+
+def block_width(type_name: str, ins: list[str], outs: list[str]) -> int:
+    """Wide enough for the type's name and the longest input and output names side by side."""
+    longest = lambda names: max((len(n) for n in names), default=0)  # noqa: E731
+    return int(max(BLOCK_WIDTH, 7 * len(type_name) + 16, 5.6 * (longest(ins) + longest(outs)) + 34))
+
+
+def _written(text: str, node: Any) -> Any:
+    """A value node as the page shows it: a scalar's own text (without quotes), a list as a
+    one-line YAML flow list (what a `set` op takes back), a mapping as {key: shown value}."""
+    if isinstance(node, yaml.ScalarNode):
+        return node.value
+    if isinstance(node, yaml.MappingNode):
+        return {k.value: _written(text, v) for k, v in node.value}
+    return _flow(text, node)
+
+
+def _flow(text: str, node: Any) -> str:
+    """A node as one line of YAML flow text: a flow collection as written (its line breaks
+    and comments left out), a block list item by item."""
+    if isinstance(node, yaml.ScalarNode):
+        return text[yt.start(node):yt.end(text, node)] if node.style in ('"', "'") else node.value
+    if node.flow_style and "#" not in text[yt.start(node):yt.end(text, node)]:
+        return " ".join(text[yt.start(node):yt.end(text, node)].split())
+    if isinstance(node, yaml.MappingNode):
+        return "{" + ", ".join(f"{k.value}: {_flow(text, v)}" for k, v in node.value) + "}"
+    return "[" + ", ".join(_flow(text, item) for item in node.value) + "]"
+
+
+@functools.lru_cache(maxsize=None)
+def _schema(cls: type) -> list[dict]:
+    """The block's parameter fields for the page's form (from its pydantic Params model)."""
+    schema = cls.Params.model_json_schema()
+    props = schema.get("properties", {})
+    required = set(schema.get("required", []))
+    out = []
+    for name, sub in props.items():
+        out.append({"name": name, "kind": field_kind(cls, name), "description": sub.get("description", ""),
+                    "default": sub.get("default"), "required": name in required,
+                    "choices": sub.get("enum") or [c.get("const") for c in sub.get("anyOf", []) if "const" in c]})
+    return out
+
+
+class _Types:
+    """dtype, shape and unit of the signals of a compiled plan, by signal name."""
+
+    def __init__(self, plan: Any) -> None:
+        self.plan = plan
+        self.units = signal_units(plan.nodes, plan.signals) if plan is not None else {}
+        self.nodes = {nd.path: nd for nd in plan.nodes} if plan is not None else {}
+
+    def signal(self, sid: int | None) -> dict:
+        if self.plan is None or sid is None:
+            return {}
+        s = self.plan.signals[sid]
+        return {"dtype": s.dtype, "shape": list(s.shape), "unit": self.units.get(sid, "")}
+
+    def named(self, name: str) -> dict:
+        return self.signal(self.plan.names.get(name)) if self.plan is not None else {}
+
+
+def _wires(spec: BlockSpec, ins: list[str]) -> list[tuple[str, str]]:
+    """(input port, reference text) of each wire into a block, as written."""
+    if spec.inputs is None:
+        return []
+    if isinstance(spec.inputs, list):
+        return [(port, ref.text) for port, ref in zip(ins, spec.inputs)]
+    return [(port, ref.text) for port, ref in spec.inputs.items()]
+
+
+def _source(ref: str, outs_of: dict[str, list[str]]) -> tuple[str, str]:
+    """(block, output port) at this level that a reference names ('sub.block.port' inside a
+    subsystem is drawn from the subsystem box, with no port of its own)."""
+    parts = ref.split(".")
+    head = parts[0]
+    outs = outs_of.get(head, [])
+    if len(parts) == 1:
+        return head, outs[0] if outs else ""
+    return head, parts[1] if parts[1] in outs else ""
+
+
+def level_model(ws: Workspace, chain: tuple[str, ...], plan: Any = None,
+                error: DiagramError | None = None) -> dict:
+    """The JSON model of the level reached through subsystems `chain` (see the module doc)."""
+    lvl = ws.level(chain)
+    d = lvl.diagram
+    prefix = "".join(f"{c}." for c in chain)
+    types = _Types(plan)
+    text = lvl.doc.text
+    blocks_node = yt.entry(lvl.mapping(), "blocks")[1]
+    nodes = {k.value: v for k, v in blocks_node.value}
+    blocks, outs_of, ins_of = [], {}, {}
+    for name, spec in d.blocks.items():
+        ins, outs = spec_ports(spec, d)
+        ins_of[name], outs_of[name] = ins, outs
+    wires = []
+    for name, spec in d.blocks.items():
+        for port, ref in _wires(spec, ins_of[name]):
+            src, src_port = _source(ref, outs_of)
+            wires.append({"from": src, "from_port": src_port, "to": name, "to_port": port, "ref": ref})
+    local = [(w["from"], w["to"]) for w in wires]
+    for i in feedback_wires(list(d.blocks), [(a, b) for a, b in local if a in d.blocks]):
+        wires[i]["feedback"] = True
+    fed = {(w["to"], w["to_port"]): w["ref"] for w in wires}
+    for name, spec in d.blocks.items():
+        node = nodes[name]
+        params = {}
+        if isinstance(node, yaml.MappingNode):
+            params = {k.value: _written(text, v) for k, v in node.value if k.value not in ("type", "inputs")}
+        pathname = prefix + name
+        nd = types.nodes.get(pathname)
+        inputs = []
+        for i, port in enumerate(ins_of[name]):
+            info = {"name": port, "wired": (name, port) in fed}
+            if nd is not None and port in nd.in_ports:
+                info.update(types.signal(nd.ins[nd.in_ports.index(port)]))
+            elif (name, port) in fed:
+                info.update(types.named(prefix + fed[(name, port)]))
+            inputs.append(info)
+        outputs = []
+        for port in outs_of[name]:
+            info = {"name": port}
+            if nd is not None and port in nd.out_ports:
+                info.update(types.signal(nd.outs[nd.out_ports.index(port)]))
+            else:
+                info.update(types.named(f"{pathname}.{port}") or types.named(pathname))
+            outputs.append(info)
+        blocks.append({"name": name, "type": spec.type, "subsystem": spec.sub is not None,
+                       "params": params, "inputs": inputs, "outputs": outputs, "fields": _schema(spec.cls),
+                       "line": spec.loc.line, "file": spec.loc.file,
+                       "h": block_height(max(len(inputs), len(outputs))),
+                       "w": block_width(spec.type, ins_of[name], outs_of[name])})
+    placed = dict(d.layout)
+    auto = layered_layout([b["name"] for b in blocks], local, {b["name"]: b["h"] for b in blocks},
+                          last=[n for n, spec in d.blocks.items() if spec.type == "Outport"],
+                          widths={b["name"]: b["w"] for b in blocks})
+    for b in blocks:
+        x, y = placed.get(b["name"], auto[b["name"]])
+        b["x"], b["y"] = x, y
+        b["placed"] = b["name"] in placed
+    return {"chain": list(chain), "name": d.name, "file": lvl.doc.shown, "blocks": blocks, "wires": wires,
+            "params": _section(lvl, "params"), "simulation": _section(lvl, "simulation"),
+            "errors": level_errors(error, lvl, blocks)}
+
+
+def _section(lvl: Level, key: str) -> dict:
+    """A top-level mapping of the level ('params', 'simulation') as written, {} when absent."""
+    found = yt.entry(lvl.mapping(), key)
+    if found is None or not isinstance(found[1], yaml.MappingNode):
+        return {}
+    return {k.value: _written(lvl.doc.text, v) for k, v in found[1].value}
+
+
+def palette() -> list[dict]:
+    """Every registered block type (third-party entry-point blocks included), by family then name."""
+    from ...model import registry
+    types = registry.all_types()
+    rows = [{"type": name, "family": getattr(cls, "family", "misc"), "summary": cls.summary()}
+            for name, cls in types.items()]
+    return sorted(rows, key=lambda r: (r["family"], r["type"]))
+
+
+def level_errors(error: DiagramError | None, lvl: Level, blocks: list[dict]) -> list[dict]:
+    """The engine's error as the page shows it: its CLI text and the block of this level it
+    names (by its block path, else by the line it is at in this level's file), if any."""
+    if error is None:
+        return []
+    block = ""
+    path = error.path.split(".") if error.path else []
+    chain = list(lvl.chain)
+    if path[:len(chain)] == chain and len(path) > len(chain):
+        block = path[len(chain)]
+    names = {b["name"] for b in blocks}
+    if block not in names:
+        block = ""
+        same_file = [b for b in blocks if b["file"] == error.loc.file and b["line"] <= error.loc.line]
+        if same_file and error.loc.line:
+            block = max(same_file, key=lambda b: b["line"])["name"]
+    return [{"text": error.format(), "message": error.message, "block": block, "port": path[-1] if block else ""}]
+
+
+def layered_layout(names: list[str], wires: list[tuple[str, str]], heights: dict[str, int],
+                   last: list[str] = (), widths: dict[str, int] | None = None) -> dict[str, tuple[int, int]]:
+    """Positions left to right by signal flow: each block in the column of its longest path from
+    a block nothing feeds (the wires that close loops left out), the blocks `last` (Outports) in
+    the last column, each column ordered by the mean row of what feeds it (one sweep), stacked
+    top-down."""
+    inside = [(a, b) for a, b in wires if a in heights and b in heights]
+    back = feedback_wires(names, inside)
+    forward = [w for i, w in enumerate(inside) if i not in back and w[0] != w[1]]
+    layer = {n: 0 for n in names}
+    for _ in range(len(names)):  # longest path on a DAG: at most len(names) relaxations
+        changed = False
+        for a, b in forward:
+            if layer[b] < layer[a] + 1:
+                layer[b] = layer[a] + 1
+                changed = True
+        if not changed:
+            break
+    if last:
+        end = max(layer.values()) + (1 if any(layer[n] == max(layer.values()) for n in names if n not in last) else 0)
+        for n in last:
+            layer[n] = end
+    columns: dict[int, list[str]] = {}
+    for n in names:
+        columns.setdefault(layer[n], []).append(n)
+    row: dict[str, float] = {}
+    feeders: dict[str, list[str]] = {n: [] for n in names}
+    for a, b in forward:
+        feeders[b].append(a)
+    pos = {}
+    left = 20
+    for col in sorted(columns):
+        members = columns[col]
+        members.sort(key=lambda n: (sum(row[f] for f in feeders[n] if f in row) / len(feeders[n])
+                                    if any(f in row for f in feeders[n]) else names.index(n)))
+        y = 20
+        for i, n in enumerate(members):
+            row[n] = i
+            pos[n] = (left, y)
+            y += heights[n] + ROW_GAP
+        left += max((widths or {}).get(n, BLOCK_WIDTH) for n in members) + COLUMN_GAP
+    return pos

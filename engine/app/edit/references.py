@@ -1,0 +1,216 @@
+"""Renaming and deleting a block, with every reference to it.
+
+A reference to block B of level L is written at L (``B``, ``B.port``) or at a level above
+it through the subsystem names between them (``sub.B`` for an Outport B, ``sub.B.port``):
+in ``inputs``, in ``record`` and, where ``record`` is a list (its columns are then the
+signals' names), in ``plots``. A subsystem's inputs written as a mapping name its Inports.
+Subsystem files opened through other parents than the edited path are not followed (their
+references, if any, are reported by the validation of the edited diagram).
+"""
+from __future__ import annotations
+
+from typing import Any, Iterator
+
+import yaml
+
+from ...base import names
+from ...format.diagram import WHY_BLOCK
+from . import yamltext as yt
+from .columns import remove_metrics_of, remove_plot_columns, remove_record_entries
+from .connections import disconnect_text
+from .ports import spec_ports
+from .workspace import Level, OpError, Workspace
+
+Span = tuple[int, int, str]
+
+
+def _levels_up(lvl: Level) -> Iterator[tuple[Level, tuple[str, ...]]]:
+    """Each level from `lvl` up to the top, with the subsystem names from it down to `lvl`."""
+    at: Level | None = lvl
+    while at is not None:
+        yield at, lvl.chain[len(at.chain):]
+        at = at.parent
+
+
+def _scalars(node: Any) -> list[Any]:
+    if isinstance(node, yaml.ScalarNode):
+        return [node]
+    if isinstance(node, yaml.SequenceNode):
+        return [n for n in node.value if isinstance(n, yaml.ScalarNode)]
+    if isinstance(node, yaml.MappingNode):
+        return [v for _, v in node.value if isinstance(v, yaml.ScalarNode)]
+    return []
+
+
+def _record_nodes(mapping: Any) -> tuple[Any, list[Any]]:
+    """The 'record' value node and (entry index, scalar node of its signal) of each entry."""
+    found = yt.entry(mapping, "record")
+    if found is None:
+        return None, []
+    rec = found[1]
+    items = rec.value if isinstance(rec, yaml.SequenceNode) else [v for _, v in rec.value] \
+        if isinstance(rec, yaml.MappingNode) else []
+    out = []
+    for i, item in enumerate(items):
+        if isinstance(item, yaml.MappingNode):
+            sig = yt.entry(item, "signal")
+            if sig is not None and isinstance(sig[1], yaml.ScalarNode):
+                out.append((i, sig[1]))
+        elif isinstance(item, yaml.ScalarNode):
+            out.append((i, item))
+    return rec, out
+
+
+def _input_nodes(mapping: Any) -> list[Any]:
+    blocks = yt.entry(mapping, "blocks")
+    out = []
+    for _, bnode in (blocks[1].value if blocks and isinstance(blocks[1], yaml.MappingNode) else []):
+        if isinstance(bnode, yaml.MappingNode):
+            found = yt.entry(bnode, "inputs")
+            if found is not None:
+                out += _scalars(found[1])
+    return out
+
+
+def _plot_nodes(mapping: Any) -> list[Any]:
+    plots = yt.entry(mapping, "plots")
+    out = []
+    for _, fig in (plots[1].value if plots and isinstance(plots[1], yaml.MappingNode) else []):
+        if not isinstance(fig, yaml.MappingNode):
+            continue
+        for key, value in fig.value:
+            if key.value in ("x", "y", "z"):
+                out += _scalars(value)
+            elif key.value == "panels" and isinstance(value, yaml.SequenceNode):
+                for panel in value.value:
+                    if isinstance(panel, yaml.MappingNode):
+                        for pk, pv in panel.value:
+                            if pk.value in ("signals", "commanded"):
+                                out += _scalars(pv)
+    return out
+
+
+def _points_at(ref: str, prefix: tuple[str, ...], name: str) -> bool:
+    parts = ref.strip().split(".")
+    return len(parts) > len(prefix) and tuple(parts[:len(prefix)]) == prefix and parts[len(prefix)] == name
+
+
+def _renamed(ref: str, prefix: tuple[str, ...], new: str) -> str:
+    parts = ref.strip().split(".")
+    parts[len(prefix)] = new
+    return ".".join(parts)
+
+
+def _check_new_name(lvl: Level, new: Any) -> str:
+    if not isinstance(new, str):
+        raise OpError(f"'new' must be a block name, not {new!r}")
+    problem = names.explain(names.IDENTIFIER, new)
+    if problem:
+        raise OpError(f"block name {new!r}: {problem}", hint=WHY_BLOCK)
+    if new in lvl.diagram.blocks:
+        raise OpError(f"a block '{new}' already exists{lvl.where()}", hint="choose another name")
+    return new
+
+
+def rename_block(ws: Workspace, lvl: Level, old: str, new: Any) -> None:
+    lvl.block(old)
+    new = _check_new_name(lvl, new)
+    spans: dict[int, tuple[Any, list[Span]]] = {}
+
+    def put(doc: Any, span: Span) -> None:
+        spans.setdefault(id(doc), (doc, []))[1].append(span)
+
+    def rekey(doc: Any, mapping: Any, section: str) -> None:
+        found = yt.entry(mapping, section)
+        key = yt.entry(found[1], old) if found and isinstance(found[1], yaml.MappingNode) else None
+        if key is not None:
+            put(doc, yt.renamed_key(doc.text, key[0], new))
+
+    rekey(lvl.doc, lvl.mapping(), "blocks")
+    rekey(lvl.doc, lvl.mapping(), "layout")
+    for at, prefix in _levels_up(lvl):
+        mapping, doc = at.mapping(), at.doc
+        rec, indexed = _record_nodes(mapping)
+        rec_signals = [node for _, node in indexed]
+        columns: dict[str, str] = {}
+        for node in _input_nodes(mapping) + rec_signals:
+            if _points_at(node.value, prefix, old):
+                renamed = _renamed(node.value, prefix, new)
+                put(doc, (yt.start(node), yt.end(doc.text, node), yt.scalar_text(renamed, node.style or "")))
+                if isinstance(rec, yaml.SequenceNode) and node in rec_signals:
+                    columns[node.value.strip()] = renamed
+        for node in _plot_nodes(mapping) if columns else []:
+            base, bracket, rest = node.value.strip().partition("[")
+            if base in columns:
+                put(doc, (yt.start(node), yt.end(doc.text, node),
+                          yt.scalar_text(columns[base] + bracket + rest, node.style or "")))
+        if at is lvl.parent:  # the subsystem block's inputs written as a mapping name its Inports
+            sub = yt.entry(yt.entry(mapping, "blocks")[1], lvl.chain[-1])[1]
+            found = yt.entry(sub, "inputs") if isinstance(sub, yaml.MappingNode) else None
+            if found is not None and isinstance(found[1], yaml.MappingNode):
+                rekey(doc, sub, "inputs")
+    for doc, edits in spans.values():
+        doc.text = _splice_all(doc.text, edits)
+
+
+def _splice_all(text: str, spans: list[Span]) -> str:
+    """Apply non-overlapping replacements, last first (so earlier offsets stay valid)."""
+    stop = len(text) + 1
+    for a, b, new in sorted(set(spans), key=lambda s: s[0], reverse=True):
+        if b > stop:
+            raise ValueError("internal error: overlapping edits")
+        text = yt.splice_aligned(text, a, b, new)
+        stop = a
+    return text
+
+
+def delete_block(ws: Workspace, chain: tuple[str, ...], name: str) -> None:
+    """Delete a block: the wires it feeds are disconnected (the inputs it fed are then
+    unconnected, as in Simulink, until connected again); the 'record' entries of its signals,
+    what 'plots' draws of them and the 'metrics' that read them (see columns.py) and its 'layout'
+    entry go too; so does the wire
+    into a deleted Inport of a subsystem."""
+    ws.level(chain).block(name)
+    while _disconnect_one(ws, chain, name):
+        pass
+    lvl = ws.level(chain)
+    for at, prefix in _levels_up(lvl):
+        removed = remove_record_entries(at.doc, at.mapping, lambda ref: _points_at(ref, prefix, name))
+        remove_plot_columns(at.doc, at.mapping, removed)
+        remove_metrics_of(at.doc, at.mapping, removed)
+    mapping = lvl.mapping()
+    for section in ("layout", "blocks"):
+        found = yt.entry(mapping, section)
+        if found is not None and isinstance(found[1], yaml.MappingNode) and yt.entry(found[1], name):
+            if section == "layout" and len(found[1].value) == 1:
+                lvl.doc.text = yt.remove_entry(lvl.doc.text, mapping, "layout")
+            else:
+                lvl.doc.text = yt.remove_entry(lvl.doc.text, found[1], name)
+            mapping = lvl.mapping()
+
+
+def _disconnect_one(ws: Workspace, chain: tuple[str, ...], name: str) -> bool:
+    """Disconnect one wire from block `name` of level `chain` (or into it, for a subsystem's
+    Inport); False when none is left."""
+    d = ws.load()
+    lvl = ws.level(chain, d)
+    for at, prefix in _levels_up(lvl):
+        for bname, spec in at.diagram.blocks.items():
+            refs = spec.inputs if isinstance(spec.inputs, dict) else dict(enumerate(spec.inputs or []))
+            for port, ref in refs.items():
+                if _points_at(ref.text, prefix, name):
+                    if isinstance(port, int):
+                        ins, _ = spec_ports(spec, at.diagram)
+                        if port >= len(ins):
+                            continue
+                        port = ins[port]
+                    disconnect_text(ws, d, "/".join(at.chain + (bname,)) + "." + port)
+                    return True
+    if lvl.parent is not None and lvl.diagram.blocks[name].type == "Inport":
+        sub = lvl.parent.diagram.blocks[chain[-1]]
+        fed = sub.inputs if isinstance(sub.inputs, dict) else dict(enumerate(sub.inputs or []))
+        inports = [n for n, s in lvl.diagram.blocks.items() if s.type == "Inport"]
+        if name in fed or inports.index(name) in fed:
+            disconnect_text(ws, d, "/".join(chain) + "." + name)
+            return True
+    return False

@@ -1,0 +1,316 @@
+"""The block model: typed ports, a params model and pure compute functions.
+
+A block class declares its ports, a pydantic `Params` model and, if it has
+state, its continuous and/or discrete state. Its compute methods are pure:
+
+    output(t, u, x, xd, p)      -> the output array (one output) or a tuple of them
+    derivative(t, u, x, xd, p)  -> dx/dt, same shape as x           (continuous state)
+    update(t, u, x, xd, p)      -> next discrete state xd            (discrete state)
+
+``t`` is the time in seconds; ``u`` is the tuple of input arrays; ``x`` and ``xd``
+are the block's continuous and discrete state (``None`` when absent); ``p`` is
+the bound parameter namespace from `bind`. Every array carries a leading batch
+axis of size N: a scalar port is ``(N,)``, a vector port ``(N, n)``; numeric
+params are bound as float arrays of shape ``(N, *param_shape)``. A block keeps no
+mutable state of its own: the engine owns every state vector.
+"""
+from __future__ import annotations
+
+import inspect
+from dataclasses import dataclass
+from types import SimpleNamespace
+from typing import Any, ClassVar, Sequence
+
+import numpy as np
+
+from ..base import names
+from .params import ParamsModel
+
+Shape = tuple
+DTYPES = ("float", "bool", "int", "any")
+#: `sample_time()` value meaning "the diagram's base step dt".
+INHERIT = -1.0
+NUMPY_DTYPES = {"float": np.float64, "bool": np.bool_, "int": np.int64}
+
+
+@dataclass(frozen=True)
+class Port:
+    """A typed port. `shape` None means inferred at compile time; `feedthrough`
+    (inputs only) says whether the block's outputs read this input directly; `unit`
+    (outputs) is the physical unit of the values, e.g. "m" or "rad/s" ("" when it
+    depends on what is connected, see `Block.unit_from_inputs`)."""
+
+    name: str
+    dtype: str = "float"
+    shape: Shape | None = None
+    feedthrough: bool = True
+    description: str = ""
+    unit: str = ""
+
+    def __post_init__(self) -> None:
+        if self.dtype not in DTYPES:
+            raise TypeError(f"Port {self.name!r}: dtype must be one of {DTYPES}, not {self.dtype!r}")
+        trouble = names.problem(names.IDENTIFIER, self.name)
+        if trouble is not None:  # ports appear in references 'block.port' and in generated code
+            raise TypeError(f"Port {self.name!r}: a port name {names.rule(names.IDENTIFIER)}: {trouble}")
+
+
+class ShapeError(ValueError):
+    """Raised by `Block.infer_shapes` when inputs do not fit; names the port."""
+
+    def __init__(self, message: str, port: str = "", hint: str = "") -> None:
+        super().__init__(message)
+        self.message = message
+        self.port = port
+        self.hint = hint
+
+
+def broadcast(*shapes: Shape) -> Shape:
+    """Broadcast of scalar `()` and vector `(n,)` shapes; raises ValueError if they differ."""
+    out: Shape = ()
+    for s in shapes:
+        if s == () or s == out:
+            continue
+        if out == ():
+            out = s
+            continue
+        raise ValueError(f"shapes {out} and {s} do not match")
+    return out
+
+
+def lift(a: np.ndarray, ndim: int) -> np.ndarray:
+    """Right-pad a batch array with singleton axes to `ndim` dimensions.
+
+    A scalar port arrives as ``(N,)``; combined with a vector ``(N, n)`` it must become
+    ``(N, 1)``, or numpy would broadcast it along the batch axis (silently wrong if N == n).
+    """
+    return a.reshape(a.shape + (1,) * (ndim - a.ndim))
+
+
+def shape_text(shape: Shape | None) -> str:
+    if shape is None:
+        return "unknown"
+    return "scalar" if shape == () else f"vector of {shape[0]}" if len(shape) == 1 else f"array {shape}"
+
+
+class Block:
+    """Base class of every block. Subclasses are checked when they are defined."""
+
+    #: Name used in YAML ``type:``; defaults to the class name.
+    type_name: ClassVar[str] = ""
+    #: Library family (sources, arithmetic, trigonometric, logic, continuous, discrete, routing, ...).
+    family: ClassVar[str] = "misc"
+    inputs: ClassVar[tuple[Port, ...]] = ()
+    outputs: ClassVar[tuple[Port, ...]] = ()
+    Params: ClassVar[type[ParamsModel]] = ParamsModel
+    #: Numeric params that broadcast elementwise against the first output: they are bound
+    #: right-padded with singleton axes so that ``p.gain * u`` works for scalar and vector ports.
+    broadcast_params: ClassVar[tuple[str, ...]] = ()
+    #: True for blocks whose value is defined per step: evaluated once per step (at t_k) and
+    #: held over the solver's intermediate stages. Sources whose value may jump (Step, a
+    #: scripted Joystick) and Derivative (whose held value the solvers integrate exactly).
+    holds_within_step: ClassVar[bool] = False
+    #: Parameters for the reference's example when the defaults are not a valid block.
+    example: ClassVar[dict] = {}
+    #: Set on structural blocks (Inport, Outport, Subsystem) handled by the engine itself.
+    structural: ClassVar[bool] = False
+    #: Inputs whose unit the outputs without a declared unit carry, when those inputs agree
+    #: (routing, holds, saturations, sums: a Demux of positions in m gives m); () for none.
+    unit_from_inputs: ClassVar[tuple[str, ...]] = ()
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if not cls.type_name or "type_name" not in cls.__dict__:
+            cls.type_name = cls.__name__
+        where = f"block class {cls.__module__}.{cls.__qualname__}"
+        if not (cls.__doc__ or "").strip():
+            raise TypeError(f"{where} needs a docstring saying what it computes (formula, ports, units)")
+        if not (isinstance(cls.Params, type) and issubclass(cls.Params, ParamsModel)):
+            raise TypeError(f"{where}: Params must be a subclass of blockrun.engine.ParamsModel")
+        for attr in ("inputs", "outputs"):
+            ports = getattr(cls, attr)
+            if not isinstance(ports, tuple) or not all(isinstance(p, Port) for p in ports):
+                raise TypeError(f"{where}: {attr} must be a tuple of Port(...)")
+        for name in ("batch_size", "base_dt"):
+            if name in cls.Params.model_fields:
+                raise TypeError(f"{where}: a parameter may not be called '{name}' (the engine puts "
+                                "the batch size and the base step on the bound namespace under these names)")
+        for name in cls.broadcast_params:
+            if name not in cls.Params.model_fields:
+                raise TypeError(f"{where}: broadcast_params names '{name}', which is not a field of Params")
+        if cls.max_ulps and not cls.ulps_reason.strip():
+            raise TypeError(f"{where} sets max_ulps = {cls.max_ulps}: say why in ulps_reason")
+        hand_written = [m for m in ("emit_output", "emit_derivative", "emit_update", "emit_project") if m in cls.__dict__]
+        if hand_written and not cls.not_traced.strip() and "untraced_reason" not in cls.__dict__:
+            raise TypeError(f"{where} writes {hand_written[0]} by hand: generated code is derived from the "
+                            "numpy methods; if they cannot be traced, say why in not_traced = '<reason>'")
+        overrides = lambda m: getattr(cls, m) is not getattr(Block, m)  # noqa: E731
+        if overrides("derivative") and not overrides("state_shape"):
+            raise TypeError(f"{where} defines derivative() but not state_shape(): "
+                            "say the shape of its continuous state")
+        if overrides("update") and not overrides("dstate_shape"):
+            raise TypeError(f"{where} defines update() but not dstate_shape(): "
+                            "say the shape of its discrete state")
+        if overrides("dstate_shape") and not overrides("update"):
+            raise TypeError(f"{where} has a discrete state but no update(): a stateless block "
+                            "defines neither; a discrete block defines both")
+        if overrides("state_shape") and not overrides("derivative"):
+            raise TypeError(f"{where} has a continuous state but no derivative()")
+        for m in ("output", "derivative", "update"):
+            if overrides(m):
+                params = list(inspect.signature(getattr(cls, m)).parameters)
+                if params[:6] != ["self", "t", "u", "x", "xd", "p"]:
+                    raise TypeError(f"{where}.{m} must have the signature (self, t, u, x, xd, p)")
+
+    def __init__(self, params: ParamsModel) -> None:
+        self.params = params
+        self.in_shapes: list[Shape] = []
+        self.out_shapes: list[Shape] = []
+
+    # -- structure (may depend on params) -------------------------------------------------------
+
+    def input_ports(self) -> tuple[Port, ...]:
+        """The input ports; override when their number depends on params (e.g. Sum's signs)."""
+        return type(self).inputs
+
+    def output_ports(self) -> tuple[Port, ...]:
+        return type(self).outputs
+
+    def infer_shapes(self, in_shapes: Sequence[Shape | None]) -> list[Shape | None]:
+        """Output shapes from input shapes (None = not known yet).
+
+        Default: an output with a declared shape has it; the others take the
+        broadcast of all inputs and of the `broadcast_params`.
+        """
+        outs = []
+        for port in self.output_ports():
+            if port.shape is not None:
+                outs.append(port.shape)
+                continue
+            if any(s is None for s in in_shapes):
+                outs.append(None)
+                continue
+            shapes = list(in_shapes) + [self.param_shape(n) for n in self.broadcast_params]
+            try:
+                outs.append(broadcast(*shapes))
+            except ValueError:
+                names = [p.name for p in self.input_ports()] + list(self.broadcast_params)
+                desc = ", ".join(f"{n}: {shape_text(s)}" for n, s in zip(names, shapes))
+                raise ShapeError(f"shapes do not match ({desc})", "",
+                                 "give all inputs and vector params the same length, or use scalars") from None
+        return outs
+
+    def fallback_shapes(self) -> list[Shape | None]:
+        """Output shapes when inputs are unknown (inside a feedback loop); None = cannot tell."""
+        return [None for _ in self.output_ports()]
+
+    def param_shape(self, name: str) -> Shape:
+        return np.shape(getattr(self.params, name))
+
+    def state_shape(self) -> Shape | None:
+        """Shape of the continuous state, or None for none. Called after shapes are known."""
+        return None
+
+    def initial_state(self, p: Any) -> Any:
+        """Initial continuous state, broadcastable to ``(N, *state_shape)``."""
+        return 0.0
+
+    def dstate_shape(self) -> Shape | None:
+        """Shape of the discrete state, or None for none."""
+        return None
+
+    def initial_dstate(self, p: Any) -> Any:
+        return 0.0
+
+    def host_input(self) -> Port | None:
+        """A value the embedding host sets between steps (``Simulation.set_input(path, v)``),
+        or None. A block with a host input has no diagram inputs: ``output`` receives the host
+        value as ``u[0]`` (shape ``(N, *port.shape)``). `Inport` and a Joystick driven by the host
+        use this."""
+        return None
+
+    def host_default(self, p: Any) -> Any:
+        """The host input's value until the host sets one (broadcast to ``(N, *shape)``)."""
+        return 0.0
+
+    def sample_time(self) -> float | None:
+        """Sample time in seconds, `INHERIT` (-1) for the base step, or None for continuous.
+
+        A *continuous* block (None) computes its outputs at every solver stage; if it also has
+        a discrete state, `update` runs once per step. A *sampled* block computes its outputs
+        only at its sample hits (at t_k, before any state changes) and they hold in between;
+        its `update` runs at the same hits.
+        """
+        return None
+
+    def bind(self, values: dict[str, np.ndarray], n: int, dt: float) -> SimpleNamespace:
+        """Turn params into the namespace `p` of the compute functions (once, at compile).
+
+        `values` holds each numeric field as a float array ``(n, *shape)`` (one row per
+        batch instance); other fields come from `self.params`. `n` is the batch size and
+        `dt` the base step in seconds; both are also put on the namespace as ``p.batch_size``
+        and ``p.base_dt`` (names no params field may take). A ValueError raised here becomes a
+        located diagram error: at the block, or at a param's line when the exception has an
+        attribute ``param`` naming it, with the hint in its attribute ``hint`` (see `param_error`).
+        """
+        ns = SimpleNamespace(batch_size=n, base_dt=dt)
+        for name in type(self).Params.model_fields:
+            setattr(ns, name, values.get(name, getattr(self.params, name)))
+        rank = len(self.out_shapes[0]) if self.out_shapes else 0
+        for name in self.broadcast_params:
+            arr = getattr(ns, name)
+            setattr(ns, name, arr.reshape(arr.shape + (1,) * (rank + 1 - arr.ndim)))
+        return ns
+
+    # -- compute (pure) ------------------------------------------------------------------------
+
+    def output(self, t: float, u: tuple, x: Any, xd: Any, p: Any) -> Any:
+        raise NotImplementedError
+
+    def derivative(self, t: float, u: tuple, x: Any, xd: Any, p: Any) -> Any:
+        raise NotImplementedError
+
+    def update(self, t: float, u: tuple, x: Any, xd: Any, p: Any) -> Any:
+        raise NotImplementedError
+
+    def project(self, x: Any, p: Any) -> Any:
+        """Map a continuous state back into its admissible set after each step (default: none)."""
+        return x
+
+    @property
+    def has_project(self) -> bool:
+        """Whether `project` can change a state of this instance; the engine calls it only then
+        (default: False). A block that overrides `project` overrides this too."""
+        return False
+
+    #: Why generated code cannot be derived from this block's numpy methods (engine/model/trace.py),
+    #: e.g. "searches a table" or "reads a counter-based random stream"; "" (the default) means
+    #: it is derived. A block that sets it is called through its numpy methods by the fused
+    #: backend (and is refused by numba) unless it writes ``emit_*`` methods by hand.
+    not_traced: ClassVar[str] = ""
+
+    def untraced_reason(self, p: Any) -> str:
+        """Why this instance's code cannot be derived (default: the class's `not_traced`);
+        override when it depends on params, e.g. only a noisy sensor cannot be traced."""
+        return type(self).not_traced
+    #: How many units in the last place generated code may differ from the interpreter on this
+    #: block's outputs (the registry-driven conformance test holds every block to it), and why:
+    #: e.g. scalar code uses the math module, whose tan may round differently from numpy's.
+    max_ulps: ClassVar[int] = 0
+    ulps_reason: ClassVar[str] = ""
+
+    # -- documentation -------------------------------------------------------------------------
+
+    @classmethod
+    def summary(cls) -> str:
+        """The docstring's first paragraph, on one line."""
+        para = inspect.cleandoc(cls.__doc__ or "").split("\n\n")[0]
+        return " ".join(para.split())
+
+
+def param_error(param: str, message: str, hint: str = "") -> ValueError:
+    """A ValueError for `Block.bind` that the compiler locates at `param`'s line, with a hint."""
+    exc = ValueError(message)
+    exc.param = param  # type: ignore[attr-defined]
+    exc.hint = hint  # type: ignore[attr-defined]
+    return exc
