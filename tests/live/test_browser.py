@@ -154,6 +154,17 @@ def test_hud_numbers_never_show_negative_zero_and_the_sticks_name_quad_fl_axes(q
     assert p.page.get_by_test_id("stick-right-label").inner_text() == "right: pitch θd ↔ · roll φd ↕"
 
 
+def test_a_passing_message_goes_once_the_new_flight_runs_on(quad_fly, open_page):
+    # a reset says so under the transmitter, and the words do not stand over the new flight
+    p = open_page(quad_fly.url)
+    p.js("window.blockrun.messageSeconds = 0.5")
+    p.page.get_by_test_id("reset").click()
+    wait_for(p.page, "window.blockrun.message && window.blockrun.message.text.startsWith('reset')", 20)
+    wait_for(p.page, "window.blockrun.message.cleared", 20)
+    assert p.page.get_by_test_id("message").inner_text() == ""
+    assert p.errors == []
+
+
 def test_the_left_stick_dragged_up_makes_it_climb_and_the_stick_springs_back(quad_fly, open_page):
     p = open_page(quad_fly.url)
     p.fresh_flight()

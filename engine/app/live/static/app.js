@@ -22,6 +22,8 @@ const AXIS_NAMES = ['left ↕', 'left ↔', 'right ↕', 'right ↔'];
 const api = (window.blockrun = {
   connected: false, latest: null, hello: null, status: null, errors: [],
   metrics: { latencies: [], fps: 0, framesPerSecond: 0 },
+  messageSeconds: 4,   // how long a passing message stays (server errors: 2.5 times as long)
+  message: null,       // the last passing message: { text, cleared }
 });
 
 let hello = null;
@@ -195,7 +197,7 @@ function onStatus(s) {
 function onError(e) {
   api.errors.push(e);
   if (e.code === 'bad_param') $('params-msg').textContent = e.message;
-  log(`server: ${e.code}: ${e.message}`);
+  log(`server: ${e.code}: ${e.message}`, 2.5 * api.messageSeconds);
 }
 
 function renderState() {
@@ -206,7 +208,20 @@ function renderState() {
   $('btn-pause').textContent = stopped ? (player ? 'Play' : 'Resume') : 'Pause';
 }
 
-function log(text) { $('tx-info').dataset.message = text; renderTxInfo(text); }
+let messageTimer = null;
+
+/** A passing message under the transmitter (a reset, a restart, a server error): shown for
+ *  `seconds`, then cleared unless a newer one replaced it. */
+function log(text, seconds = api.messageSeconds) {
+  const el = $('tx-info');
+  el.dataset.message = text;
+  renderTxInfo(text);
+  const shown = (api.message = { text, cleared: false });
+  clearTimeout(messageTimer);
+  messageTimer = setTimeout(() => {
+    if (api.message === shown) { el.dataset.message = ''; renderTxInfo(); shown.cleared = true; }
+  }, seconds * 1000);
+}
 
 // ---- sticks and host inputs -------------------------------------------------------------------
 
