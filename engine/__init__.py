@@ -22,6 +22,9 @@ def __getattr__(name: str):  # lazy: keeps `import blockrun.engine` light for bl
     if name == "compile":
         from .plan.compiler import compile
         return compile
+    if name == "start":
+        from .backends import start
+        return start
     if name == "Simulation":
         from .backends.simulation import Simulation
         return Simulation

@@ -10,12 +10,12 @@ reports the fault exactly as it would have, naming the first block and port.
 """
 from __future__ import annotations
 
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
 from . import driver
-from .simulation import Simulation
+from .simulation import Simulation, signal_id
 from ..model.block import NUMPY_DTYPES
 from ..plan.codegen import FusedCode, generate
 from ..plan.compiler import Plan
@@ -33,6 +33,8 @@ class FusedSimulation:
         self.plan = plan
         self.code = code or generate(plan)
         self._width = sum(plan.signals[sid].size for _, sid in plan.record)  # cells of a row
+        self._seen: tuple | None = None      # the observed signals of this step (see _observe)
+        self._readers: dict[tuple, Any] = {}
         self.reset()
 
     # -- state ------------------------------------------------------------------------------------
@@ -75,6 +77,7 @@ class FusedSimulation:
     def restore(self, snap: tuple) -> None:
         self.k, X, XD, H, HOST = snap
         self.X, self.XD, self.H, self.HOST = list(X), list(XD), list(H), list(HOST)
+        self._seen = None
 
     # -- host I/O ---------------------------------------------------------------------------------
 
@@ -82,25 +85,56 @@ class FusedSimulation:
         arr = self.plan.host_value(name, value)
         a, b = self.code.host_slices[name]
         self.HOST[a:b] = self._cells(arr.reshape(self.plan.n, -1))
+        self._seen = None
 
     def _observe(self) -> tuple:
-        with np.errstate(all="ignore"):
-            return self.code.observe(self.t, self.k, self.X, self.XD, self.H, self.HOST)
+        """Every signal's cells at the current step, computed once per step (state changes
+        clear it: `advance`, `set_input`, `set_state`, `restore`)."""
+        seen = self._seen
+        if seen is None:
+            with np.errstate(all="ignore"):
+                seen = self._seen = self.code.observe(self.t, self.k, self.X, self.XD, self.H, self.HOST)
+        return seen
 
-    def _value(self, sid: int) -> Any:
+    def _reader(self, sid: int) -> Callable[[tuple], Any]:
+        """Observed cells -> the value of signal `sid`: a numpy scalar or array, without the
+        batch axis when N = 1 (as the interpreter gives it)."""
         s = self.plan.signals[sid]
-        cells = list(self._observe()[sid])
         dtype = NUMPY_DTYPES.get(s.dtype, np.float64)
-        v = self._array(cells, s.shape, dtype)
-        return v[0].copy() if self.plan.n == 1 else v
+        if not self.code.batch and not s.shape:
+            return lambda seen: dtype(seen[sid][0])
+        if not self.code.batch:
+            return lambda seen: np.array(seen[sid], dtype=dtype).reshape(s.shape)
+        return lambda seen: self._array(list(seen[sid]), s.shape, dtype)
+
+    def _read(self, key: tuple, find: Callable[[str], int]) -> Any:
+        read = self._readers.get(key)
+        if read is None:
+            read = self._readers[key] = self._reader(find(key[1]))
+        return read(self._observe())
 
     def output(self, name: str) -> Any:
         """Value of a top-level Outport, or of a `record` column, at the current time (without
-        the batch axis when N = 1)."""
-        return self._value(self.plan.outport_id(name))
+        the batch axis when N = 1). Reads after the first in a step cost well under a microsecond."""
+        return self._read(("output", name), self.plan.outport_id)
 
     def signal(self, name: str) -> Any:
-        return self._value(self.plan.signal_id(name))
+        """Value of any signal ('block.port' or 'block') at the current time."""
+        return self._read(("signal", name), self.plan.signal_id)
+
+    def signals(self, names: Sequence[str]) -> np.ndarray:
+        """Several signals ('block.port', or Outport / record names) at once, each flattened,
+        side by side as floats: shape (width,) for one instance, (N, width) for a batch."""
+        key = ("signals", tuple(names))
+        ids = self._readers.get(key)
+        if ids is None:
+            ids = self._readers[key] = [signal_id(self.plan, n) for n in key[1]]
+        seen = self._observe()
+        if not self.code.batch:
+            return np.array([c for sid in ids for c in seen[sid]], dtype=float)
+        n = self.plan.n
+        return np.stack([np.broadcast_to(np.asarray(c, dtype=float), (n,)) for sid in ids for c in seen[sid]],
+                        axis=1) if ids else np.zeros((n, 0))
 
     # -- stepping -----------------------------------------------------------------------------------
 
@@ -145,6 +179,7 @@ class FusedSimulation:
                     k += 1
         finally:
             self.X, self.k = list(X), k
+            self._seen = None
 
     def table(self, rows: list) -> np.ndarray:
         n = self.plan.n
@@ -181,6 +216,7 @@ class FusedSimulation:
         x, xd, held, host = self.plan.layout.columns(state)
         self.k = state.k
         self.X, self.XD, self.H, self.HOST = (self._from_columns(c) for c in (x, xd, held, host))
+        self._seen = None
 
     def _from_columns(self, columns: list) -> list:
         if self.code.batch:

@@ -15,7 +15,7 @@ count k, t = k * dt.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -103,6 +103,15 @@ class Simulation:
     def signal(self, name: str) -> Any:
         """Value of any signal ('block.port' or 'block') at the current time."""
         return self._value(self.plan.signal_id(name))
+
+    def signals(self, names: Sequence[str]) -> np.ndarray:
+        """Several signals ('block.port', or Outport / record names) at once, each flattened,
+        side by side as floats: shape (width,) for one instance, (N, width) for a batch."""
+        self._ensure_major()
+        n = self.plan.n
+        cols = [self.sig[signal_id(self.plan, name)].reshape(n, -1) for name in names]
+        table = np.concatenate(cols, axis=1).astype(float) if cols else np.zeros((n, 0))
+        return table[0] if n == 1 else table
 
     def _value(self, sid: int) -> Any:
         self._ensure_major()
@@ -297,3 +306,13 @@ class Simulation:
         step). The same driver runs every backend (`blockrun.engine.backends.driver.run`)."""
         return driver.run(self, t_end, record_every=record_every, recording=recording, progress=progress,
                           stop=stop, on_fault=on_fault)
+
+
+def signal_id(plan: Plan, name: str) -> int:
+    """The signal `name` names: a top-level Outport or `record` column, else 'block.port'."""
+    if name in plan.outports or any(column == name for column, _ in plan.record):
+        return plan.outport_id(name)
+    try:
+        return plan.signal_id(name)
+    except KeyError:
+        raise KeyError(f"no Outport, record column or signal named {name!r}") from None
