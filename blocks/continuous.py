@@ -75,14 +75,14 @@ class Integrator(Block):
     def fallback_shapes(self):
         return [self.param_shape("initial")]
 
-    def state_shape(self):
-        return self.out_shapes[0]
+    def state_shape(self, p):
+        return p.out_shapes[0]
 
     def initial_state(self, p):
         return p.initial
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         p.lo = -np.inf if self.params.lower is None else float(self.params.lower)
         p.hi = np.inf if self.params.upper is None else float(self.params.upper)
         return p
@@ -139,12 +139,12 @@ class Derivative(Block):
     # weights sum to 1, so every solver integrates it to exactly (in(t_k) - in(t_k-1)).
     holds_within_step = True
 
-    def dstate_shape(self):
-        shape = self.out_shapes[0]
+    def dstate_shape(self, p):
+        shape = p.out_shapes[0]
         return (shape[0] + 1,) if shape else (2,)
 
     def initial_dstate(self, p):
-        return np.zeros(self.dstate_shape())
+        return np.zeros(self.dstate_shape(p))
 
     def output(self, t, u, x, xd, p):
         uk = u[0]
@@ -193,8 +193,8 @@ class FirstOrderLag(Block):
     def fallback_shapes(self):
         return [broadcast(self.param_shape("gain"), self.param_shape("initial"))]
 
-    def state_shape(self):
-        return self.out_shapes[0]
+    def state_shape(self, p):
+        return p.out_shapes[0]
 
     def initial_state(self, p):
         return p.initial
@@ -284,15 +284,15 @@ class TransferFunction(Block):
     def fallback_shapes(self):
         return [()]
 
-    def state_shape(self):
+    def state_shape(self, p):
         return (len(self.params.den) - 1,)
 
     def initial_state(self, p):
         n = len(self.params.den) - 1
         return np.zeros(n) if self.params.initial is None else np.asarray(self.params.initial, dtype=float)
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         den = np.asarray(p.den, dtype=float).reshape(n, -1)
         num = np.asarray(p.num, dtype=float).reshape(n, -1)
         k = den.shape[1] - 1
@@ -408,15 +408,15 @@ class StateSpace(Block):
     def fallback_shapes(self):
         return [self.output_ports()[0].shape]
 
-    def state_shape(self):
+    def state_shape(self, p):
         return (self._sizes()[0],)
 
     def initial_state(self, p):
         n = self._sizes()[0]
         return np.zeros(n) if self.params.initial is None else np.asarray(self.params.initial, dtype=float)
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         nx, m, q = self._sizes()
         p.A = np.asarray(p.A, dtype=float).reshape(n, nx, nx)
         p.B = np.asarray(p.B, dtype=float).reshape(n, nx, m)
@@ -435,7 +435,7 @@ class StateSpace(Block):
         y = self._product(p.C, x)
         if p.feedthrough:
             y = y + self._product(p.D, u[0].reshape(p.batch_size, -1))
-        return y.reshape((p.batch_size, *self.out_shapes[0]))
+        return y.reshape((p.batch_size, *p.out_shapes[0]))
 
     def derivative(self, t, u, x, xd, p):
         return self._product(p.A, x) + self._product(p.B, u[0].reshape(p.batch_size, -1))

@@ -38,8 +38,8 @@ class _Sampled(Block):
         ts = float(self.params.sample_time)
         return INHERIT if ts == INHERIT else ts
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         # The engine schedules one sample time per block, so a sweep may not vary it.
         ts = np.asarray(values.get("sample_time", self.params.sample_time), dtype=float)
         if np.any(ts != float(self.params.sample_time)):
@@ -75,8 +75,8 @@ class UnitDelay(_Sampled):
     def fallback_shapes(self):
         return [self.param_shape("initial")]
 
-    def dstate_shape(self):
-        return self.out_shapes[0]
+    def dstate_shape(self, p):
+        return p.out_shapes[0]
 
     def initial_dstate(self, p):
         return p.initial
@@ -143,8 +143,8 @@ class DiscreteIntegrator(_Sampled):
     def fallback_shapes(self):
         return [broadcast(self.param_shape("gain"), self.param_shape("initial"))]
 
-    def dstate_shape(self):
-        return self.out_shapes[0]
+    def dstate_shape(self, p):
+        return p.out_shapes[0]
 
     def initial_dstate(self, p):
         return p.initial
@@ -194,8 +194,8 @@ class TrackHold(Block):
             raise ShapeError(f"track must be a scalar or have the shape {out} of in", port="track")
         return [out]
 
-    def dstate_shape(self):
-        return self.out_shapes[0]
+    def dstate_shape(self, p):
+        return p.out_shapes[0]
 
     def initial_dstate(self, p):
         return p.initial

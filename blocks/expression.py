@@ -129,10 +129,10 @@ class Expression(Block):
         return f"the formula computes what generated code does not reproduce ({trouble})" if trouble else ""
 
     def output(self, t, u, x, xd, p):
-        nd = len(self.out_shapes[0]) + 1
+        nd = len(p.out_shapes[0]) + 1
         env = {n: lift(v, nd) for n, v in zip(self._port_names, u)}
         for j, n in enumerate(self.params.constant_names):
             env[n] = lift(p.constant_values[:, j], nd)
         out = self._expr(env).astype(np.float64)
-        return np.broadcast_to(out, (p.batch_size, *self.out_shapes[0])).copy() if out.shape != (
-            p.batch_size, *self.out_shapes[0]) else out
+        return np.broadcast_to(out, (p.batch_size, *p.out_shapes[0])).copy() if out.shape != (
+            p.batch_size, *p.out_shapes[0]) else out

@@ -66,15 +66,15 @@ class LowPass(_Sampled):
     def fallback_shapes(self):
         return [self.param_shape("initial")]
 
-    def dstate_shape(self):
-        return self.out_shapes[0]
+    def dstate_shape(self, p):
+        return p.out_shapes[0]
 
     def initial_dstate(self, p):
         return p.initial
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
-        rank = len(self.out_shapes[0]) if self.out_shapes else 0
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
+        rank = len(shapes.outputs[0]) if shapes.outputs else 0
         with np.errstate(over="ignore"):  # a cutoff far above 1/Ts: the pole is 0, the input passes
             pole = np.exp(-2.0 * np.pi * p.cutoff_hz * p.Ts)
         p.a = pole.reshape(pole.shape + (1,) * max(rank - (pole.ndim - 1), 0))
@@ -131,7 +131,7 @@ class ComplementaryFilter(_Sampled):
     max_ulps = 1
     ulps_reason = ("scalar generated code uses the math module's tan, sin, cos and atan2, which may round "
                    "an ulp differently from numpy's")
-    inputs = (Port("gyro", shape=(3,)), Port("accel", shape=(3,)))
+    inputs = (Port("gyro", shape=(3,), unit="rad/s"), Port("accel", shape=(3,), unit="m/s^2"))
     outputs = (Port("angles", shape=(3,), unit="rad"),)
     Params = _ComplementaryParams
 
@@ -144,14 +144,14 @@ class ComplementaryFilter(_Sampled):
     def fallback_shapes(self):
         return [(3,)]
 
-    def dstate_shape(self):
+    def dstate_shape(self, p):
         return (3,)
 
     def initial_dstate(self, p):
         return np.asarray(self.params.initial, dtype=float)
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         p.alpha = p.time_constant / (p.time_constant + p.Ts)
         return p
 
@@ -266,7 +266,7 @@ class KalmanFilter(_Sampled):
         n = self._sizes()[0]
         return [(n,), (n,)]
 
-    def dstate_shape(self):
+    def dstate_shape(self, p):
         n = self._sizes()[0]
         return (n + n * n,)
 
@@ -276,8 +276,8 @@ class KalmanFilter(_Sampled):
         P0 = np.eye(n) if self.params.P0 is None else np.asarray(self.params.P0, dtype=float)
         return np.concatenate([x0, P0.reshape(-1)])
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         nx, m, q = self._sizes()
         for name, shape in (("A", (nx, nx)), ("B", (nx, m)), ("C", (q, nx)), ("Q", (nx, nx)), ("R", (q, q))):
             setattr(p, name, np.asarray(getattr(p, name), dtype=float).reshape(n, *shape))
@@ -414,7 +414,7 @@ class AttitudeEstimator(_Sampled):
     def fallback_shapes(self):
         return [(4,), (3,)]
 
-    def dstate_shape(self):
+    def dstate_shape(self, p):
         return (7,)
 
     def initial_dstate(self, p):
@@ -422,8 +422,8 @@ class AttitudeEstimator(_Sampled):
         return np.concatenate([quaternion_from_angles(a[:, 0], a[:, 1], a[:, 2]), np.zeros((p.batch_size, 3))],
                               axis=1)
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         h = np.asarray(p.field_world, dtype=float).reshape(n, 3)
         norm = np.hypot(h[:, 0], h[:, 1])
         if self.params.use_magnetometer and np.any(norm == 0.0):

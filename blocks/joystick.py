@@ -119,8 +119,8 @@ class Joystick(Block):
     def host_default(self, p):
         return np.zeros(4)
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         p.read = SOURCES[self.params.source]
         if self.params.source == "script":
             p.edges = _jump_edge(p.script[:, :, 0])  # (N, rows)

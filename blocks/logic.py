@@ -63,16 +63,16 @@ class Compare(Block):
     def input_ports(self):
         return (Port("in"),) if self.params.constant is not None else type(self).inputs
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
-        if self.params.constant is not None and self.out_shapes[0]:
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
+        if self.params.constant is not None and shapes.outputs[0]:
             p.constant = p.constant[:, None]  # (N,) against a vector input (N, n)
         return p
 
     def output(self, t, u, x, xd, p):
         if self.params.constant is not None:
             return self.op(u[0], p.constant)
-        return self.op(*_aligned(u, self.out_shapes[0]))
+        return self.op(*_aligned(u, p.out_shapes[0]))
 
 
 _LOGIC = {"and": np.logical_and, "or": np.logical_or, "xor": np.logical_xor}
@@ -118,7 +118,7 @@ class Logic(Block):
     def output(self, t, u, x, xd, p):
         if self.op is None:
             return np.logical_not(u[0])
-        return reduce(self.op, _aligned(u, self.out_shapes[0]))
+        return reduce(self.op, _aligned(u, p.out_shapes[0]))
 
 
 @register
@@ -136,5 +136,5 @@ class Switch(Block):
     outputs = (Port("out"),)
 
     def output(self, t, u, x, xd, p):
-        on_true, condition, on_false = _aligned(u, self.out_shapes[0])
+        on_true, condition, on_false = _aligned(u, p.out_shapes[0])
         return np.where(condition, on_true, on_false)

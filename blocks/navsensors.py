@@ -118,8 +118,8 @@ class _NavSensor(_Sampled):
     def fallback_shapes(self):
         return [port.shape for port in self.output_ports()]
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         p.seed_col = p.seed.astype(np.uint64)[:, None]  # (N, 1) against the element axis
         return p
 
@@ -168,14 +168,15 @@ class IMU(_NavSensor):
     """
 
     example = {"sample_time": 0.01}
-    inputs = (Port("rates", shape=(3,), description="true body rates [rad/s]"),
-              Port("specific_force", shape=(3,), description="true specific force, body frame [m/s^2]"))
+    inputs = (Port("rates", shape=(3,), unit="rad/s", description="true body rates [rad/s]"),
+              Port("specific_force", shape=(3,), unit="m/s^2",
+                   description="true specific force, body frame [m/s^2]"))
     outputs = (Port("gyro", shape=(3,), unit="rad/s"), Port("accel", shape=(3,), unit="m/s^2"))
     Params = _IMUParams
     broadcast_params = ("gyro_noise_density", "gyro_bias_random_walk", "gyro_bias", "gyro_range",
                         "accel_noise_density", "accel_bias_random_walk", "accel_bias", "accel_range")
 
-    def dstate_shape(self):
+    def dstate_shape(self, p):
         return (6,)
 
     def initial_dstate(self, p):
@@ -183,8 +184,8 @@ class IMU(_NavSensor):
         return np.concatenate([np.broadcast_to(p.gyro_bias, (n, 3)), np.broadcast_to(p.accel_bias, (n, 3))],
                               axis=1)
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         root = math.sqrt(p.Ts)
         with np.errstate(over="ignore"):  # an absurd density gives infinite noise: a fault the run names
             p.white = np.concatenate([np.broadcast_to(p.gyro_noise_density / root, (n, 3)),
@@ -237,7 +238,7 @@ class GPS(_NavSensor):
     ``position`` (vector of 3 [m]), ``velocity`` (vector of 3 [m/s]).
     """
 
-    inputs = (Port("position", shape=(3,)), Port("velocity", shape=(3,)))
+    inputs = (Port("position", shape=(3,), unit="m"), Port("velocity", shape=(3,), unit="m/s"))
     outputs = (Port("position", shape=(3,), unit="m"), Port("velocity", shape=(3,), unit="m/s"))
     Params = _GPSParams
     broadcast_params = ("position_std", "velocity_std")
@@ -245,8 +246,8 @@ class GPS(_NavSensor):
     def sample_time(self):
         return INHERIT  # the fixes are Ts apart, but latency is counted in base steps
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         ts = dt if float(self.params.sample_time) == INHERIT else float(self.params.sample_time)
         every = _whole_steps(ts, dt)
         if every is None:
@@ -273,11 +274,10 @@ class GPS(_NavSensor):
         p.every, p.delay = every, delay
         p.std = np.concatenate([np.broadcast_to(p.position_std, (n, 3)), np.broadcast_to(p.velocity_std, (n, 3))],
                                axis=1)
-        self._delay = delay
         return p
 
-    def dstate_shape(self):
-        return (1 + 6 * (self._delay + 1),)
+    def dstate_shape(self, p):
+        return (1 + 6 * (p.delay + 1),)
 
     def initial_dstate(self, p):
         return 0.0  # started = 0: the line is filled with fix 0 at the first step
@@ -327,18 +327,18 @@ class Barometer(_NavSensor):
     Ports: ``position`` (float, vector of 3, world, Z up [m]) -> ``altitude`` (float, scalar [m]).
     """
 
-    inputs = (Port("position", shape=(3,)),)
+    inputs = (Port("position", shape=(3,), unit="m"),)
     outputs = (Port("altitude", shape=(), unit="m"),)
     Params = _BarometerParams
 
-    def dstate_shape(self):
+    def dstate_shape(self, p):
         return ()
 
     def initial_dstate(self, p):
         return p.bias
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         p.walk = p.bias_random_walk * math.sqrt(p.Ts)
         return p
 
@@ -379,7 +379,7 @@ class Magnetometer(_NavSensor):
     Ports: ``quaternion`` (float, vector of 4: w, x, y, z [1]) -> ``field`` (vector of 3, body [uT]).
     """
 
-    inputs = (Port("quaternion", shape=(4,)),)
+    inputs = (Port("quaternion", shape=(4,), unit="1"),)
     outputs = (Port("field", shape=(3,), unit="uT"),)
     Params = _MagnetometerParams
     broadcast_params = ("noise_std", "bias")

@@ -110,7 +110,7 @@ class RotorForces(Block):
     """
 
     family = "quadcopter"
-    inputs = (Port("omega", shape=(4,), description="signed rotor speeds [rad/s]"),)
+    inputs = (Port("omega", shape=(4,), unit="rad/s", description="signed rotor speeds [rad/s]"),)
     outputs = (Port("thrust", shape=(), unit="N"), Port("torques", shape=(3,), unit="N*m"))
     Params = _RotorParams
 
@@ -173,7 +173,8 @@ class QuadcopterDynamics(Block):
     """
 
     family = "quadcopter"
-    inputs = (Port("omega", shape=(4,), feedthrough=False, description="signed rotor speeds [rad/s]"),)
+    inputs = (Port("omega", shape=(4,), feedthrough=False, unit="rad/s",
+                    description="signed rotor speeds [rad/s]"),)
     outputs = (Port("position", shape=(3,), unit="m"), Port("velocity", shape=(3,), unit="m/s"),
                Port("angles", shape=(3,), unit="rad"), Port("rates", shape=(3,), unit="rad/s"))
     Params = _DynamicsParams
@@ -185,7 +186,7 @@ class QuadcopterDynamics(Block):
     def fallback_shapes(self):
         return [(3,), (3,), (3,), (3,)]
 
-    def state_shape(self):
+    def state_shape(self, p):
         return (12,)
 
     def initial_state(self, p):
@@ -248,7 +249,7 @@ class ElectricMotor(Block):
     """
 
     family = "quadcopter"
-    inputs = (Port("voltage", feedthrough=False, description="normalized motor voltage [-]"),)
+    inputs = (Port("voltage", feedthrough=False, unit="-", description="normalized motor voltage [-]"),)
     outputs = (Port("omega", unit="rad/s"),)
     Params = _MotorParams
     broadcast_params = ("Ms", "Omega_idle", "tc", "initial")
@@ -267,16 +268,16 @@ class ElectricMotor(Block):
     def fallback_shapes(self):
         return [self.param_shape("initial")]
 
-    def state_shape(self):
-        return self.out_shapes[0]
+    def state_shape(self, p):
+        return p.out_shapes[0]
 
     def initial_state(self, p):
         return p.initial
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         if p.u_max is not None:
-            rank = len(self.out_shapes[0]) if self.out_shapes else 0
+            rank = len(shapes.outputs[0]) if shapes.outputs else 0
             p.u_max = p.u_max.reshape(p.u_max.shape + (1,) * rank)
         return p
 

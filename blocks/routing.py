@@ -124,11 +124,11 @@ class Demux(Block):
             sizes = [length // n] * n
         return [() if k == 1 else (k,) for k in sizes]
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         # an int index yields a scalar piece, a slice a vector piece
         pieces, start = [], 0
-        for shape in self.out_shapes:
+        for shape in shapes.outputs:
             w = _width(shape)
             pieces.append(start if shape == () else slice(start, start + w))
             start += w

@@ -148,8 +148,8 @@ class _Sensor(Block):
         noisy = any(np.any(np.asarray(getattr(self.params, f)) != 0) for f in self.noise_fields)
         return INHERIT if noisy or self._always_sampled() else None
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         name = type(self).type_name
         if "sample_time" in values and np.any(values["sample_time"] != float(self.params.sample_time)):
             raise ValueError(f"{name}: sample_time must be the same for every batch instance, "
@@ -238,7 +238,7 @@ class PositionSensor(_Sensor):
         return (Port("position", shape=(3,)),
                 Port("velocity", shape=(3,), feedthrough=not self._differentiate()))
 
-    def dstate_shape(self):
+    def dstate_shape(self, p):
         return (4,) if self._differentiate() else None
 
     def initial_dstate(self, p):
@@ -265,7 +265,7 @@ class AttitudeSensor(_Sensor):
     is not wrapped. Sampling, noise and seeds: see the module docstring.
     """
 
-    inputs = (Port("angles", shape=(3,)),)
+    inputs = (Port("angles", shape=(3,), unit="rad"),)
     outputs = (Port("angles", shape=(3,), unit="rad"),)
     Params = _SensorParams
 
@@ -282,7 +282,7 @@ class AngularRateSensor(_Sensor):
     seeds: see the module docstring.
     """
 
-    inputs = (Port("rates", shape=(3,)),)
+    inputs = (Port("rates", shape=(3,), unit="rad/s"),)
     outputs = (Port("rates", shape=(3,), unit="rad/s"),)
     Params = _SensorParams
 

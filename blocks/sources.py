@@ -121,8 +121,8 @@ class Step(Block):
     broadcast_params = ("time", "before", "after")
     holds_within_step = True
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         p.edge = _jump_edge(p.time)
         return p
 
@@ -260,8 +260,8 @@ class Timeline(Block):
         first = self.params.values[0]
         return [(len(first),) if isinstance(first, list) else ()]
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         p.edges = _jump_edge(p.times) if self.holds_within_step else p.times  # (N, T)
         # When every instance has the same breakpoints, one binary search serves the batch.
         p.shared = bool(np.all(p.edges == p.edges[:1]))

@@ -268,8 +268,8 @@ class Trajectory(Block):
             return "a table search: the polynomial piece that holds t is looked up per instance"
         return ""
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         if self.params.kind == "waypoints":
             coefs = np.stack([min_derivative_coefficients(p.times[i], p.points[i], self.params.minimize)
                               for i in range(n)])  # (N, M pieces, 3, n coefficients)

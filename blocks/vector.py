@@ -144,7 +144,7 @@ class RotationMatrix(Block):
     """
 
     family = "vector"
-    inputs = (Port("quaternion", shape=(4,)),)
+    inputs = (Port("quaternion", shape=(4,), unit="1"),)
     outputs = (Port("out", shape=(9,), unit="1"),)
     Params = _NoParams
 

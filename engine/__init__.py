@@ -1,14 +1,14 @@
 """blockrun's engine: load a YAML diagram, compile it once, step it cheaply."""
 from __future__ import annotations
 
-from .model.block import INHERIT, Block, Port, ShapeError, broadcast, lift
+from .model.block import INHERIT, Block, Port, PortShapes, ShapeError, broadcast, lift
 from .base.errors import DiagramError, DiagramWarning, Location, SimulationFault
 from .model.params import Array, Boolean, Integer, Matrix, ParamsModel, PortCount, Scalar, ScalarOrVector, Vector
 from .model.registry import register
 from .model.traceops import ops
 
 __all__ = [
-    "INHERIT", "Block", "Port", "ShapeError", "broadcast", "lift", "DiagramError", "DiagramWarning", "Location",
+    "INHERIT", "Block", "Port", "PortShapes", "ShapeError", "broadcast", "lift", "DiagramError", "DiagramWarning", "Location",
     "SimulationFault",
     "Array", "Boolean", "Integer", "Matrix", "ParamsModel", "PortCount", "Scalar", "ScalarOrVector", "Vector", "register",
     "ops",

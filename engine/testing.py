@@ -17,7 +17,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from .model import registry
-from .model.block import NUMPY_DTYPES, Block
+from .model.block import NUMPY_DTYPES, Block, PortShapes
 from .model.params import numeric_fields
 
 
@@ -50,8 +50,6 @@ class BlockUnderTest:
         out = self.block.infer_shapes(list(self.in_shapes))
         if any(s is None for s in out):
             raise ValueError(f"{self.cls.type_name}: output shapes not inferred: {out}")
-        self.block.in_shapes = list(self.in_shapes)
-        self.block.out_shapes = list(out)
         self.out_shapes = list(out)
         values = {}
         for name in numeric_fields(self.cls.Params):
@@ -66,9 +64,9 @@ class BlockUnderTest:
             for name in self.cls.Params.model_fields:
                 if name not in numeric and getattr(m, name) != getattr(self.models[0], name):
                     raise ValueError(f"non-numeric param {name!r} differs between batch instances")
-        self.p = self.block.bind(values, self.n, dt)
-        self.state_shape = self.block.state_shape()
-        self.dstate_shape = self.block.dstate_shape()
+        self.p = self.block.bind(values, self.n, dt, PortShapes(tuple(self.in_shapes), tuple(out)))
+        self.state_shape = self.block.state_shape(self.p)
+        self.dstate_shape = self.block.dstate_shape(self.p)
         self.dt = dt
 
     # -- batched (arrays carry the batch axis) ---------------------------------------------------

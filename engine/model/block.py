@@ -9,7 +9,10 @@ state, its continuous and/or discrete state. Its compute methods are pure:
 
 ``t`` is the time in seconds; ``u`` is the tuple of input arrays; ``x`` and ``xd``
 are the block's continuous and discrete state (``None`` when absent); ``p`` is
-the bound parameter namespace from `bind`. Every array carries a leading batch
+the bound parameter namespace from `bind` (it also carries the batch size, the base step and the
+port shapes compile resolved: ``p.batch_size``, ``p.base_dt``, ``p.in_shapes``, ``p.out_shapes``).
+Compile never writes into a block: what a block learns at compile reaches it through the
+arguments of `bind` and then through ``p``. Every array carries a leading batch
 axis of size N: a scalar port is ``(N,)``, a vector port ``(N, n)``; numeric
 params are bound as float arrays of shape ``(N, *param_shape)``. A block keeps no
 mutable state of its own: the engine owns every state vector.
@@ -36,9 +39,10 @@ NUMPY_DTYPES = {"float": np.float64, "bool": np.bool_, "int": np.int64}
 @dataclass(frozen=True)
 class Port:
     """A typed port. `shape` None means inferred at compile time; `feedthrough`
-    (inputs only) says whether the block's outputs read this input directly; `unit`
-    (outputs) is the physical unit of the values, e.g. "m" or "rad/s" ("" when it
-    depends on what is connected, see `Block.unit_from_inputs`)."""
+    (inputs only) says whether the block's outputs read this input directly; `unit` is the
+    physical unit of the values, e.g. "m" or "rad/s": on an output, what it carries ("" when
+    it depends on what is connected, see `Block.unit_from_inputs`); on an input, what it
+    expects ("" for any), so that a wire bringing another unit is warned about at compile."""
 
     name: str
     dtype: str = "float"
@@ -53,6 +57,19 @@ class Port:
         trouble = names.problem(names.IDENTIFIER, self.name)
         if trouble is not None:  # ports appear in references 'block.port' and in generated code
             raise TypeError(f"Port {self.name!r}: a port name {names.rule(names.IDENTIFIER)}: {trouble}")
+
+
+@dataclass(frozen=True)
+class PortShapes:
+    """The shapes compile resolved for one block: one per input port and one per output port,
+    in port order (``()`` a scalar, ``(n,)`` a vector of n). `Block.bind` receives it."""
+
+    inputs: tuple[Shape, ...]
+    outputs: tuple[Shape, ...]
+
+
+#: Names the engine puts on every bound namespace (so no params field may take them).
+BOUND_NAMES = ("batch_size", "base_dt", "in_shapes", "out_shapes")
 
 
 class ShapeError(ValueError):
@@ -131,10 +148,11 @@ class Block:
             ports = getattr(cls, attr)
             if not isinstance(ports, tuple) or not all(isinstance(p, Port) for p in ports):
                 raise TypeError(f"{where}: {attr} must be a tuple of Port(...)")
-        for name in ("batch_size", "base_dt"):
+        for name in BOUND_NAMES:
             if name in cls.Params.model_fields:
-                raise TypeError(f"{where}: a parameter may not be called '{name}' (the engine puts "
-                                "the batch size and the base step on the bound namespace under these names)")
+                raise TypeError(f"{where}: a parameter may not be called '{name}' (the engine puts the batch "
+                                "size, the base step and the port shapes on the bound namespace under the names "
+                                + ", ".join(BOUND_NAMES) + ")")
         for name in cls.broadcast_params:
             if name not in cls.Params.model_fields:
                 raise TypeError(f"{where}: broadcast_params names '{name}', which is not a field of Params")
@@ -161,11 +179,13 @@ class Block:
                 params = list(inspect.signature(getattr(cls, m)).parameters)
                 if params[:6] != ["self", "t", "u", "x", "xd", "p"]:
                     raise TypeError(f"{where}.{m} must have the signature (self, t, u, x, xd, p)")
+        for m, wanted in _SIGNATURES.items():
+            if overrides(m) and len(inspect.signature(getattr(cls, m)).parameters) != len(wanted):
+                raise TypeError(f"{where}.{m} must have the signature ({', '.join(wanted)}): "
+                                f"{_SIGNATURE_WHY[m]}")
 
     def __init__(self, params: ParamsModel) -> None:
         self.params = params
-        self.in_shapes: list[Shape] = []
-        self.out_shapes: list[Shape] = []
 
     # -- structure (may depend on params) -------------------------------------------------------
 
@@ -207,16 +227,17 @@ class Block:
     def param_shape(self, name: str) -> Shape:
         return np.shape(getattr(self.params, name))
 
-    def state_shape(self) -> Shape | None:
-        """Shape of the continuous state, or None for none. Called after shapes are known."""
+    def state_shape(self, p: Any) -> Shape | None:
+        """Shape of the continuous state, or None for none; `p` is the bound namespace (after
+        `bind`: ``p.out_shapes[0]`` is the first output's shape)."""
         return None
 
     def initial_state(self, p: Any) -> Any:
         """Initial continuous state, broadcastable to ``(N, *state_shape)``."""
         return 0.0
 
-    def dstate_shape(self) -> Shape | None:
-        """Shape of the discrete state, or None for none."""
+    def dstate_shape(self, p: Any) -> Shape | None:
+        """Shape of the discrete state, or None for none; `p` as for `state_shape`."""
         return None
 
     def initial_dstate(self, p: Any) -> Any:
@@ -243,20 +264,22 @@ class Block:
         """
         return None
 
-    def bind(self, values: dict[str, np.ndarray], n: int, dt: float) -> SimpleNamespace:
+    def bind(self, values: dict[str, np.ndarray], n: int, dt: float, shapes: PortShapes) -> SimpleNamespace:
         """Turn params into the namespace `p` of the compute functions (once, at compile).
 
         `values` holds each numeric field as a float array ``(n, *shape)`` (one row per
-        batch instance); other fields come from `self.params`. `n` is the batch size and
-        `dt` the base step in seconds; both are also put on the namespace as ``p.batch_size``
-        and ``p.base_dt`` (names no params field may take). A ValueError raised here becomes a
+        batch instance); other fields come from `self.params`. `n` is the batch size, `dt`
+        the base step in seconds and `shapes` the resolved port shapes; they are also put on
+        the namespace as ``p.batch_size``, ``p.base_dt``, ``p.in_shapes`` and ``p.out_shapes``
+        (tuples of shapes; names no params field may take). A ValueError raised here becomes a
         located diagram error: at the block, or at a param's line when the exception has an
         attribute ``param`` naming it, with the hint in its attribute ``hint`` (see `param_error`).
         """
-        ns = SimpleNamespace(batch_size=n, base_dt=dt)
+        ns = SimpleNamespace(batch_size=n, base_dt=dt, in_shapes=tuple(shapes.inputs),
+                             out_shapes=tuple(shapes.outputs))
         for name in type(self).Params.model_fields:
             setattr(ns, name, values.get(name, getattr(self.params, name)))
-        rank = len(self.out_shapes[0]) if self.out_shapes else 0
+        rank = len(shapes.outputs[0]) if shapes.outputs else 0
         for name in self.broadcast_params:
             arr = getattr(ns, name)
             setattr(ns, name, arr.reshape(arr.shape + (1,) * (rank + 1 - arr.ndim)))
@@ -306,6 +329,17 @@ class Block:
         """The docstring's first paragraph, on one line."""
         para = inspect.cleandoc(cls.__doc__ or "").split("\n\n")[0]
         return " ".join(para.split())
+
+
+#: The signatures `Block.__init_subclass__` holds overrides to, and why they take what they take.
+_SIGNATURES = {"bind": ("self", "values", "n", "dt", "shapes"), "state_shape": ("self", "p"),
+               "dstate_shape": ("self", "p")}
+_SIGNATURE_WHY = {
+    "bind": "compile hands the resolved port shapes to bind (shapes.inputs, shapes.outputs) and never "
+            "writes them into the block; call super().bind(values, n, dt, shapes)",
+    "state_shape": "the shapes compile resolved are on the bound namespace (p.out_shapes[0]), not on the block",
+    "dstate_shape": "the shapes compile resolved are on the bound namespace (p.out_shapes[0]), not on the block",
+}
 
 
 def param_error(param: str, message: str, hint: str = "") -> ValueError:

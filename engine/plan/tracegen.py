@@ -293,7 +293,7 @@ def probe(block: Any, p: Any) -> str:
     n = getattr(p, "batch_size", 1)
     tp = SimpleNamespace(**{k: traced_param(v, n) for k, v in vars(p).items()})
     u = tuple(refs([f"u{i}_{j}" for j in range(int(np.prod(s)) if s else 1)], s, np.float64, n)
-              for i, s in enumerate(block.in_shapes))
+              for i, s in enumerate(p.in_shapes))
     try:
         block.output(refs(["t"], (), np.float64, n, batched=False), u, None, None, tp)
     except (TraceError, TypeError, AttributeError, ValueError, IndexError) as exc:

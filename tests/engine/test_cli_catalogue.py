@@ -14,7 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from blockrun.engine.app.cli import _parser, main
+from blockrun.engine.app.cli import main
+from blockrun.engine.app.cliparser import build_parser
 
 ROOT = Path(__file__).resolve().parents[2]
 MASS = str(ROOT / "diagrams" / "mass_spring.yaml")
@@ -125,7 +126,7 @@ CASES: list[tuple[str, str, list[str], str]] = [
 
 
 def _subparsers() -> dict[str, argparse.ArgumentParser]:
-    ap = _parser()
+    ap = build_parser()
     action = next(a for a in ap._actions if isinstance(a, argparse._SubParsersAction))
     return {"": ap, **action.choices}
 

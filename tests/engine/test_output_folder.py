@@ -195,7 +195,7 @@ def test_a_planted_leftover_of_another_user_is_not_adopted(tmp_path: Path) -> No
 # -- summary.csv of an interrupted sweep (item 19) ---------------------------------------------------
 
 def test_every_summary_row_has_every_column(tmp_path: Path) -> None:
-    from blockrun.engine.app.runner import _write_summary
+    from blockrun.engine.app.runwrite import write_summary as _write_summary
     path = tmp_path / "summary.csv"
     _write_summary(path, [{"w": "1"}, {"w": "2"}, {"w": "3"}], ["interrupted", "not run", "not run"],
                    [[1.0, 2.0], [], []], ["time", "x", "v"])

@@ -17,7 +17,7 @@ from blockrun.engine import compile
 from blockrun.engine.app.cli import main
 from blockrun.engine.format.diagram import load_text
 from blockrun.engine.output.progress import ProgressBar
-from blockrun.engine.base.units import header_units, record_units
+from blockrun.engine.base.units import header_units
 
 ROOT = Path(__file__).resolve().parents[2]
 QUAD = str(ROOT / "diagrams" / "quad_fl.yaml")
@@ -48,7 +48,7 @@ record:
 
 
 def test_units_come_from_ports_through_routing_blocks_or_from_record() -> None:
-    units = record_units(compile(load_text(UNITS_DIAGRAM, "units.yaml")))
+    units = compile(load_text(UNITS_DIAGRAM, "units.yaml")).record_units
     # Demux/Mux/ZeroOrderHold pass m on; a Mux of m and rad, or a Gain, has no unit unless stated
     assert units == {"x": "m", "xy": "m", "mixed": "", "z_held": "m", "two_x": "", "two_x_stated": "m",
                      "t": "s", "rates": "rad/s"}

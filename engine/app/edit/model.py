@@ -17,7 +17,6 @@ import yaml
 from ...format.diagram import BlockSpec
 from ...base.errors import DiagramError
 from ...output.graph import feedback_wires
-from ...base.units import signal_units
 from . import yamltext as yt
 from .ports import spec_ports
 from .values import field_kind
@@ -82,7 +81,7 @@ class _Types:
 
     def __init__(self, plan: Any) -> None:
         self.plan = plan
-        self.units = signal_units(plan.nodes, plan.signals) if plan is not None else {}
+        self.units = {s.id: s.unit for s in plan.signals} if plan is not None else {}
         self.nodes = {nd.path: nd for nd in plan.nodes} if plan is not None else {}
 
     def signal(self, sid: int | None) -> dict:

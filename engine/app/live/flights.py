@@ -12,7 +12,6 @@ and nothing of an earlier flight is lost. The top run.json lists every flight un
 """
 from __future__ import annotations
 
-import argparse
 import os
 import shutil
 from pathlib import Path
@@ -40,8 +39,9 @@ class FlightRecorder:
 
     def begin(self, rt: Any, number: int) -> Recording:
         """The recording of flight `number` (streamed to its folder)."""
-        from ..runner import run_info
-        from ...base.units import header_units, record_units
+        from ..runinfo import run_info
+        from ..runoptions import RunOptions
+        from ...base.units import header_units
         folder = self.folder(number)
         try:
             folder.mkdir(parents=True, exist_ok=True)
@@ -50,10 +50,9 @@ class FlightRecorder:
                                Location("<command line>"), hint="choose a folder path that is not a file") from None
         plan = rt.plan
         header = Recording(plan).header()
-        units = header_units(header, record_units(plan))
-        args = argparse.Namespace(diagram=self.diagram_arg, backend=rt.backend, record_every=1,
-                                  on_fault="stop", format=self.fmt)
-        static = dict(run_info(args, rt.diagram, plan, header, units), mode="live", flight=number,
+        units = header_units(header, plan.record_units)
+        opts = RunOptions(diagram=self.diagram_arg, backend=rt.backend, format=self.fmt)
+        static = dict(run_info(opts, rt.diagram, plan, header, units), mode="live", flight=number,
                       t_end=rt.t_end)
         self._static[number] = static
         target = folder / f"signals.{self.fmt}"

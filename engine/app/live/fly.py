@@ -33,9 +33,8 @@ ERROR_FRAME_INTERVAL_S = 0.05
 
 def hello(rt: Any, role: str) -> dict:
     """The first message to a client, and again to every client after a restart (protocol v1)."""
-    from ...base.units import record_units
     plan = rt.plan
-    units = record_units(plan)
+    units = plan.record_units
     record = [{"name": name, "unit": units.get(name, "")} for name, _ in plan.record]
     names = [r["name"] for r in record]
     inputs = [{"name": s.name, "kind": s.kind, "axes": list(s.axes) if s.shape else [], "shape": list(s.shape)}

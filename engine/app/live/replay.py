@@ -20,8 +20,9 @@ from ...base.errors import DiagramError, Location
 from ..cmdline import number
 
 
-def run_replay(args: Any, d: Any, sets: dict) -> int:
-    """The --sticks run: returns the exit code."""
+def run_replay(args: Any, opts: Any, d: Any, sets: dict) -> int:
+    """The --sticks run of the parsed arguments `args` with the runner's `opts` (a RunOptions):
+    returns the exit code."""
     from .. import runner
     from ...plan.compiler import compile
     from .runtime import replay
@@ -29,9 +30,9 @@ def run_replay(args: Any, d: Any, sets: dict) -> int:
     cmd = Location("<command line>")
     if getattr(args, "sweep", None) or getattr(args, "sweep_file", None):
         raise DiagramError("--sticks replays one flight: it does not combine with --sweep or --sweep-file", cmd)
-    if args.record_every != 1:
+    if opts.record_every != 1:
         raise DiagramError("--sticks records every step (as the flight did): drop --record-every", cmd)
-    if args.on_fault != "stop":
+    if opts.on_fault != "stop":
         raise DiagramError("--sticks replays with --on-fault stop (as the flight ran)", cmd)
     sticks = Path(args.sticks)
     flight = _flight_info(sticks)
@@ -44,9 +45,9 @@ def run_replay(args: Any, d: Any, sets: dict) -> int:
             notes.append("note: --set " + " --set ".join(f"{k}={v}" for k, v in sets.items())
                          + " changes the flight's params: the replay will differ from the flight")
         overrides.update(sets)
-        if flight.get("backend") and flight["backend"] != args.backend:
+        if flight.get("backend") and flight["backend"] != opts.backend:
             notes.append(f"note: the flight ran on --backend {flight['backend']}; this replay runs on "
-                         f"{args.backend} (use --backend {flight['backend']} for the same bits)")
+                         f"{opts.backend} (use --backend {flight['backend']} for the same bits)")
     else:
         overrides = dict(sets)
         notes.append(f"note: no run.json beside {sticks}: replaying with the diagram's params"
@@ -68,8 +69,8 @@ def run_replay(args: Any, d: Any, sets: dict) -> int:
     end = trace.end if t_end is None else int(np.floor(t_end / probe.dt + 1e-9))
     plan = compile(d, params=overrides, dt=dt, solver=solver, t_end=max(end, 1) * probe.dt)
     if not args.force:
-        runner.check_output_size(d, [plan], args)
-    if not args.quiet:
+        runner.check_output_size(d, [plan], opts)
+    if not opts.quiet:
         for note in notes:
             print(note, file=sys.stderr)
     out = Path(args.out) if args.out else Path("out") / d.name
@@ -77,7 +78,7 @@ def run_replay(args: Any, d: Any, sets: dict) -> int:
     def drive(sim: Any, rec: Any, progress: Any, stop: Any) -> None:
         replay(sim, trace, end, rec, progress=progress, stop=stop)
 
-    return runner.run_single(args, d, plan, out, drive=drive,
+    return runner.run_single(opts, d, plan, out, drive=drive,
                              extra_info={"mode": "replay", "sticks": str(sticks), "t_end": end * plan.dt},
                              what=f" (replay of {sticks})")
 
