@@ -168,9 +168,9 @@ class IMU(_NavSensor):
     """
 
     example = {"sample_time": 0.01}
-    inputs = (Port("rates", shape=(3,), unit="rad/s", description="true body rates [rad/s]"),
+    inputs = (Port("rates", shape=(3,), unit="rad/s", description="true body rates"),
               Port("specific_force", shape=(3,), unit="m/s^2",
-                   description="true specific force, body frame [m/s^2]"))
+                   description="true specific force, body frame"))
     outputs = (Port("gyro", shape=(3,), unit="rad/s"), Port("accel", shape=(3,), unit="m/s^2"))
     Params = _IMUParams
     broadcast_params = ("gyro_noise_density", "gyro_bias_random_walk", "gyro_bias", "gyro_range",

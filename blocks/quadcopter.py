@@ -110,7 +110,7 @@ class RotorForces(Block):
     """
 
     family = "quadcopter"
-    inputs = (Port("omega", shape=(4,), unit="rad/s", description="signed rotor speeds [rad/s]"),)
+    inputs = (Port("omega", shape=(4,), unit="rad/s", description="signed rotor speeds"),)
     outputs = (Port("thrust", shape=(), unit="N"), Port("torques", shape=(3,), unit="N*m"))
     Params = _RotorParams
 
@@ -174,7 +174,7 @@ class QuadcopterDynamics(Block):
 
     family = "quadcopter"
     inputs = (Port("omega", shape=(4,), feedthrough=False, unit="rad/s",
-                    description="signed rotor speeds [rad/s]"),)
+                    description="signed rotor speeds"),)
     outputs = (Port("position", shape=(3,), unit="m"), Port("velocity", shape=(3,), unit="m/s"),
                Port("angles", shape=(3,), unit="rad"), Port("rates", shape=(3,), unit="rad/s"))
     Params = _DynamicsParams
@@ -249,7 +249,7 @@ class ElectricMotor(Block):
     """
 
     family = "quadcopter"
-    inputs = (Port("voltage", feedthrough=False, unit="-", description="normalized motor voltage [-]"),)
+    inputs = (Port("voltage", feedthrough=False, unit="-", description="normalized motor voltage"),)
     outputs = (Port("omega", unit="rad/s"),)
     Params = _MotorParams
     broadcast_params = ("Ms", "Omega_idle", "tc", "initial")

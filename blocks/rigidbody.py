@@ -102,7 +102,7 @@ class QuadcopterRigidBody(Block):
     """
 
     family = "quadcopter"
-    inputs = (Port("omega", shape=(4,), unit="rad/s", description="signed rotor speeds [rad/s]"),)
+    inputs = (Port("omega", shape=(4,), unit="rad/s", description="signed rotor speeds"),)
     outputs = (Port("position", shape=(3,), unit="m"), Port("velocity", shape=(3,), unit="m/s"),
                Port("angles", shape=(3,), unit="rad"), Port("quaternion", shape=(4,), unit="1"),
                Port("rates", shape=(3,), unit="rad/s"), Port("specific_force", shape=(3,), unit="m/s^2"))

@@ -563,14 +563,17 @@ memory (the reasons and the fix are in
 [Execution semantics](semantics.md#the-numba-backends-disk-cache)).
 
 A warning is something that works but may not mean what you meant, or what other tools read:
-today, a plain `yes`, `no`, `on` or `off` (any of YAML 1.1's spellings), which blockrun reads
-as text and YAML 1.1 readers as a boolean ([format.md](format.md#plain-values-yaml-12-and-yaml-11)).
+a plain `yes`, `no`, `on` or `off` (any of YAML 1.1's spellings), which blockrun reads
+as text and YAML 1.1 readers as a boolean ([format.md](format.md#plain-values-yaml-12-and-yaml-11)),
+and a wire that brings a signal in one unit into an input that expects another (a `Clock`,
+in s, into a `Barometer`'s position, in m: [format.md](format.md#recorded-signals-and-units)).
 `blockrun validate` and `blockrun run` print it, unless `--quiet`, as
 
     FILE:LINE:COL: warning: MESSAGE
       hint: WHAT TO TRY
 
-and the exit status is unchanged; from Python, `load(...).warnings` lists them.
+and the exit status is unchanged; from Python, `load(...).warnings` (the file's) and
+`compile(...).warnings` (the wires') list them.
 
 In the embedding API the same errors are exceptions: `blockrun.engine.DiagramError` (with
 `.loc.file`, `.loc.line`, `.loc.col`, `.path`, `.hint`) from `load` and `compile`, and
