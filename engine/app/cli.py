@@ -19,6 +19,10 @@
     blockrun edit DIAGRAM.yaml --apply EDITS.json [--allow-invalid]   scripted edits, saved into the file
 
 Exit codes: 0 ok, 1 runtime failure, 2 invalid diagram or usage, 130 interrupted (SIGINT/SIGTERM).
+
+This module is the dispatch (`main`) and the small subcommands; the parsers are in
+`cliparser`, the --sweep/--monte-carlo batch in `batchargs`, ``blockrun plot`` in `cmdplot`,
+and ``blockrun run`` hands a `RunOptions` to the runner (`runner`, `sweeprun`).
 """
 from __future__ import annotations
 
@@ -39,7 +43,6 @@ from .cmdline import number, parse_sets
 from .cmdplot import check_folder_path, cmd_plot
 from .runner import EXIT_OK, EXIT_RUNTIME, EXIT_USAGE
 from .runoptions import RunOptions
-
 
 
 def _compile(args: argparse.Namespace, path: str | None = None) -> tuple[Any, Any]:
