@@ -8,12 +8,20 @@ import sys
 from pathlib import Path
 
 ENGINE = Path(__file__).resolve().parents[2] / "engine"
+LIVE = ENGINE / "app" / "live"
 
 
 def test_no_engine_module_but_the_cli_imports_the_live_package():
-    pattern = re.compile(r"^\s*(from\s+(\.live|blockrun\.engine\.live)\b|import\s+blockrun\.engine\.live)", re.M)
-    offenders = [p.name for p in ENGINE.glob("*.py") if p.name != "cli.py" and pattern.search(p.read_text())]
+    # the layers below app cannot import it at all (tests/engine/test_layers.py); within app,
+    # only the command line does, inside the commands that serve a page
+    pattern = re.compile(r"^\s*(from\s+\.+(app\.)?live\b|from\s+blockrun\.engine\.app\.live\b"
+                         r"|import\s+blockrun\.engine\.app\.live\b)", re.M)
+    modules = [p for p in ENGINE.rglob("*.py") if LIVE not in p.parents]
+    assert len(modules) > 50                     # the scan sees the engine's modules
+    offenders = sorted(str(p.relative_to(ENGINE)) for p in modules
+                       if p.name != "cli.py" and pattern.search(p.read_text()))
     assert offenders == []
+    assert pattern.search((ENGINE / "app" / "cli.py").read_text())   # and it does see the CLI's
 
 
 def test_running_a_diagram_does_not_load_the_server_stack():
