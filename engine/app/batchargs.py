@@ -64,3 +64,38 @@ def sweep_instances(args: argparse.Namespace) -> list[dict[str, str]] | None:
         axes.append([(name.strip(), v) for v in vals])
     limits.check_instances(math.prod(len(a) for a in axes), Location("<command line>"), "--sweep")
     return [dict(combo) for combo in itertools.product(*axes)]
+
+
+def check_executor_options(args: argparse.Namespace, instances: list[dict] | None) -> None:
+    """--executor dask and its options: numbers in range, and options that need it given with it."""
+    where = Location("<command line>")
+    for name in ("workers", "chunk"):
+        value = getattr(args, name)
+        if value is not None and value < 1:
+            raise DiagramError(f"--{name} {value}: expected a whole number >= 1", where,
+                               hint=f"for example --executor dask --{name} 4")
+    if args.executor != "dask":
+        given = [f"--{name}" for name in ("scheduler", "workers", "chunk") if getattr(args, name) is not None]
+        if given:
+            raise DiagramError(f"{given[0]} needs --executor dask", where,
+                               hint=f"for example --executor dask {given[0]} ...")
+        return
+    if instances is None:
+        raise DiagramError("--executor dask runs batches: give --sweep, --sweep-file or --monte-carlo", where,
+                           hint="a single run is one task; run it without --executor")
+    if args.scheduler is not None and args.workers is not None:
+        raise DiagramError("--workers sizes the LocalCluster started without --scheduler; an existing "
+                           "scheduler has its own workers", where, hint="give one of --scheduler and --workers")
+    if args.sticks:
+        raise DiagramError("--sticks replays one flight; it does not run on --executor dask", where)
+
+
+def dask_drive_for(args: argparse.Namespace, opts: Any, d: Any, sets: dict, options: dict,
+                   instances: list[dict]) -> Any:
+    """The runner's `drive` that runs the batch on Dask (None with --executor local)."""
+    if args.executor != "dask":
+        return None
+    from .distributed import DaskSettings, dask_drive
+    settings = DaskSettings(scheduler=args.scheduler, workers=args.workers, chunk=args.chunk)
+    return dask_drive(settings, d, sets, options, instances, backend=opts.backend,
+                      record_every=opts.record_every, on_fault=opts.on_fault, keep=opts.keep_traces)

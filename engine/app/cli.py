@@ -36,7 +36,7 @@ from typing import Any, Sequence
 from ..base import limits
 from ..base.errors import DiagramError, Location, OutputError
 from ..base.names import path_inside
-from .batchargs import monte_carlo_instances, sweep_instances
+from .batchargs import check_executor_options, dask_drive_for, monte_carlo_instances, sweep_instances
 from .clistdout import StdoutError, Stdout, silence_stdout
 from .cliparser import COMMANDS, build_parser
 from .cmdline import number, parse_sets
@@ -110,7 +110,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     opts = run_options(args, drawn)
     # the default folder is named by the diagram: checked at load, and again here, where it is made
     out = Path(args.out) if args.out else path_inside("out", d.name, "the output folder")
-    if instances is not None and len(instances) <= runner.ONE_BY_ONE_MAX and opts.keep_traces:
+    check_executor_options(args, instances)
+    if instances is not None and len(instances) <= runner.ONE_BY_ONE_MAX and opts.keep_traces \
+            and args.executor == "local":
         plans = [compile(d, params={**sets, **inst}, **options) for inst in instances]
         _print_warnings(d, plans, args)
         if not args.force:
@@ -121,7 +123,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     _print_warnings(d, [plan], args)
     if not args.force:
         runner.check_output_size(d, [plan], opts)
-    return runner.run_batch(opts, d, plan, out) if plan.n > 1 else runner.run_single(opts, d, plan, out)
+    if plan.n > 1:
+        return runner.run_batch(opts, d, plan, out, drive=dask_drive_for(args, opts, d, sets, options, instances))
+    return runner.run_single(opts, d, plan, out)
 
 
 def cmd_blocks(args: argparse.Namespace) -> int:

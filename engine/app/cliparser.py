@@ -90,6 +90,18 @@ def build_parser() -> argparse.ArgumentParser:
                           "only summary.csv (values, metrics, final values) and run.json are written")
     run.add_argument("--seed", type=int, default=0, metavar="S",
                      help="with --monte-carlo: the base seed of every draw (default 0; recorded in run.json)")
+    run.add_argument("--executor", choices=("local", "dask"), default="local",
+                     help="where a batch (--sweep, --sweep-file, --monte-carlo) runs: local (default, this "
+                          "process) or dask: in chunks on a Dask cluster (pip install 'blockrun[dask]'; "
+                          "docs/scale.md), same results")
+    run.add_argument("--scheduler", metavar="tcp://HOST:PORT|FILE",
+                     help="with --executor dask: a running Dask scheduler's address or scheduler file "
+                          "(default: start a LocalCluster on this machine)")
+    run.add_argument("--workers", type=int, metavar="N",
+                     help="with --executor dask and no --scheduler: the LocalCluster's worker processes "
+                          "(default: one per core)")
+    run.add_argument("--chunk", type=int, metavar="N",
+                     help="with --executor dask: instances per task (default: about 4 tasks per worker)")
     run.add_argument("--sticks", metavar="OUT/sticks.csv",
                      help="replay a live flight: apply its stick trace at the same steps (joysticks switched "
                           "to host input as in 'blockrun fly'; the flight's params from the run.json beside it); "

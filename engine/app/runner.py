@@ -315,12 +315,15 @@ def plot_outcome(opts: RunOptions, d: Any, plan: Any, outcome: Outcome, folder: 
                   + ", ".join(str(p) for p in paths))
     return report
 
-def run_batch(opts: RunOptions, d: Any, plan: Any, out: Path) -> int:
+def run_batch(opts: RunOptions, d: Any, plan: Any, out: Path, *, drive: Any = None) -> int:
+    """A batch plan's run into `out`: instances/NNN/ (with traces), summary.csv and run.json.
+    `drive`, when given, runs it instead of this process (``--executor dask``: app/distributed.py)."""
     folder = prepare_folder(out)
     try:
         with stop_on_signals() as requested:
             outcome = run_plan(opts, d, plan, folder.work, requested, label=f"{plan.n} instances (batch) ",
-                               extra_info={"mode": "batch"})
+                               extra_info={"mode": "batch" if drive is None else "batch on dask"},
+                               drive=drive)
             if outcome.write_error is not None:
                 return failed_writing(folder, outcome.write_error, outcome.info)
             failed = commit_folder(folder)

@@ -314,7 +314,9 @@ def power(base: Any, exponent: Any, n: int) -> Traced:
 def traced_param(value: Any, n: int) -> Any:
     """A bound param as the block sees it in a trace: a numeric (N, *shape) array becomes a
     traced batch array whose cells are literals where uniform over the batch and (N,) columns
-    where not; anything else is left as it is."""
+    where not; a tuple or list of them, each so; anything else is left as it is."""
+    if isinstance(value, (tuple, list)):
+        return type(value)(traced_param(v, n) for v in value)
     if not isinstance(value, np.ndarray) or value.ndim == 0 or value.shape[0] != n or value.dtype == object:
         return value
     cols = value.reshape(n, -1)

@@ -73,6 +73,21 @@ class Recording:
         self.last_time = float(times[-1])
         self._last = (self.last_time, table[-1, 0].copy())
 
+    def merge(self, parts: list["Recording"]) -> None:
+        """Take the rows of `parts`, the recordings of consecutive chunks of this batch's instances
+        run apart (in instance order, all at the same times), as if recorded here; without
+        traces (``keep=False``), their row count, last time and last rows."""
+        if sum(p.n for p in parts) != self.n or any(p.width != self.width for p in parts):
+            raise ValueError(f"the parts record {sum(p.n for p in parts)} instances of width "
+                             f"{parts[0].width if parts else 0}; this batch has {self.n} of width {self.width}")
+        if self.keep:
+            tables = [p._data() for p in parts]
+            self.extend(tables[0][0], np.concatenate([table for _, table in tables], axis=1))
+            return
+        self._count, self.last_time, self._last = parts[0]._count, parts[0].last_time, parts[0]._last
+        rows = [p.last_rows for p in parts]
+        self.last_rows = np.concatenate(rows, axis=0) if all(r is not None for r in rows) else None
+
     def flush(self) -> None:
         """Move the rows recorded one at a time into the kept table (or the stream), and so into
         the metrics."""

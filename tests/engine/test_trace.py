@@ -111,3 +111,19 @@ def test_a_batch_array_never_broadcasts_its_batch_axis_against_an_element_axis()
     vector = refs(["b0", "b1", "b2"], (3,), np.float64, 3)  # (N, 3)
     with pytest.raises(TraceError, match="lift"):
         scalar + vector
+
+
+def test_a_tuple_of_per_instance_params_traces_per_instance():
+    # AttitudeEstimator binds its heading reference as a tuple (h0x, h0y) of (N,) arrays: each
+    # must become a traced batch value, not a constant array the length of the batch
+    hx, hy = traced_param((np.array([0.6, 0.8]), np.array([0.5, 0.5])), 2)
+    assert hx.batched and hx.cells[0].op == "col" and hy.cells[0].op == "lit"
+
+
+def test_a_batch_of_quad_fl_sensors_runs_on_fused_code_as_on_the_interpreter():
+    from blockrun.engine import FusedSimulation, Simulation, compile, load
+    plan = compile(load("diagrams/quad_fl_sensors.yaml"), batch=[{"m": "5.1"}, {"m": "4.9", "seed": "3"}],
+                   t_end=0.2)
+    fused, reference = FusedSimulation(plan).run(), Simulation(plan).run()
+    for i in range(2):
+        assert np.array_equal(fused.table(i), reference.table(i))

@@ -1,0 +1,211 @@
+"""Sweeps and Monte Carlo on a Dask cluster: ``blockrun run ... --executor dask``.
+
+A batch of instances is cut into chunks of consecutive instances. Each chunk is one task: a
+worker compiles the diagram with the chunk's overrides and runs it as a batch of its own
+(`run_chunk`), and sends back what it recorded (every row when traces are kept, else the
+last row and the metrics), its final state and its faults. The client puts the chunks back
+together in instance order, into the `Recording` and simulation of the whole batch, so the
+output folder is the one the same batch run in one process writes. Each instance's numbers
+depend only on its own params and seeds, so they are the same whatever the number of
+workers and the chunk size (tests/engine/test_distributed.py). Tasks are pure: when a
+worker dies, Dask runs its tasks again on another, with the same results.
+
+Workers need blockrun installed (the same version) and the `dask` extra; the diagram goes to
+them as data (its subsystem files included), so they need no access to the diagram's files.
+"""
+from __future__ import annotations
+
+import logging
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Iterator
+
+import numpy as np
+
+from ..base.errors import DiagramError, Location, SimulationFault
+from ..plan.layout import State
+
+#: Chunks per worker by default: enough that a slow or lost worker delays the end little.
+CHUNKS_PER_WORKER = 4
+CONNECT_TIMEOUT_S = 10
+
+
+@dataclass(frozen=True)
+class DaskSettings:
+    """Where the chunks run: `scheduler` (``tcp://HOST:PORT`` or a scheduler file), else a
+    LocalCluster of `workers` processes (default: one per core); `chunk` instances a task
+    (default: about `CHUNKS_PER_WORKER` tasks per worker)."""
+
+    scheduler: str | None = None
+    workers: int | None = None
+    chunk: int | None = None
+
+
+@dataclass
+class ChunkResult:
+    """What a worker sends back for instances [start, stop) of the batch."""
+
+    start: int
+    stop: int
+    recording: Any                   # its Recording (every row, or the last row without traces)
+    metrics: dict[str, np.ndarray]   # metric -> (n,) values
+    state: State
+    faults: int
+    first_fault: SimulationFault | None
+    fault: SimulationFault | None    # the chunk stopped at this fault (on_fault="stop")
+
+
+def run_chunk(d: Any, params: dict, options: dict, overrides: list[dict], start: int, backend: str,
+              record_every: int, on_fault: str, keep: bool) -> ChunkResult:
+    """Run instances [start, start + len(overrides)) of a batch: the task a worker does."""
+    from ..backends import start as start_simulation
+    from ..format.metrics import MetricsAccumulator
+    from ..output.recording import Recording
+    from ..plan.compiler import compile
+    plan = compile(d, params=params, batch=overrides, **options)
+    sim = start_simulation(plan, backend="fused" if backend == "numba" else backend)
+    rec = Recording(plan, keep=keep)
+    if d.metrics:
+        rec.metrics = MetricsAccumulator(d.metrics, plan)
+    fault = None
+    try:
+        sim.run(recording=rec, record_every=record_every, on_fault=on_fault)
+    except SimulationFault as exc:
+        fault = exc
+    rec.flush()
+    metrics = rec.metrics.values() if rec.metrics is not None else {}
+    rec.metrics = None                   # measured: only the numbers travel back
+    return ChunkResult(start, start + plan.n, rec, metrics, sim.get_state(), getattr(sim, "faults", 0),
+                       getattr(sim, "first_fault", None), fault)
+
+
+def chunk_bounds(n: int, chunk: int) -> list[tuple[int, int]]:
+    """[start, stop) of each chunk of `chunk` consecutive instances (the last may be shorter)."""
+    return [(a, min(a + chunk, n)) for a in range(0, n, chunk)]
+
+
+def default_chunk(n: int, workers: int) -> int:
+    return max(1, math.ceil(n / (CHUNKS_PER_WORKER * max(workers, 1))))
+
+
+def connect(settings: DaskSettings) -> tuple[Any, Any]:
+    """A Dask client for `settings` and the LocalCluster it made (None for an existing scheduler);
+    a located error when Dask is missing or the scheduler cannot be reached."""
+    where = Location("<command line>")
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError:
+        raise DiagramError("--executor dask needs Dask's distributed scheduler, which is not installed", where,
+                           hint="pip install 'blockrun[dask]'") from None
+    if settings.scheduler:
+        target = settings.scheduler
+        try:
+            if "://" not in target and Path(target).is_file():
+                return Client(scheduler_file=target, timeout=CONNECT_TIMEOUT_S), None
+            return Client(target, timeout=CONNECT_TIMEOUT_S), None
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise DiagramError(f"--scheduler {target}: cannot reach a Dask scheduler there ({exc})", where,
+                               hint="give tcp://HOST:PORT of a running scheduler (dask scheduler prints it) "
+                                    "or its --scheduler-file; without --scheduler a LocalCluster is started"
+                               ) from None
+    workers = settings.workers or os.cpu_count() or 1
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                           silence_logs=logging.ERROR)
+    return Client(cluster, timeout=CONNECT_TIMEOUT_S), cluster
+
+
+def run_chunks(client: Any, d: Any, params: dict, options: dict, instances: list[dict], chunk: int, *,
+               backend: str, record_every: int, on_fault: str, keep: bool,
+               stop: Callable[[], bool] = lambda: False,
+               on_result: Callable[[ChunkResult], None] | None = None) -> Iterator[ChunkResult]:
+    """Submit every chunk, then yield the results in instance order as they come in.
+    `on_result` sees each result as it arrives (in any order); `stop()` true cancels the rest."""
+    from dask.distributed import as_completed
+    data = client.scatter(d, broadcast=True)
+    futures = [client.submit(run_chunk, data, params, options, instances[a:b], a, backend, record_every,
+                             on_fault, keep, pure=False) for a, b in chunk_bounds(len(instances), chunk)]
+    done: dict[int, ChunkResult] = {}
+    following = 0
+    try:
+        for future in as_completed(futures):
+            result = future.result()
+            done[result.start] = result
+            if on_result is not None:
+                on_result(result)
+            while following in done:
+                ready = done.pop(following)
+                following = ready.stop
+                yield ready
+            if stop():
+                return
+    finally:
+        client.cancel(futures)
+
+
+def merge_state(states: list[State]) -> State:
+    """The batch's state from its chunks' states (instances in order)."""
+    first = states[0]
+    return State(k=first.k, x=np.concatenate([s.x for s in states], axis=0),
+                 xd=tuple(None if parts[0] is None else np.concatenate(parts, axis=0)
+                          for parts in zip(*(s.xd for s in states))),
+                 held={key: np.concatenate([s.held[key] for s in states], axis=0) for key in first.held},
+                 host={key: np.concatenate([s.host[key] for s in states], axis=0) for key in first.host})
+
+
+class MergedMetrics:
+    """A batch's metrics as its chunks computed them (in the place of a `MetricsAccumulator`)."""
+
+    def __init__(self, parts: list[dict[str, np.ndarray]]) -> None:
+        self._values = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]} if parts else {}
+
+    def add(self, times: np.ndarray, chunk: np.ndarray) -> None:
+        """Rows handed to the recording were measured by the workers already."""
+
+    def values(self) -> dict[str, np.ndarray]:
+        return {name: v.copy() for name, v in self._values.items()}
+
+
+def dask_drive(settings: DaskSettings, d: Any, params: dict, options: dict, instances: list[dict], *,
+               backend: str, record_every: int, on_fault: str, keep: bool) -> Callable[..., None]:
+    """A `drive(sim, rec, progress, stop)` for the runner (`run_plan`): runs the batch `sim`
+    stands for on Dask and leaves `sim` and `rec` as a run in this process would have."""
+
+    def drive(sim: Any, rec: Any, progress: Any, stop: Callable[[], bool]) -> None:
+        client, cluster = connect(settings)
+        try:
+            workers = len(client.scheduler_info().get("workers", {})) or settings.workers or 1
+            chunk = settings.chunk or default_chunk(len(instances), workers)
+            results, finished = [], [0]
+            end = sim.plan.end_step(None)
+
+            def arrived(result: ChunkResult) -> None:
+                finished[0] += result.stop - result.start
+                if progress is not None:
+                    progress(end * finished[0] // len(instances), end)
+
+            for result in run_chunks(client, d, params, options, instances, chunk, backend=backend,
+                                     record_every=record_every, on_fault=on_fault, keep=keep, stop=stop,
+                                     on_result=arrived):
+                if result.fault is not None:
+                    raise result.fault
+                results.append(result)
+            if results and results[-1].stop == len(instances):   # else stopped: nothing is merged
+                _merge(sim, rec, results)
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+
+    return drive
+
+
+def _merge(sim: Any, rec: Any, results: list[ChunkResult]) -> None:
+    sim.set_state(merge_state([r.state for r in results]))
+    faults = [r for r in results if r.faults]
+    sim.faults = sum(r.faults for r in results)
+    sim.first_fault = faults[0].first_fault if faults else None
+    if rec.metrics is not None:
+        rec.metrics = MergedMetrics([r.metrics for r in results])
+    rec.merge([r.recording for r in results])

@@ -1,0 +1,124 @@
+"""Batches on Dask (``--executor dask``, engine/app/distributed.py): the same results as the
+batch run in one process, whatever the number of workers and the chunk size, also when a
+worker is killed mid-run; an existing scheduler; bad options refused with a located message."""
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+from pathlib import Path
+
+import numpy as np
+import pytest
+from dask.distributed import Client, LocalCluster
+
+from blockrun.engine import compile, load
+from blockrun.engine.app.cli import main
+from blockrun.engine.app.distributed import chunk_bounds, default_chunk, run_chunks
+from blockrun.engine.backends import start
+
+SENSORS = "diagrams/quad_fl_sensors.yaml"
+# noisy sensors: every draw has its own seeds (from --seed), and its own mass
+MONTE_CARLO = [SENSORS, "--t-end", "0.4", "--monte-carlo", "5", "--vary", "m=normal(5, 0.2)", "--seed", "7",
+               "--quiet"]
+
+
+def _summary(folder: Path) -> list[dict]:
+    with open(folder / "summary.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _run_json(folder: Path) -> dict:
+    return json.loads((folder / "run.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def local_monte_carlo(tmp_path_factory):
+    out = tmp_path_factory.mktemp("local")
+    assert main([*MONTE_CARLO, "--keep-traces", "--format", "npz", "--out", str(out)]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
+        yield c
+
+
+@pytest.mark.parametrize("workers, chunk", [(1, 5), (2, 2)])
+def test_the_same_draws_whatever_the_workers_and_chunks(local_monte_carlo, tmp_path, workers, chunk):
+    out = tmp_path / "dask"
+    assert main([*MONTE_CARLO, "--keep-traces", "--format", "npz", "--out", str(out),
+                 "--executor", "dask", "--workers", str(workers), "--chunk", str(chunk)]) == 0
+    assert _summary(out) == _summary(local_monte_carlo)
+    for i in range(5):
+        mine = np.load(out / "instances" / f"{i:03d}" / "signals.npz")
+        theirs = np.load(local_monte_carlo / "instances" / f"{i:03d}" / "signals.npz")
+        assert sorted(mine.files) == sorted(theirs.files)
+        for name in theirs.files:
+            assert np.array_equal(mine[name], theirs[name]), (i, name)
+    info, local = _run_json(out), _run_json(local_monte_carlo)
+    assert info["mode"] == "batch on dask" and info["status"] == "ok" and info["steps"] == local["steps"]
+    assert info["instances"] == local["instances"] and info["seeds"] == local["seeds"]
+
+
+def test_without_traces_only_the_summary_travels_and_matches(local_monte_carlo, tmp_path, cluster):
+    # an existing scheduler (the fixture's cluster), and no --keep-traces: metrics and last rows
+    out = tmp_path / "dask"
+    assert main([*MONTE_CARLO, "--out", str(out), "--executor", "dask", "--scheduler", cluster.scheduler_address,
+                 "--chunk", "3"]) == 0
+    assert not (out / "instances").exists()
+    assert _summary(out) == _summary(local_monte_carlo)
+
+
+def test_a_worker_killed_mid_run_has_its_chunks_rerun_with_the_same_results(cluster):
+    d = load("diagrams/cart.yaml")
+    instances = [{"m": str(1.0 + i / 4)} for i in range(8)]
+    options = {"t_end": 3.0}
+    with Client(cluster) as client:
+        pids = list(client.run(os.getpid).values())
+        killed = []
+
+        def kill_one(result):          # after the first chunk is back, the others are running or queued
+            if not killed:
+                os.kill(pids[0], signal.SIGKILL)
+                killed.append(pids[0])
+
+        results = list(run_chunks(client, d, {}, options, instances, 1, backend="fused", record_every=10,
+                                  on_fault="stop", keep=True, on_result=kill_one))
+    assert killed and [r.start for r in results] == list(range(8))
+    plan = compile(d, batch=instances, **options)
+    reference = start(plan).run(record_every=10)
+    for i, result in enumerate(results):              # chunks of one instance each
+        assert np.array_equal(result.recording.table(0), reference.table(i)), i
+
+
+def test_chunks_cover_the_batch_once_in_order():
+    assert chunk_bounds(7, 3) == [(0, 3), (3, 6), (6, 7)]
+    assert chunk_bounds(3, 5) == [(0, 3)]
+    assert default_chunk(10_000, 2) == 1250 and default_chunk(3, 8) == 1
+
+
+@pytest.mark.parametrize("extra, words", [
+    (["--workers", "0"], "--workers 0: expected a whole number >= 1"),
+    (["--chunk", "0"], "--chunk 0: expected a whole number >= 1"),
+    (["--workers", "2", "--scheduler", "tcp://127.0.0.1:9"], "give one of --scheduler and --workers"),
+])
+def test_bad_executor_options_are_refused(capsys, extra, words):
+    assert main([*MONTE_CARLO, "--executor", "dask", *extra]) == 2
+    assert words in capsys.readouterr().err
+
+
+def test_executor_options_need_dask_and_a_batch(capsys):
+    assert main([*MONTE_CARLO, "--chunk", "4"]) == 2
+    assert "--chunk needs --executor dask" in capsys.readouterr().err
+    assert main(["diagrams/cart.yaml", "--executor", "dask", "--quiet"]) == 2
+    assert "--executor dask runs batches" in capsys.readouterr().err
+
+
+def test_an_unreachable_scheduler_is_a_located_error_not_a_hang(capsys, tmp_path):
+    assert main([*MONTE_CARLO, "--out", str(tmp_path / "o"), "--executor", "dask",
+                 "--scheduler", "tcp://127.0.0.1:9"]) == 2
+    err = capsys.readouterr().err
+    assert "--scheduler tcp://127.0.0.1:9: cannot reach a Dask scheduler there" in err and "hint:" in err
