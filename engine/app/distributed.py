@@ -60,12 +60,11 @@ class ChunkResult:
 def run_chunk(d: Any, params: dict, options: dict, overrides: list[dict], start: int, backend: str,
               record_every: int, on_fault: str, keep: bool) -> ChunkResult:
     """Run instances [start, start + len(overrides)) of a batch: the task a worker does."""
-    from ..backends import start as start_simulation
     from ..format.metrics import MetricsAccumulator
     from ..output.recording import Recording
     from ..plan.compiler import compile
     plan = compile(d, params=params, batch=overrides, **options)
-    sim = start_simulation(plan, backend="fused" if backend == "numba" else backend)
+    sim = _batch_simulation(plan, backend)
     rec = Recording(plan, keep=keep)
     if d.metrics:
         rec.metrics = MetricsAccumulator(d.metrics, plan)
@@ -79,6 +78,18 @@ def run_chunk(d: Any, params: dict, options: dict, overrides: list[dict], start:
     rec.metrics = None                   # measured: only the numbers travel back
     return ChunkResult(start, start + plan.n, rec, metrics, sim.get_state(), getattr(sim, "faults", 0),
                        getattr(sim, "first_fault", None), fault)
+
+
+def _batch_simulation(plan: Any, backend: str) -> Any:
+    """`plan` on the batch code of `backend`, also for a chunk of one instance: batch code (numpy
+    arithmetic) rounds as the whole batch does, where scalar code (the math module) may differ
+    in an ulp (docs/semantics.md#backends). Numba runs one instance, so its chunks run fused."""
+    if backend == "interpreted":
+        from ..backends.simulation import Simulation
+        return Simulation(plan)
+    from ..backends.fused import FusedSimulation
+    from ..plan.codegen import generate
+    return FusedSimulation(plan, generate(plan, batch=True))
 
 
 def chunk_bounds(n: int, chunk: int) -> list[tuple[int, int]]:

@@ -35,8 +35,9 @@ def _run_json(folder: Path) -> dict:
 
 @pytest.fixture(scope="module")
 def local_monte_carlo(tmp_path_factory):
+    # without --keep-traces a Monte Carlo run is one batch in this process
     out = tmp_path_factory.mktemp("local")
-    assert main([*MONTE_CARLO, "--keep-traces", "--format", "npz", "--out", str(out)]) == 0
+    assert main([*MONTE_CARLO, "--out", str(out)]) == 0
     return out
 
 
@@ -46,21 +47,28 @@ def cluster():
         yield c
 
 
-@pytest.mark.parametrize("workers, chunk", [(1, 5), (2, 2)])
-def test_the_same_draws_whatever_the_workers_and_chunks(local_monte_carlo, tmp_path, workers, chunk):
-    out = tmp_path / "dask"
-    assert main([*MONTE_CARLO, "--keep-traces", "--format", "npz", "--out", str(out),
-                 "--executor", "dask", "--workers", str(workers), "--chunk", str(chunk)]) == 0
-    assert _summary(out) == _summary(local_monte_carlo)
+def test_the_same_draws_whatever_the_workers_and_chunks(local_monte_carlo, tmp_path):
+    runs = {}
+    for workers, chunk in ((1, 5), (2, 2)):
+        out = runs[workers, chunk] = tmp_path / f"dask-{workers}-{chunk}"
+        assert main([*MONTE_CARLO, "--keep-traces", "--format", "npz", "--out", str(out),
+                     "--executor", "dask", "--workers", str(workers), "--chunk", str(chunk)]) == 0
+        assert _summary(out) == _summary(local_monte_carlo)       # final values and metrics, bit for bit
+        info, local = _run_json(out), _run_json(local_monte_carlo)
+        assert info["mode"] == "batch on dask" and info["status"] == "ok" and info["steps"] == local["steps"]
+        assert info["instances"] == local["instances"] and info["seeds"] == local["seeds"]
+    one, other = runs.values()
     for i in range(5):
-        mine = np.load(out / "instances" / f"{i:03d}" / "signals.npz")
-        theirs = np.load(local_monte_carlo / "instances" / f"{i:03d}" / "signals.npz")
-        assert sorted(mine.files) == sorted(theirs.files)
+        mine = np.load(one / "instances" / f"{i:03d}" / "signals.npz")
+        theirs = np.load(other / "instances" / f"{i:03d}" / "signals.npz")
+        assert sorted(mine.files) == sorted(theirs.files) and len(mine.files) > 10
         for name in theirs.files:
             assert np.array_equal(mine[name], theirs[name]), (i, name)
-    info, local = _run_json(out), _run_json(local_monte_carlo)
-    assert info["mode"] == "batch on dask" and info["status"] == "ok" and info["steps"] == local["steps"]
-    assert info["instances"] == local["instances"] and info["seeds"] == local["seeds"]
+    # and the traces are the batch's, run here through the embedding API
+    instances = _run_json(one)["instances"]
+    reference = start(compile(load(SENSORS), batch=instances, t_end=0.4)).run()
+    z = np.load(one / "instances" / "003" / "signals.npz")["z"]
+    assert np.array_equal(z.reshape(-1), reference["z"][:, 3].reshape(-1))
 
 
 def test_without_traces_only_the_summary_travels_and_matches(local_monte_carlo, tmp_path, cluster):
