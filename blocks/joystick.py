@@ -141,7 +141,7 @@ class Joystick(Block):
         raw = np.concatenate([np.zeros((p.batch_size, 1, 4)), p.script[:, :, 1:]], axis=1)
         v = np.clip(raw, -1.0, 1.0)
         table = np.sign(v) * np.maximum(np.abs(v) - p.deadband[:, None, None], 0.0) * p.scale[:, :, None]
-        k = e.let(count_le(e.c(p.edges[:1]), e.t))
-        cells = e.c(table)  # cell of (row, stick) at row * 4 + stick
+        k = e.let(count_le(e.cells(p.edges[:1]), e.t))
+        cells = e.cells(table)  # cell of (row, stick) at row * 4 + stick
         for j in range(4):
             e.out(j, batch_cells(e, p, [pick(cells[j::4], k)]))

@@ -290,20 +290,20 @@ class Timeline(Block):
         if not p.shared:  # breakpoints that vary per instance: the numpy method
             return NotImplemented
         n_t = p.times.shape[1]
-        k = e.let(count_le(e.c(p.edges[:1]), e.t))
+        k = e.let(count_le(e.cells(p.edges[:1]), e.t))
         # tables over k = 0..n_t (the count of breakpoints <= t), as the numpy method indexes;
         # in batch mode some entries may be literals, so the selected cell is made an array
         ks = np.arange(n_t + 1)
         lo, hi = np.maximum(ks - 1, 0), np.minimum(ks, p.last)
         vals = p.values.reshape(p.batch_size, n_t, -1)
         m = vals.shape[2]
-        v0 = e.c(vals[:, lo, :])  # cell of (k, j) at k * m + j
+        v0 = e.cells(vals[:, lo, :])  # cell of (k, j) at k * m + j
         if self.holds_within_step:
             e.out(0, batch_cells(e, p, [pick(v0[j::m], k) for j in range(m)]))
             return
-        t0 = e.c(p.times[:1, lo])
-        span = e.c(p.times[:1, hi] - p.times[:1, lo])  # the same subtraction as at run time
-        dv = e.c(vals[:, hi, :] - vals[:, lo, :])
+        t0 = e.cells(p.times[:1, lo])
+        span = e.cells(p.times[:1, hi] - p.times[:1, lo])  # the same subtraction as at run time
+        dv = e.cells(vals[:, hi, :] - vals[:, lo, :])
         w = e.let(f"(({e.t} - {pick(t0, k)}) / {pick(span, k)} if 0 < {k} < {n_t} else 0.0)")
         cells = [f"({pick(v0[j::m], k)} + {w} * {pick(dv[j::m], k)})" for j in range(m)]
         e.out(0, batch_cells(e, p, cells))

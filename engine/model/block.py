@@ -140,9 +140,12 @@ class Block:
                 raise TypeError(f"{where}: broadcast_params names '{name}', which is not a field of Params")
         if cls.max_ulps and not cls.ulps_reason.strip():
             raise TypeError(f"{where} sets max_ulps = {cls.max_ulps}: say why in ulps_reason")
-        hand_written = [m for m in ("emit_output", "emit_derivative", "emit_update", "emit_project") if m in cls.__dict__]
-        if hand_written and not cls.not_traced.strip() and "untraced_reason" not in cls.__dict__:
-            raise TypeError(f"{where} writes {hand_written[0]} by hand: generated code is derived from the "
+        for m in ("emit_derivative", "emit_update", "emit_project"):
+            if m in cls.__dict__:
+                raise TypeError(f"{where} defines {m}: only an output is written by hand (emit_output); "
+                                "derivatives, updates and projections are traced from the numpy methods")
+        if "emit_output" in cls.__dict__ and not cls.not_traced.strip() and "untraced_reason" not in cls.__dict__:
+            raise TypeError(f"{where} writes emit_output by hand: generated code is derived from the "
                             "numpy methods; if they cannot be traced, say why in not_traced = '<reason>'")
         overrides = lambda m: getattr(cls, m) is not getattr(Block, m)  # noqa: E731
         if overrides("derivative") and not overrides("state_shape"):

@@ -15,9 +15,10 @@ math module), numpy arrays of shape (N,) for a batch ("batch" code, using numpy)
 
 A block's code is derived from its numpy methods, run on traced values (engine/model/trace.py,
 engine/plan/tracegen.py). A block that cannot be traced says why (`Block.not_traced`,
-`Block.untraced_reason`) and either writes its code by hand through an `Emitter`
-(``emit_output(e, p)``, ...) or is called: the generated code calls its numpy method on
-arrays built from the cells.
+`Block.untraced_reason`) and either writes its output code by hand through an `Emitter`
+(``emit_output(e, p)``, engine/plan/emitter.py) or is called: the generated code calls its
+numpy method on arrays built from the cells (engine/plan/numpycalls.py). Which blocks a pass
+computes at all is engine/plan/liveness.py's.
 """
 from __future__ import annotations
 
@@ -28,10 +29,14 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from .compiler import Node, Plan
 from ..base.errors import printable
+from .compiler import Node, Plan
+from .emitter import Emitter
+from .liveness import held_signals, live, producers, step_liveness
+from .numpycalls import NumpyCalls
 from .tracegen import derive, untraced
 from .tracegen import literal as _lit  # a Python literal that round-trips the value exactly
+
 
 def _comment(text: str) -> str:
     """A one-line comment of generated code. Names are identifiers by the loader's rule
@@ -39,87 +44,10 @@ def _comment(text: str) -> str:
     return "# " + printable(text)
 
 
-class Emitter:
-    """What a hand-written ``emit_*`` method writes through: cells in, code lines out. Only for
-    the few blocks whose numpy methods cannot be traced (`Block.not_traced`, e.g. a table
-    search); every other block's code is derived from its numpy methods (engine/plan/tracegen.py).
+class _Generator(NumpyCalls):
+    """Writes the step functions of one plan in one mode (scalar or batch); the numba backend
+    subclasses it (engine/backends/numbagen.py)."""
 
-    Cells are Python expressions (strings). `u(i)` gives the cells of input i, `x()` and
-    `xd()` those of the block's state, `c(array)` the cells of a bound parameter array of
-    shape (N, ...), `let(expr)` a local. Results are given with `out(j, cells)`, `dx(cells)`,
-    `next_xd(cells)` and `project(cells)`; a list of one cell is broadcast to the port's size.
-    """
-
-    def __init__(self, gen: "_Generator", node: Node, x_names: Sequence[str], t: str,
-                 section: str = "output") -> None:
-        self._g = gen
-        self.node = node
-        self.section = section
-        self.batch = gen.batch
-        self.t = t
-        self._x = list(x_names)
-        self.results: dict[str, list[str]] = {}
-
-    # -- reading -----------------------------------------------------------------------------
-
-    def u(self, i: int) -> list[str]:
-        if self.section == "output" and not self.node.block.input_ports()[i].feedthrough:
-            raise ValueError(f"{self.node.type}.emit_output reads input {i}, which it declares "
-                             "without direct feedthrough")
-        return list(self._g.sig_cells[self.node.ins[i]])
-
-    def x(self) -> list[str]:
-        return list(self._x)
-
-    def xd(self) -> list[str]:
-        a, b = self._g.xd_slices[self.node.index]
-        return [f"XD[{j}]" for j in range(a, b)]
-
-    def c(self, arr: Any) -> list[str]:
-        """Cells of a bound param array (N, *shape): literals where uniform over the batch."""
-        a = np.asarray(arr)
-        n = a.shape[0] if a.ndim else 1
-        cols = a.reshape(n, -1) if a.ndim else a.reshape(1, 1)
-        return [self._g.constant(cols[:, j]) for j in range(cols.shape[1])]
-
-    def c1(self, arr: Any) -> str:
-        cells = self.c(arr)
-        if len(cells) != 1:
-            raise ValueError(f"expected a scalar parameter, got {len(cells)} elements")
-        return cells[0]
-
-    def tmp(self) -> str:
-        return self._g.fresh()
-
-    def line(self, code: str) -> None:
-        self._g.emit(code)
-
-    def let(self, expr: str) -> str:
-        """Assign `expr` to a fresh local and return its name (to use it several times)."""
-        name = self.tmp()
-        self.line(f"{name} = {expr}")
-        return name
-
-    # -- writing -----------------------------------------------------------------------------
-
-    def out(self, j: int, cells: Sequence[str]) -> None:
-        self.results[f"out{j}"] = list(cells)
-
-    def dx(self, cells: Sequence[str]) -> None:
-        self.results["dx"] = list(cells)
-
-    def next_xd(self, cells: Sequence[str]) -> None:
-        self.results["xd"] = list(cells)
-
-    def project(self, cells: Sequence[str]) -> None:
-        self.results["project"] = list(cells)
-
-
-def _size(shape: tuple | None) -> int:
-    return int(np.prod(shape)) if shape else 1
-
-
-class _Generator:
     def __init__(self, plan: Plan, batch: bool) -> None:
         self.plan = plan
         self.batch = batch
@@ -137,34 +65,7 @@ class _Generator:
         self.held: dict[int, int] = dict(lay.held)
         self.host_slices: dict[str, tuple[int, int]] = dict(lay.host_slices)
         self.n_xd, self.n_held, self.n_host = lay.n_xd, lay.n_held, lay.n_host
-        self.producer = {sid: nd for nd in plan.nodes for sid in nd.outs}
-
-    def live(self, sinks: set[int], continuous_only: bool = False) -> set[int]:
-        """Indices of the nodes whose outputs `sinks` (signal ids) depend on at this time,
-        through direct-feedthrough inputs: everything else need not be computed."""
-        live: set[int] = set()
-        todo = list(sinks)
-        while todo:
-            nd = self.producer[todo.pop()]
-            if nd.index in live or (continuous_only and nd.period != 0):
-                continue
-            live.add(nd.index)
-            for port, sid in zip(nd.block.input_ports(), nd.ins):
-                if port.feedthrough or nd.kind == "host":
-                    todo.append(sid)
-        return live
-
-    def state_sinks(self) -> set[int]:
-        sinks: set[int] = set()
-        for nd in self.plan.stateful:
-            sinks.update(nd.ins)
-        return sinks
-
-    def update_sinks(self) -> set[int]:
-        sinks: set[int] = set()
-        for nd in self.plan.discrete:
-            sinks.update(nd.ins)
-        return sinks
+        self.producer = producers(plan)
 
     # -- bookkeeping ---------------------------------------------------------------------------
 
@@ -194,70 +95,16 @@ class _Generator:
         self.globals[name] = value
         return name
 
-    # -- arrays for fallback calls -------------------------------------------------------------
-
-    def array_of(self, cells: Sequence[str], shape: tuple | None, dtype: str = "float") -> str:
-        dt = {"float": "np.float64", "bool": "np.bool_", "int": "np.int64"}.get(dtype, "np.float64")
-        if self.batch:  # cells may be literals (uniform over the batch): broadcast them to (N,)
-            n = self.plan.n
-            if not shape:
-                return f"np.broadcast_to(np.asarray({cells[0]}, dtype={dt}), ({n},))"
-            cols = ", ".join(f"np.broadcast_to({c}, ({n},))" for c in cells)
-            return f"np.stack(({cols},), axis=1).astype({dt}, copy=False)"
-        if not shape:
-            return f"np.array(({cells[0]},), dtype={dt})"
-        return f"np.array((({', '.join(cells)},),), dtype={dt})"
-
-    def unpack(self, target: Sequence[str], value: str, shape: tuple | None) -> None:
-        if self.batch:
-            if not shape:
-                self.emit(f"{target[0]} = {value}")
-            else:
-                self.emit(f"{', '.join(target)}, = {value}.T")
-        else:
-            if not shape:
-                self.emit(f"{target[0]}, = {value}.tolist()")
-            else:
-                self.emit(f"{', '.join(target)}, = {value}[0].tolist()")
-
     # -- one block ---------------------------------------------------------------------------
 
-    def node_globals(self, nd: Node) -> tuple[str, str]:
-        key = f"_b{nd.index}"
-        if key not in self.globals:
-            self.globals[key] = nd.block
-            self.globals[f"_p{nd.index}"] = nd.p
-        return key, f"_p{nd.index}"
-
-    def fallback_args(self, nd: Node, x_names: Sequence[str], what: str) -> str:
-        ins = []
-        ports = nd.block.input_ports()
-        for i, sid in enumerate(nd.ins):
-            s = self.plan.signals[sid]
-            if what == "output" and not ports[i].feedthrough:
-                ins.append("None")  # not computed yet at this point, and not read by contract
-            else:
-                ins.append(self.array_of(self.sig_cells[sid], s.shape, s.dtype))
-        if nd.kind == "host":
-            a, b = self.host_slices[nd.path]
-            h = self.plan.inports[nd.path]
-            ins = [self.array_of([f"HOST[{j}]" for j in range(a, b)], h.shape, h.dtype)]
-        u = f"({', '.join(ins)},)" if ins else "()"
-        x = self.array_of(list(x_names), nd.x_shape) if nd.x_shape is not None else "None"
-        if nd.xd_shape is not None:
-            a, b = self.xd_slices[nd.index]
-            xd = self.array_of([f"XD[{j}]" for j in range(a, b)], nd.xd_shape)
-        else:
-            xd = "None"
-        return f"{u}, {x}, {xd}"
-
     def block_code(self, nd: Node, what: str, x_names: Sequence[str], t: str) -> dict[str, list[str]] | None:
-        """The result cells of `nd`'s `what`, from its hand-written ``emit_*`` method if it has
-        one, else traced from its numpy method (engine/plan/tracegen.py); None for a block that
-        declares it cannot be traced (`Block.untraced_reason`): its numpy method is called."""
-        method = getattr(nd.block, f"emit_{what}", None)
-        if method is not None and not (nd.kind == "host" and what == "output"):
-            e = Emitter(self, nd, x_names, t, what)
+        """The result cells of `nd`'s `what`, from its hand-written ``emit_output`` if it has
+        one (engine/plan/emitter.py), else traced from its numpy method (engine/plan/tracegen.py);
+        None for a block that declares it cannot be traced (`Block.untraced_reason`): its numpy
+        method is called."""
+        method = getattr(nd.block, "emit_output", None) if what == "output" else None
+        if method is not None and nd.kind != "host":
+            e = Emitter(self, t)
             if method(e, nd.p) is not NotImplemented:
                 return e.results
         if untraced(self, nd):
@@ -269,28 +116,7 @@ class _Generator:
         derived = self.block_code(nd, what, x_names, t)
         if derived is not None:
             return derived
-        blk, p = self.node_globals(nd)
-        args = self.fallback_args(nd, x_names, what)
-        r = self.fresh()
-        if what == "project":
-            self.emit(f"{r} = {blk}.project({self.array_of(list(x_names), nd.x_shape)}, {p})")
-            cells = [self.fresh() for _ in x_names]
-            self.unpack(cells, r, nd.x_shape)
-            return {"project": cells}
-        self.emit(f"{r} = {blk}.{what}({t}, {args}, {p})")
-        if what == "output":
-            res = {}
-            outs = nd.outs
-            for j, sid in enumerate(outs):
-                s = self.plan.signals[sid]
-                cells = [self.fresh() for _ in range(s.size)]
-                self.unpack(cells, r if len(outs) == 1 else f"{r}[{j}]", s.shape)
-                res[f"out{j}"] = cells
-            return res
-        shape = nd.x_shape if what == "derivative" else nd.xd_shape
-        cells = [self.fresh() for _ in range(_size(shape))]
-        self.unpack(cells, r, shape)
-        return {"dx" if what == "derivative" else "xd": cells}
+        return self.call_numpy(nd, what, x_names, t)
 
     def emit_outputs(self, nd: Node, x_names: Sequence[str], t: str) -> None:
         res = self.emit_call(nd, "output", x_names, t)
@@ -431,10 +257,7 @@ class _Generator:
             self.emit(f"{', '.join(xs)}{',' if nx else ''} = X" if nx else "pass")
 
         record_sids = {sid for _, sid in plan.record}
-        # sampled blocks always run at their hits: observe() reads their held outputs later
-        held = {sid for nd in plan.major if nd.period > 1 for sid in nd.outs}
-        live_step = self.live(record_sids | held | self.state_sinks() | self.update_sinks())
-        live_minor = self.live(self.state_sinks(), continuous_only=True)
+        live_step, live_minor = step_liveness(plan, self.producer)
         # step
         header("step")
         self.major_pass(xs, live_step)
@@ -447,7 +270,7 @@ class _Generator:
 
         # record_now
         header("record_now")
-        self.major_pass(xs, self.live(record_sids | held))
+        self.major_pass(xs, live(plan, self.producer, record_sids | held_signals(plan)))
         self.emit(f"return ({', '.join(rec)}{',' if rec else ''})")
         out.append(f"def record_now({head}):\n" + "\n".join(self.lines))
 

@@ -218,8 +218,9 @@ def test_private_dir_raises_with_the_reason(tmp_path):
 
 import numba  # noqa: E402  (the `test` extra installs it)
 
-from blockrun.engine.backends import numba_backend  # noqa: E402
-from blockrun.engine.backends.numba_backend import NumbaSimulation, _NumbaGenerator  # noqa: E402
+from blockrun.engine.backends import numba_backend, numbacache  # noqa: E402
+from blockrun.engine.backends.numba_backend import NumbaSimulation  # noqa: E402
+from blockrun.engine.backends.numbagen import NumbaGenerator  # noqa: E402
 
 
 class _Payload:
@@ -248,7 +249,7 @@ def _plant(folder: Path, plan, marker: Path) -> str:
     """Put in `folder` what numba and the import would run: the module br_<sha>.py, numba's
     index of each of its functions (a pickle) and an unchecked hash-based .pyc (Python loads
     it without looking at the source); each creates `marker`. Returns the module's sha."""
-    source = _NumbaGenerator(plan).generate_module()
+    source = NumbaGenerator(plan).generate_module()
     sha = hashlib.sha256(source.encode()).hexdigest()
     run = f"open({str(marker)!r}, 'w').close()\n"
     (folder / "__pycache__").mkdir(parents=True, exist_ok=True)
@@ -347,10 +348,10 @@ def test_a_suspicious_file_in_numbas_cache_folder_turns_the_disk_cache_off(tmp_p
         else:
             index.chmod(0o666)
     with pytest.warns(CacheWarning, match=r"numba would unpickle it\); numba compiles in memory") as caught:
-        path, _ = numba_backend._place(None, sha, "# source\n")
+        path, _ = numbacache.place(None, sha, "# source\n")
     assert path is None and f"delete the folder {folder}" in str(caught[0].message)
     (folder / "__pycache__" / f"br_{'cd' * 32}.step-12.py311.nbi").write_bytes(b"")  # another module's: ours
-    assert numba_backend._place(None, "cd" * 32, "# source\n")[0] == folder / f"br_{'cd' * 32}.py"
+    assert numbacache.place(None, "cd" * 32, "# source\n")[0] == folder / f"br_{'cd' * 32}.py"
 
 
 def test_the_cli_says_why_there_is_no_cache_and_runs(tmp_path, monkeypatch, capsys):

@@ -22,13 +22,12 @@ from blockrun.engine.backends.fused import FusedSimulation
 from blockrun.engine.backends.numba_backend import BackendUnavailable, NumbaSimulation
 
 TYPES = {n: c for n, c in registry.all_types().items() if not c.structural}
-EMITS = ("emit_output", "emit_derivative", "emit_update", "emit_project")
 #: per-instance offsets of every generated input in the batch run
 BATCH = (0.0, -0.05, 0.05)
 
 
 def _calls_numpy(cls) -> bool:
-    return bool(cls.not_traced) and not any(hasattr(cls, m) for m in EMITS)
+    return bool(cls.not_traced) and not hasattr(cls, "emit_output")
 
 
 def _source(name: str, shape: tuple, dtype: str, seed: int) -> dict:

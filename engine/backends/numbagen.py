@@ -1,0 +1,167 @@
+"""The source of the numba module of a plan: the fused scalar code, made compilable by numba.
+
+`NumbaGenerator` is the scalar generator of `blockrun.engine.plan.codegen`, changed so that numba
+compiles its code in nopython mode: the state lives in float64 arrays (X continuous, XD
+discrete, H held outputs of sampled blocks, HOST host inputs) updated in place; the recorded
+signals of a step are written into a row of a preallocated float64 table; a loop
+``run_chunk(k0, k1, dt, X, XD, H, HOST, rows, every)`` steps k0..k1-1, so that a run does no
+Python work per step; and the few constructs numba types differently are rewritten
+(`_numba_line`). Bool signals are stored as 0.0/1.0 in those arrays. A block without
+generated code (numba cannot call its numpy method) is listed in `unsupported`.
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+from ..model.structural import Inport
+from ..plan.codegen import _Generator
+from ..plan.compiler import Node, Plan
+from ..plan.liveness import step_liveness
+
+_VEC = "float64[::1]"
+_STEP_SIG = f"void(float64, int64, {_VEC}, {_VEC}, {_VEC}, {_VEC}, {_VEC})"
+_CHUNK_SIG = f"int64(int64, int64, float64, {_VEC}, {_VEC}, {_VEC}, {_VEC}, float64[:, ::1], int64)"
+
+
+def _numba_line(code: str) -> list[str]:
+    """One line of the scalar fused code, rewritten where numba's nopython mode differs:
+    math.floor/math.ceil convert to an int64 in numba, which is garbage for NaN, Inf and
+    |x| >= 2**63 (Python gives an exact int, or raises): use np.floor/np.ceil, the same value
+    as a float."""
+    return [code.replace("math.floor(", "np.floor(").replace("math.ceil(", "np.ceil(")]
+
+
+class NumbaGenerator(_Generator):
+    """The scalar generator, writing array-indexed state and row writes instead of tuples."""
+
+    def __init__(self, plan: Plan) -> None:
+        super().__init__(plan, batch=False)
+        self.unsupported: dict[str, str] = {}   # block path -> "Type (what, ...)"
+        self._missing: dict[str, list[str]] = {}
+        self.sig_offsets: dict[int, int] = {}
+        pos = 0
+        for s in plan.signals:
+            self.sig_offsets[s.id] = pos
+            pos += s.size
+        self.n_sig = pos
+
+    @staticmethod
+    def _typed(cell: str, dtype: str) -> str:
+        """A float64 array element read back as a cell of the signal's dtype."""
+        if dtype == "bool":
+            return f"({cell} != 0.0)"
+        if dtype == "int":
+            return f"int({cell})"
+        return cell
+
+    def emit(self, code: str) -> None:
+        """Write a line, made compilable by numba (see `_numba_line`)."""
+        for line in _numba_line(code):
+            super().emit(line)
+
+    def _missing_emitter(self, nd: Node, what: str) -> None:
+        whats = self._missing.setdefault(nd.path, [])
+        if what not in whats:
+            whats.append(what)
+        self.unsupported[nd.path] = f"{nd.type} ({', '.join(whats)})"
+
+    def emit_call(self, nd: Node, what: str, x_names: Sequence[str], t: str) -> dict[str, list[str]]:
+        if nd.kind == "host" and what == "output":
+            h = self.plan.inports.get(nd.path)
+            if isinstance(nd.block, Inport) and h is not None:
+                a, b = self.host_slices[nd.path]
+                return {"out0": [self._typed(f"HOST[{j}]", h.dtype) for j in range(a, b)]}
+            # another host-driven block (a Joystick with source 'input'): its output traced on
+            # the host's cells
+            derived = self.block_code(nd, what, x_names, t)
+            if derived is not None:
+                return derived
+            self._missing_emitter(nd, "host input")
+            return self._placeholder(nd, what, x_names)
+        derived = self.block_code(nd, what, x_names, t)
+        if derived is not None:
+            return derived
+        self._missing_emitter(nd, what)
+        return self._placeholder(nd, what, x_names)
+
+    def _placeholder(self, nd: Node, what: str, x_names: Sequence[str]) -> dict[str, list[str]]:
+        """Cells standing in for a block without an emitter (the code is never compiled)."""
+        if what == "output":
+            return {f"out{j}": ["_nan"] * self.plan.signals[sid].size for j, sid in enumerate(nd.outs)}
+        if what == "project":
+            return {"project": list(x_names)}
+        return {"dx" if what == "derivative" else "xd": ["_nan"]}
+
+    def held_read(self, sid: int, j: int) -> str:
+        # held outputs are stored as floats: read them back with the signal's dtype
+        return self._typed(f"H[{self.held[sid] + j}]", self.plan.signals[sid].dtype)
+
+    def _header(self, xs: Sequence[str]) -> None:
+        self.lines = []
+        self.indent = 1
+        for i, name in enumerate(xs):
+            self.emit(f"{name} = X[{i}]")
+
+    def generate_module(self) -> str:
+        """Source of a module defining the compiled `step`, `observe` and `run_chunk`."""
+        plan = self.plan
+        nx = plan.nx
+        xs = [f"x{i}" for i in range(nx)]
+        live_step, live_minor = step_liveness(plan, self.producer)
+
+        # step: outputs at t_k, the recorded row into R, discrete updates, the solver stages
+        self._header(xs)
+        self.major_pass(xs, live_step)
+        for j, cell in enumerate(self.record_cells()):
+            self.emit(f"R[{j}] = {cell}")
+        new = self.emit_updates_and_stages(xs, live_minor)
+        for i, name in enumerate(new or ()):
+            self.emit(f"X[{i}] = {name}")
+        self.emit("return")
+        step = "\n".join(self.lines)
+
+        # observe: every signal at t_k, into S
+        self._header(xs)
+        self.major_pass(xs)
+        for s in plan.signals:
+            for j, name in enumerate(self.sig_names[s.id]):
+                self.emit(f"S[{self.sig_offsets[s.id] + j}] = {name}")
+        self.emit("return")
+        observe = "\n".join(self.lines)
+
+        return f'''# generated by blockrun for diagram {plan.name!r}, numba mode (float64 state arrays)
+# _njit(signature) is numba.njit(signature, error_model="numpy") given by the loader, with
+# numba's disk cache pinned to this file's __pycache__ (or no disk cache): see _jit.
+import math
+
+import numpy as np
+
+_nan = math.nan
+_inf = math.inf
+
+
+@_njit("{_STEP_SIG}")
+def step(t, k, X, XD, H, HOST, R):
+{step}
+
+
+@_njit("{_STEP_SIG}")
+def observe(t, k, X, XD, H, HOST, S):
+{observe}
+
+
+@_njit("{_CHUNK_SIG}")
+def run_chunk(k0, k1, dt, X, XD, H, HOST, rows, every):
+    """Steps k0 .. k1 - 1; rows[r] gets the recorded signals of the r-th step with
+    k % every == 0 (every <= 0: record nothing). Returns the number of rows written."""
+    scratch = np.empty(rows.shape[1])
+    r = 0
+    for k in range(k0, k1):
+        t = k * dt
+        if every > 0 and k % every == 0 and r < rows.shape[0]:
+            step(t, k, X, XD, H, HOST, rows[r])
+            r += 1
+        else:
+            step(t, k, X, XD, H, HOST, scratch)
+    return r
+'''
