@@ -4,13 +4,15 @@
 types, parameter names, references written as strings) and loads subsystem files
 relative to the file that names them. Values are not evaluated here: that is
 `compile`'s job, because params can be overridden.
+
+The loader checks the top level, ``params``, ``simulation`` and ``blocks`` itself; the other
+sections have a module each: ``record:`` (`format.record`), ``plots:`` (`format.plots`),
+``metrics:`` (`format.metrics`), ``layout:`` (`format.positions`). Signal references are
+`format.refs`', the shape checks they share `format.checks`'.
 """
 from __future__ import annotations
 
-import difflib
 import errno
-import math
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,39 +21,23 @@ from ..base import limits, names
 from ..model import registry
 from ..base.errors import DiagramError, DiagramWarning, Location
 from ..model.solvers import SOLVER_NAMES as SOLVERS
-from ..base.units import UNIT_CHARS
+from .checks import check_keys, expect_mapping, kind_of, near
+from .plots import PlotSpec, parse_plots
+from .positions import parse_layout
+from .record import parse_record
+from .refs import Ref, parse_ref
 from .yamlio import LocDict, LocList, parse_yaml, read_yaml_file
 
 FORMAT_VERSION = 1
 TOP_KEYS = ("blockrun", "name", "description", "params", "simulation", "blocks", "record", "plots", "metrics",
             "layout")
 SIM_KEYS = ("t_end", "dt", "solver")
-PLOT_KINDS = ("time", "xy", "xyz")
-PLOT_KEYS = {"time": ("kind", "title", "panels"), "xy": ("kind", "title", "x", "y", "unit"),
-             "xyz": ("kind", "title", "x", "y", "z", "unit")}
-PANEL_KEYS = ("signals", "commanded", "label", "unit")
 BLOCK_KEYS = ("type", "inputs")
 #: why each kind of name is restricted (the hint of its error); the rule itself is names.py's
 WHY_BLOCK = "block names are used in references like 'name.port' and in generated code"
 WHY_PARAM = "param names are used in expressions"
 WHY_PORT = "port names are identifiers"
-WHY_COLUMN = "column names are written into CSV headers that spreadsheets open"
 WHY_DIAGRAM = "the name is the output folder's name (out/<name>/)"
-WHY_FIGURE = "the name is the figure's file name (position -> position.png)"
-_ELEMENT = re.compile(r"^(.*)\[([0-9]+)\]$")
-
-
-def _near(word: str, options: Any) -> str:
-    near = difflib.get_close_matches(str(word), [str(o) for o in options], n=1)
-    return f"did you mean '{near[0]}'?" if near else ""
-
-
-@dataclass
-class Ref:
-    """A signal reference as written (``block``, ``block.port``, ``sub.block.port``)."""
-
-    text: str
-    loc: Location
 
 
 @dataclass
@@ -70,34 +56,6 @@ class BlockSpec:
 
     def param_loc(self, name: str) -> Location:
         return self.data.loc_of(name) if name in self.data else self.loc
-
-
-@dataclass
-class PanelSpec:
-    """One panel of a time plot: record columns drawn against time on one axis.
-
-    ``commanded[i]``, if given, is the set point of ``signals[i]`` (drawn dashed in its colour)."""
-
-    signals: list[str]
-    commanded: list[str]
-    label: str
-    unit: str
-    loc: Location
-    signal_locs: dict[str, Location] = field(default_factory=dict)
-
-
-@dataclass
-class PlotSpec:
-    """One entry of a diagram's ``plots`` section: one figure (``time``, ``xy`` or ``xyz``)."""
-
-    name: str
-    kind: str
-    title: str
-    loc: Location
-    panels: list[PanelSpec] = field(default_factory=list)     # kind 'time'
-    axes: dict[str, str] = field(default_factory=dict)        # kind 'xy'/'xyz': 'x', 'y', 'z' -> column
-    unit: str = ""                                            # kind 'xy'/'xyz'
-    signal_locs: dict[str, Location] = field(default_factory=dict)
 
 
 @dataclass
@@ -132,185 +90,6 @@ class Diagram:
         return self.simulation.loc_of(key) if key in self.simulation else self.simulation.loc
 
 
-def _expect_mapping(value: Any, loc: Location, what: str, hint: str = "") -> LocDict:
-    if not isinstance(value, LocDict):
-        raise DiagramError(f"{what} must be a mapping (key: value), not {_kind(value)}", loc, hint=hint)
-    return value
-
-
-def _kind(value: Any) -> str:
-    if isinstance(value, dict):
-        return "a mapping"
-    if isinstance(value, list):
-        return "a list"
-    if value is None:
-        return "empty"
-    if isinstance(value, bool):
-        return "a boolean"
-    if isinstance(value, (int, float)):
-        return "a number"
-    return "a string"
-
-
-def _check_keys(d: LocDict, allowed: tuple, what: str) -> None:
-    for key in d:
-        if key not in allowed:
-            near = _near(key, allowed)
-            raise DiagramError(f"unknown key '{key}' in {what}", d.key_loc(key),
-                               hint=near or "allowed keys: " + ", ".join(allowed))
-
-
-def _is_ref(text: str) -> bool:
-    """'block', 'block.port', 'sub.block.port': identifiers joined by dots."""
-    return all(names.is_valid(names.IDENTIFIER, part) for part in text.split("."))
-
-
-def _ref(value: Any, loc: Location, what: str) -> Ref:
-    if not isinstance(value, str) or not _is_ref(value.strip()):
-        raise DiagramError(f"{what} must be a signal reference like 'block' or 'block.port', "
-                           f"not {value!r}", loc,
-                           hint="a reference names a block, optionally followed by '.port'")
-    return Ref(value.strip(), loc)
-
-
-RECORD_ENTRY_KEYS = ("signal", "unit")
-
-
-def _record_entry(value: Any, loc: Location, what: str) -> tuple[Ref, str]:
-    """A record entry: a signal reference, or ``{signal: ref, unit: text}``."""
-    if not isinstance(value, LocDict):
-        return _ref(value, loc, what), ""
-    for key in value:
-        if key not in RECORD_ENTRY_KEYS:
-            raise DiagramError(f"{what}: unknown key {key!r}", value.key_loc(key),
-                               hint="a record entry is a signal, or {signal: <signal>, unit: <unit>}")
-    if "signal" not in value:
-        raise DiagramError(f"{what} has no 'signal'", value.loc, hint="write {signal: <signal>, unit: <unit>}")
-    unit = value.get("unit", "")
-    if not isinstance(unit, str) or len(unit) > UNIT_CHARS or not unit.isprintable():
-        raise DiagramError(f"{what}: 'unit' must be a short text such as m, rad/s or -, not {unit!r}",
-                           value.loc_of("unit"))
-    return _ref(value["signal"], value.loc_of("signal"), what), unit.strip()
-
-
-def _plot_signal(value: Any, loc: Location, columns: list[str], what: str) -> str:
-    """A record column name, or 'column[i]' for one element of a vector column."""
-    if not isinstance(value, str) or not value.strip():
-        raise DiagramError(f"{what} must be the name of a 'record' column, not {_kind(value)}", loc)
-    name = value.strip()
-    m = _ELEMENT.match(name)
-    base = m.group(1) if m and name not in columns else name
-    if base not in columns:
-        near = _near(base, columns)
-        raise DiagramError(f"{what}: '{name}' is not a 'record' column", loc,
-                           hint=near or ("record columns: " + ", ".join(columns) if columns else
-                                         "plots draw recorded signals: add it to 'record'"))
-    return name
-
-
-def _plots(raw: Any, loc: Location, columns: list[str]) -> dict[str, PlotSpec]:
-    raw = _expect_mapping(raw, loc, "'plots'", hint="write one 'figure_name: {panels: [...]}' entry per figure")
-    plots: dict[str, PlotSpec] = {}
-    n_panels = 0
-    for fname, fdata in raw.items():
-        floc = raw.key_loc(fname)
-        names.check(names.FILE_NAME, fname, floc, "plot name", WHY_FIGURE, fallback="figure")
-        fdata = _expect_mapping(fdata, raw.loc_of(fname), f"plot '{fname}'",
-                                hint="write {panels: [{signals: [...], label: ..., unit: ...}]}")
-        kind = fdata.get("kind", "time")
-        if kind not in PLOT_KINDS:
-            raise DiagramError(f"plot '{fname}': unknown kind {kind!r}", fdata.loc_of("kind"),
-                               hint=_near(kind, PLOT_KINDS) or "kinds: " + ", ".join(PLOT_KINDS))
-        _check_keys(fdata, PLOT_KEYS[kind], f"plot '{fname}' (kind {kind})")
-        title = fdata.get("title", "")
-        if not isinstance(title, str):
-            raise DiagramError(f"plot '{fname}': 'title' must be a string", fdata.loc_of("title"))
-        _check_text_length(title, fdata.loc_of("title"), f"plot '{fname}': 'title'")
-        spec = PlotSpec(name=fname, kind=kind, title=title.strip(), loc=floc)
-        if kind == "time":
-            if "panels" not in fdata:
-                raise DiagramError(f"plot '{fname}' has no 'panels'", fdata.loc,
-                                   hint="add 'panels: [{signals: [z, z_d], label: altitude, unit: m}]'")
-            panels = fdata["panels"]
-            if not isinstance(panels, LocList) or not panels:
-                raise DiagramError(f"plot '{fname}': 'panels' must be a non-empty list", fdata.loc_of("panels"),
-                                   hint="one entry per panel, stacked on a shared time axis")
-            for i, pdata in enumerate(panels):
-                n_panels = _count_panel(n_panels, panels.loc_of(i))
-                spec.panels.append(_panel(pdata, panels.loc_of(i), columns, f"plot '{fname}', panel {i + 1}"))
-        else:
-            n_panels = _count_panel(n_panels, floc)
-            for axis in kind:
-                if axis not in fdata:
-                    raise DiagramError(f"plot '{fname}' (kind {kind}) needs '{axis}:' (a record column)",
-                                       fdata.loc, hint=f"for example {axis}: {axis}")
-                spec.axes[axis] = _plot_signal(fdata[axis], fdata.loc_of(axis), columns,
-                                               f"plot '{fname}': '{axis}'")
-                spec.signal_locs[spec.axes[axis]] = fdata.loc_of(axis)
-            spec.unit = _unit(fdata, f"plot '{fname}'")
-        plots[fname] = spec
-    return plots
-
-
-def _count_panel(n: int, loc: Location) -> int:
-    """One more panel; past the 'plot_panels' limit, a located error at it."""
-    if n + 1 > limits.get("plot_panels"):
-        raise DiagramError(f"'plots' has more than {limits.get('plot_panels'):,} panels", loc,
-                           hint="split the figures across runs, or " + limits.how_to_raise("plot_panels"))
-    return n + 1
-
-
-def _check_text_length(text: str, loc: Location, what: str) -> None:
-    if len(text) > limits.get("text_length"):
-        raise DiagramError(f"{what} is longer than {limits.get('text_length'):,} characters", loc,
-                           hint="shorten it (it is drawn on one line); " + limits.how_to_raise("text_length"))
-
-
-def _unit(d: LocDict, what: str) -> str:
-    if "unit" not in d:
-        raise DiagramError(f"{what} needs 'unit:' (shown on the axis)", d.loc,
-                           hint="for example unit: m, or unit: deg (radians converted), or unit: '-'")
-    unit = d["unit"]
-    if not isinstance(unit, str) or not unit.strip():
-        raise DiagramError(f"{what}: 'unit' must be a non-empty string", d.loc_of("unit"),
-                           hint="quote units YAML would read otherwise, e.g. unit: '-'")
-    return unit.strip()
-
-
-def _panel(pdata: Any, loc: Location, columns: list[str], what: str) -> PanelSpec:
-    pdata = _expect_mapping(pdata, loc, what, hint="write {signals: [z, z_d], label: altitude, unit: m}")
-    _check_keys(pdata, PANEL_KEYS, what)
-    names: dict[str, list[str]] = {}
-    locs: dict[str, Location] = {}
-    for key in ("signals", "commanded"):
-        value = pdata.get(key, None)
-        if value is None:
-            names[key] = []
-            continue
-        items = [value] if isinstance(value, str) else value
-        if not isinstance(items, list) or not items:
-            raise DiagramError(f"{what}: '{key}' must be a record column or a non-empty list of them",
-                               pdata.loc_of(key))
-        out = []
-        for j, item in enumerate(items):
-            iloc = items.loc_of(j) if isinstance(items, LocList) else pdata.loc_of(key)
-            out.append(_plot_signal(item, iloc, columns, f"{what}: '{key}'"))
-            locs.setdefault(out[-1], iloc)
-        names[key] = out
-    if not names["signals"]:
-        raise DiagramError(f"{what} has no 'signals'", pdata.loc, hint="add 'signals: [<record column>, ...]'")
-    if names["commanded"] and len(names["commanded"]) != len(names["signals"]):
-        raise DiagramError(f"{what}: 'commanded' has {len(names['commanded'])} entries but 'signals' has "
-                           f"{len(names['signals'])}", pdata.loc_of("commanded"),
-                           hint="commanded[i] is the set point of signals[i]: give one per signal")
-    label = pdata.get("label", ", ".join(names["signals"]))
-    if not isinstance(label, str) or not label.strip():
-        raise DiagramError(f"{what}: 'label' must be a non-empty string", pdata.loc_of("label"))
-    _check_text_length(label, pdata.loc_of("label") if "label" in pdata else loc, f"{what}: 'label'")
-    return PanelSpec(signals=names["signals"], commanded=names["commanded"], label=label.strip(),
-                     unit=_unit(pdata, what), loc=loc, signal_locs=locs)
-
-
 def _resolve(path: Path, at: Location) -> Path:
     """`path` made absolute with its symbolic links followed; a loop of links or a NUL byte in
     the path is a DiagramError at `at` (the include, or the file given on the command line)."""
@@ -323,31 +102,6 @@ def _resolve(path: Path, at: Location) -> Path:
             else (exc.strerror or str(exc))
         raise DiagramError(f"cannot follow the path {str(path)!r}: {reason}", at,
                            hint="check the symbolic links along the path (ls -l)") from None
-
-
-def _layout(raw: Any, loc: Location, blocks: LocDict) -> dict[str, tuple[float, float]]:
-    """The 'layout' section: where the editor draws each block of this diagram, ``BLOCK: [x, y]``
-    (canvas units, x to the right, y down). Simulation ignores it; its shape is checked."""
-    raw = _expect_mapping(raw, loc, "'layout'", hint="write one 'block: [x, y]' entry per block")
-    positions = {}
-    for bname, pos in raw.items():
-        if bname not in blocks:
-            near = _near(bname, blocks)
-            raise DiagramError(f"'layout' names block '{bname}', which this diagram does not have",
-                               raw.key_loc(bname), hint=near or "remove the entry, or rename it to a block's name")
-        if not _is_position(pos):
-            n = len(pos) if isinstance(pos, list) else 0
-            shown = (f"a list of {n} value{'s' * (n != 1)}" if isinstance(pos, list) and n != 2 else
-                     repr(list(pos)) if isinstance(pos, list) else _kind(pos))
-            raise DiagramError(f"'layout' of block '{bname}' must be a position [x, y] of two finite numbers, "
-                               f"not {shown}", raw.loc_of(bname), hint="for example [120, 40]")
-        positions[bname] = (float(pos[0]), float(pos[1]))
-    return positions
-
-
-def _is_position(pos: Any) -> bool:
-    return (isinstance(pos, list) and len(pos) == 2
-            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in pos))
 
 
 class _Loader:
@@ -400,8 +154,8 @@ class _Loader:
     def build(self, data: Any, file: str, path: Path | None, top: bool = True,
               default_name: str | None = None) -> Diagram:
         root_loc = data.loc if isinstance(data, (LocDict, LocList)) else Location(file, 1, 1)
-        data = _expect_mapping(data, root_loc, "a diagram", hint="a diagram starts with 'blockrun: 1'")
-        _check_keys(data, TOP_KEYS, "the diagram")
+        data = expect_mapping(data, root_loc, "a diagram", hint="a diagram starts with 'blockrun: 1'")
+        check_keys(data, TOP_KEYS, "the diagram")
         if "blockrun" not in data:
             raise DiagramError("missing 'blockrun: 1' (the format version)", data.loc,
                                hint="add 'blockrun: 1' as the first line")
@@ -425,29 +179,29 @@ class _Loader:
         if params is None:
             params = LocDict()
             params.loc, params.key_locs, params.value_locs = data.loc, {}, {}
-        params = _expect_mapping(params, data.loc_of("params"), "'params'")
+        params = expect_mapping(params, data.loc_of("params"), "'params'")
         for key, value in params.items():
             names.check(names.IDENTIFIER, key, params.key_loc(key), "param name", WHY_PARAM)
             if key.startswith("_"):
                 raise DiagramError(f"param name {key!r} may not start with '_'", params.key_loc(key))
             if not isinstance(value, (int, float, str, list)) or value is None:
                 raise DiagramError(f"param '{key}' must be a number, an expression or a list, "
-                                   f"not {_kind(value)}", params.loc_of(key))
+                                   f"not {kind_of(value)}", params.loc_of(key))
 
         sim = data.get("simulation", None)
         if sim is None:
             sim = LocDict()
             sim.loc, sim.key_locs, sim.value_locs = data.loc, {}, {}
-        sim = _expect_mapping(sim, data.loc_of("simulation"), "'simulation'")
-        _check_keys(sim, SIM_KEYS, "'simulation'")
+        sim = expect_mapping(sim, data.loc_of("simulation"), "'simulation'")
+        check_keys(sim, SIM_KEYS, "'simulation'")
         if "solver" in sim and sim["solver"] not in SOLVERS:
             raise DiagramError(f"unknown solver {sim['solver']!r}", sim.loc_of("solver"),
-                               hint=_near(sim["solver"], SOLVERS) or "solvers: " + ", ".join(SOLVERS))
+                               hint=near(sim["solver"], SOLVERS) or "solvers: " + ", ".join(SOLVERS))
 
         if "blocks" not in data:
             raise DiagramError("missing 'blocks' section", data.loc, hint="a diagram needs at least one block")
-        blocks_raw = _expect_mapping(data["blocks"], data.loc_of("blocks"), "'blocks'",
-                                     hint="write one 'name: {type: ..., ...}' entry per block")
+        blocks_raw = expect_mapping(data["blocks"], data.loc_of("blocks"), "'blocks'",
+                                    hint="write one 'name: {type: ..., ...}' entry per block")
         if not blocks_raw:
             raise DiagramError("'blocks' is empty", data.loc_of("blocks"), hint="add at least one block")
         blocks: dict[str, BlockSpec] = {}
@@ -458,43 +212,13 @@ class _Loader:
                                    blocks_raw.key_loc(bname), hint=limits.how_to_raise("blocks"))
             blocks[bname] = self.block(bname, bdata, blocks_raw, file, path)
 
-        record: list[tuple[str, Ref]] = []
-        record_units: dict[str, str] = {}
-        rec = data.get("record", None)
-        if rec is not None:
-            if isinstance(rec, LocList):
-                for i, item in enumerate(rec):
-                    r, unit = _record_entry(item, rec.loc_of(i), "a 'record' entry")
-                    if r.text == "time":
-                        raise DiagramError("'time' is the name of the time column; record this signal "
-                                           "under another name ('record: {t: time}')", r.loc)
-                    record.append((r.text, r))
-                    if unit:
-                        record_units[r.text] = unit
-            else:
-                rec = _expect_mapping(rec, data.loc_of("record"), "'record'",
-                                      hint="write 'column: signal' pairs, or a list of signals")
-                for col, item in rec.items():
-                    names.check(names.COLUMN, col, rec.key_loc(col), "record column name", WHY_COLUMN,
-                                fallback="column")
-                    if col == "time":
-                        raise DiagramError("'time' is the name of the time column; choose another column name",
-                                           rec.key_loc(col))
-                    r, unit = _record_entry(item, rec.loc_of(col), f"record column '{col}'")
-                    record.append((col, r))
-                    if unit:
-                        record_units[col] = unit
-            seen: dict[str, Location] = {}
-            for col, r in record:
-                if col in seen:
-                    raise DiagramError(f"record column '{col}' appears twice", r.loc)
-                seen[col] = r.loc
-        plots = _plots(data["plots"], data.loc_of("plots"), [c for c, _ in record]) if "plots" in data else {}
+        record, record_units = parse_record(data["record"], data.loc_of("record")) if "record" in data else ([], {})
+        plots = parse_plots(data["plots"], data.loc_of("plots"), [c for c, _ in record]) if "plots" in data else {}
         metrics = {}
         if "metrics" in data:
             from .metrics import parse_metrics
             metrics = parse_metrics(data["metrics"], data.loc_of("metrics"), [c for c, _ in record], list(params))
-        layout = _layout(data["layout"], data.loc_of("layout"), blocks_raw) if "layout" in data else {}
+        layout = parse_layout(data["layout"], data.loc_of("layout"), blocks_raw) if "layout" in data else {}
         return Diagram(file=file, path=path, name=name.strip(), description=description, params=params,
                        simulation=sim, blocks=blocks, record=record, loc=data.loc, plots=plots, metrics=metrics,
                        record_units=record_units, layout=layout,
@@ -503,8 +227,8 @@ class _Loader:
     def block(self, bname: Any, bdata: Any, parent: LocDict, file: str, path: Path | None) -> BlockSpec:
         loc = parent.key_loc(bname)
         names.check(names.IDENTIFIER, bname, loc, "block name", WHY_BLOCK, fallback="block")
-        bdata = _expect_mapping(bdata, parent.loc_of(bname), f"block '{bname}'",
-                                hint="write it as {type: TypeName, param: value, inputs: [...]}")
+        bdata = expect_mapping(bdata, parent.loc_of(bname), f"block '{bname}'",
+                               hint="write it as {type: TypeName, param: value, inputs: [...]}")
         if "type" not in bdata:
             raise DiagramError(f"block '{bname}' has no 'type'", bdata.loc,
                                hint="add 'type: <BlockType>'; 'blockrun blocks' lists them")
@@ -521,29 +245,29 @@ class _Loader:
             if key in BLOCK_KEYS:
                 continue
             if key not in fields:
-                near = _near(key, list(fields) + list(BLOCK_KEYS))
+                close = near(key, list(fields) + list(BLOCK_KEYS))
                 allowed = ", ".join(list(fields) + ["inputs"]) if fields else "inputs"
                 raise DiagramError(f"unknown parameter '{key}' for a {tname} block", bdata.key_loc(key),
-                                   path=bname, hint=near or f"{tname} takes: {allowed}")
+                                   path=bname, hint=close or f"{tname} takes: {allowed}")
             params[key] = value
         inputs: list[Ref] | dict[str, Ref] | None = None
         raw_inputs = bdata.get("inputs", None)
         inputs_loc = bdata.loc_of("inputs") if "inputs" in bdata else bdata.loc
         if raw_inputs is not None:
             if isinstance(raw_inputs, str):
-                inputs = [_ref(raw_inputs, inputs_loc, f"block '{bname}': input")]
+                inputs = [parse_ref(raw_inputs, inputs_loc, f"block '{bname}': input")]
             elif isinstance(raw_inputs, LocList):
-                inputs = [_ref(v, raw_inputs.loc_of(i), f"block '{bname}': input {i + 1}")
+                inputs = [parse_ref(v, raw_inputs.loc_of(i), f"block '{bname}': input {i + 1}")
                           for i, v in enumerate(raw_inputs)]
             elif isinstance(raw_inputs, LocDict):
                 inputs = {}
                 for port, v in raw_inputs.items():
                     names.check(names.IDENTIFIER, port, raw_inputs.key_loc(port), "input port name",
                                 WHY_PORT, path=bname, fallback="port")
-                    inputs[port] = _ref(v, raw_inputs.loc_of(port), f"block '{bname}': input '{port}'")
+                    inputs[port] = parse_ref(v, raw_inputs.loc_of(port), f"block '{bname}': input '{port}'")
             else:
                 raise DiagramError(f"block '{bname}': 'inputs' must be a list of signals or a mapping "
-                                   f"port: signal, not {_kind(raw_inputs)}", inputs_loc)
+                                   f"port: signal, not {kind_of(raw_inputs)}", inputs_loc)
         spec = BlockSpec(name=bname, type=tname, cls=cls, loc=loc, data=bdata, params=params,
                          inputs=inputs, inputs_loc=inputs_loc)
         if tname == "Subsystem":
@@ -557,7 +281,7 @@ class _Loader:
         ref = spec.params["diagram"]
         sub_params = spec.params.get("params", None)
         if sub_params is not None:
-            _expect_mapping(sub_params, spec.param_loc("params"), f"subsystem '{spec.name}': 'params'")
+            expect_mapping(sub_params, spec.param_loc("params"), f"subsystem '{spec.name}': 'params'")
         if isinstance(ref, LocDict):
             return self.build(ref, file, path, top=False, default_name=spec.name)
         if not isinstance(ref, str) or not ref.strip():

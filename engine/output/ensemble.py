@@ -15,7 +15,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..format.diagram import PlotSpec
+from ..format.plots import PlotSpec
 from ..base.errors import DiagramError, Location
 from .plotting import (_literal_unless_valid_math, _new_figure, _values, axis_label, default_plots, read_run,
                        require_matplotlib, save)

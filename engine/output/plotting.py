@@ -1,6 +1,6 @@
 """Figures of a run's recorded signals, drawn with matplotlib (an optional dependency).
 
-A diagram's ``plots:`` section (checked by `blockrun.engine.format.diagram`) declares the
+A diagram's ``plots:`` section (checked by `blockrun.engine.format.plots`) declares the
 figures; without one, every recorded column is drawn against time. Figures are built as
 `matplotlib.figure.Figure` objects on the Agg canvas (no pyplot, no global backend
 change, so embedding hosts keep their own backend) and saved as PNG, SVG or PDF.
@@ -19,7 +19,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..format.diagram import PanelSpec, PlotSpec
+from ..format.plots import PanelSpec, PlotSpec
 from ..base.errors import DiagramError, Location
 from ..base.names import path_inside
 

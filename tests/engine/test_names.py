@@ -19,7 +19,8 @@ from blockrun.engine.base import names
 from blockrun.engine.model.block import Port
 from blockrun.engine.app.cli import main
 from blockrun.engine.plan.codegen import generate
-from blockrun.engine.format.diagram import PlotSpec, load
+from blockrun.engine.format.diagram import load
+from blockrun.engine.format.plots import PlotSpec
 from blockrun.engine.base.errors import DiagramError, Location, SimulationFault, printable
 from blockrun.engine.base.expr import CONSTANTS, FUNCTIONS
 from blockrun.engine.backends.fused import FusedSimulation

@@ -135,8 +135,8 @@ def simulation_text(key: str, value: Any, what: str, style: str = "") -> str:
 
 def reference(value: Any, what: str) -> str:
     """A signal reference written in an op ('block', 'block.port', 'sub.block.port'), syntax checked."""
-    from ...format.diagram import _is_ref
-    if not isinstance(value, str) or not _is_ref(value.strip()):
+    from ...format.refs import is_ref
+    if not isinstance(value, str) or not is_ref(value.strip()):
         raise OpError(f"{what} must be a signal reference like 'block' or 'block.port', not {value!r}",
                       hint="a reference names a block of the same level, optionally followed by '.port'")
     return value.strip()
