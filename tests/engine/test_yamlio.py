@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from blockrun.engine.format import yamlio
+from blockrun.engine.format import yamlcore, yamlio
 from blockrun.engine.app.cli import main
 from blockrun.engine.format.diagram import load, load_text
 from blockrun.engine.base.errors import DiagramError
@@ -27,10 +27,10 @@ PARSERS = ["libyaml", "python"]
 def parser(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
     """Run the test with libyaml's parser (when PyYAML has it), then with the pure-Python one."""
     if request.param == "libyaml":
-        if yamlio._FastLoader is None:
+        if yamlio.FastCoreLoader is None:
             pytest.skip("PyYAML was built without libyaml")
     else:
-        monkeypatch.setattr(yamlio, "_FastLoader", None)
+        monkeypatch.setattr(yamlio, "FastCoreLoader", None)
     return request.param
 
 
@@ -186,7 +186,7 @@ def _normalized_pyyaml(value: object) -> object:
         return {k: _normalized_pyyaml(v) for k, v in value.items()}
     if isinstance(value, list):
         return [_normalized_pyyaml(v) for v in value]
-    if isinstance(value, str) and yamlio._PLAIN_FLOAT.match(value):
+    if isinstance(value, str) and yamlcore.PLAIN_FLOAT.match(value):
         return float(value)
     return value
 
@@ -249,14 +249,14 @@ def _big_file_with_an_error_at_its_end(chars: int) -> str:
     return "blockrun: 1\nname: big\nblocks:\n" + body + "  bad: [1, 2\n"
 
 
-@pytest.mark.skipif(yamlio._FastLoader is None, reason="PyYAML was built without libyaml: one parser only")
+@pytest.mark.skipif(yamlio.FastCoreLoader is None, reason="PyYAML was built without libyaml: one parser only")
 def test_a_big_file_libyaml_refuses_is_located_without_a_second_parse(monkeypatch) -> None:
     text = _big_file_with_an_error_at_its_end(yamlio.PYTHON_REPARSE_MAX + 1000)
     last = text.count("\n")
 
     def no_second_parse(*args: object) -> None:
         raise AssertionError("the pure-Python parser ran again on a big refused file")
-    monkeypatch.setattr(yamlio, "_Loader", no_second_parse)
+    monkeypatch.setattr(yamlio, "CoreLoader", no_second_parse)
     with pytest.raises(DiagramError) as err:
         parse_yaml(text, "big.yaml")
     # the place the Python parser gives too: the end of the stream, after the unclosed list

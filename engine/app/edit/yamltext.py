@@ -16,7 +16,8 @@ from typing import Any
 import yaml
 
 from ...base.errors import DiagramError
-from ...format.yamlio import YAML11_BOOLS, parse_yaml
+from ...format.yamlcore import YAML11_BOOLS
+from ...format.yamlio import parse_yaml
 
 Node = yaml.Node
 
