@@ -479,7 +479,8 @@ def _plot_folder(args: argparse.Namespace) -> int:
 
 def cmd_graph(args: argparse.Namespace) -> int:
     from ..format.diagram import load
-    from ..output.graph import build_graph, format_for, render
+    from ..output.graph import build_graph
+    from ..output.picture import format_for, render
     fmt = format_for(args.output, args.format)
     to_stdout = args.output == "-"
     if to_stdout and fmt in ("svg", "png") and args.format:

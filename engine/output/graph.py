@@ -10,13 +10,12 @@ that close a loop (`feedback_wires`, found level by level) are drawn apart from 
 flow, which runs left to right, or top to bottom when subsystems are expanded (`Flow`).
 
 Port names come from the elaborated blocks (a Sum's ports depend on its signs), so a
-diagram must be valid to be drawn. Rendering uses the `graphviz` Python package (or the
-``dot`` program directly); without ``dot`` the DOT text is written instead.
+diagram must be valid to be drawn. The graph is written out as DOT (`blockrun.engine.output.dot`)
+or Mermaid (`blockrun.engine.output.mermaid`), both drawing a feedback wire dashed in
+`FEEDBACK_COLOUR`; `blockrun.engine.output.picture` picks the format and renders the file.
 """
 from __future__ import annotations
 
-import shutil
-import subprocess
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,11 +25,10 @@ from ..plan.elaborate import elaborate
 from ..base.errors import printable
 from ..format.yamlio import LocDict
 
-FORMATS = ("svg", "png", "dot", "mermaid")
 #: Key parameters shown in a block's box; the rest are counted.
 MAX_PARAMS = 4
 MAX_VALUE_CHARS = 28
-#: The colour of a wire that closes a loop (see `to_dot`).
+#: A wire that closes a loop is drawn dashed in this colour, in DOT and Mermaid alike.
 FEEDBACK_COLOUR = "#3a6fb0"
 
 
@@ -241,17 +239,6 @@ def build_graph(d: Diagram, expand: bool = False) -> BlockGraph:
     return b.g
 
 
-# -- DOT -------------------------------------------------------------------------------------------
-
-
-def _html(text: str) -> str:
-    return text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;").replace('"', "&quot;")
-
-
-def _q(text: str) -> str:
-    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
-
-
 @dataclass(frozen=True)
 class Flow:
     """Which way signals run in the picture, and so where wires meet the ports."""
@@ -271,180 +258,14 @@ ACROSS = Flow("LR", "w", "e", "s", ("cds", "rarrow"), "nodesep=0.25, ranksep=0.5
 DOWN = Flow("TB", "n", "s", "e", ("invhouse", "invhouse"), "nodesep=0.15, ranksep=0.3")
 
 
-def _dot_label(n: Node, flow: Flow) -> str:
-    if n.kind in ("inport", "outport"):
-        return _q(n.name)
-    body = [f"<B>{_html(n.name)}</B>", f"<I>{_html(n.type)}</I>"] + [
-        f'<FONT POINT-SIZE="8">{_html(p)}</FONT>' for p in n.params]
-    colour = "#eef3fb" if n.kind == "subsystem" else "#ffffff"
-    across = flow.rankdir == "LR"
-
-    def ports(names: list[str], prefix: str, align: str) -> str:
-        """The port cells: a column beside the body (left to right), a row above or below it."""
-        if not names:
-            return ""
-        cells = [f'<TD PORT="{prefix}_{p}" ALIGN="{align}" BGCOLOR="#e8e8e8">'
-                 f'<FONT POINT-SIZE="8">{_html(p)}</FONT></TD>' for p in names]
-        rows = "".join(f"<TR>{c}</TR>" for c in cells) if across else f"<TR>{''.join(cells)}</TR>"
-        cell = f'<TD CELLPADDING="0"><TABLE BORDER="0" CELLBORDER="0" CELLSPACING="1">{rows}</TABLE></TD>'
-        return cell if across else f"<TR>{cell}</TR>"
-
-    centre = f'<TD BGCOLOR="{colour}" CELLPADDING="4">{"<BR/>".join(body)}</TD>'
-    inputs, outputs = ports(n.inputs, "i", "LEFT"), ports(n.outputs, "o", "RIGHT")
-    rows = f"<TR>{inputs}{centre}{outputs}</TR>" if across else f"{inputs}<TR>{centre}</TR>{outputs}"
-    return f'<<TABLE BORDER="1" CELLBORDER="0" CELLSPACING="0" CELLPADDING="0">{rows}</TABLE>>'
+def flow_of(g: BlockGraph) -> Flow:
+    """The picture's flow: left to right, or top to bottom when subsystems are expanded."""
+    return DOWN if g.clusters else ACROSS
 
 
-def _turn(w: Wire) -> str:
-    """The id of the point where a feedback wire turns to enter its input as other wires do
-    (from the left, or from above); never a block path, which has no colon."""
-    return f"{w.dst}:{w.dst_port or 'in'}:feedback"
-
-
-def _edge(tail: str, head: str, attrs: list[str]) -> str:
-    return f"  {tail} -> {head}" + (f" [{', '.join(attrs)}]" if attrs else "") + ";"
-
-
-def _wire_lines(w: Wire, flow: Flow) -> list[str]:
-    """A wire from an output port to an input port, on the sides the flow gives. A feedback
-    wire leaves its port sideways (downwards when the flow runs left to right) and runs
-    back, outside the flow's order (``constraint=false``), to a point just before its input,
-    which it then enters like any other wire: so the wires closing loops do not tangle at
-    the inputs they feed."""
-    label = [f"label={_q(w.label)}"] if w.label else []
-    dst = _q(w.dst) + (f":{_q('i_' + w.dst_port)}:{flow.enter}" if w.dst_port else "")
-    if not w.feedback:
-        src = _q(w.src) + (f":{_q('o_' + w.src_port)}:{flow.leave}" if w.src_port else "")
-        return [_edge(src, dst, label)]
-    src = _q(w.src) + (f":{_q('o_' + w.src_port)}" if w.src_port else "") + f":{flow.back}"
-    style = [f'color="{FEEDBACK_COLOUR}"', 'class="feedback"']
-    return [_edge(src, _q(_turn(w)), label + ["constraint=false", "arrowhead=none"] + style),
-            _edge(_q(_turn(w)), dst, style)]
-
-
-def to_dot(g: BlockGraph, flow: Flow | None = None) -> str:
-    """Graphviz DOT text: one node per block, one edge per wire (two for a feedback wire, through
-    the point where it turns), one cluster per expanded subsystem. The flow is left to right,
-    or top to bottom when subsystems are expanded (unless given)."""
-    flow = flow or (DOWN if g.clusters else ACROSS)
-    lines = [f"digraph {_q(g.name)} {{",
-             f"  graph [rankdir={flow.rankdir}, fontname=Helvetica, fontsize=11, {flow.spacing}];",
-             "  node [fontname=Helvetica, fontsize=10];",
-             "  edge [fontname=Helvetica, fontsize=8, color=\"#555555\", arrowsize=0.6];"]
-    children: dict[str, list[str]] = {}
+def children(g: BlockGraph) -> dict[str, list[str]]:
+    """The expanded subsystems (cluster ids) directly inside each cluster ('' for the top)."""
+    out: dict[str, list[str]] = {}
     for c in g.clusters.values():
-        children.setdefault(c.parent, []).append(c.id)
-    turns: dict[str, list[Wire]] = {}
-    for w in g.wires:
-        if w.feedback:
-            dst = g.nodes[w.dst]   # the turn is drawn at the level the wire is written at
-            level = g.clusters[dst.cluster].parent if dst.kind == "inport" else dst.cluster
-            turns.setdefault(level, []).append(w)
-
-    def emit(cluster: str, indent: str) -> None:
-        for n in g.nodes.values():
-            if n.cluster != cluster:
-                continue
-            if n.kind in ("inport", "outport"):
-                shape = flow.interface[n.kind == "outport"]
-                lines.append(f'{indent}{_q(n.id)} [label={_dot_label(n, flow)}, shape={shape}, style=filled, '
-                             f'fillcolor="#fff4d6", fontsize=9];')
-            else:
-                lines.append(f"{indent}{_q(n.id)} [label={_dot_label(n, flow)}, shape=plain];")
-        for w in turns.get(cluster, []):
-            lines.append(f'{indent}{_q(_turn(w))} [shape=point, width=0.04, color="{FEEDBACK_COLOUR}"];')
-        for cid in children.get(cluster, []):
-            lines.append(f"{indent}subgraph {_q('cluster_' + cid)} {{")
-            lines.append(f'{indent}  label={_q(g.clusters[cid].label)}; style="rounded,filled"; '
-                         f'fillcolor="#f7f9fc"; color="#8aa4cc";')
-            emit(cid, indent + "  ")
-            lines.append(f"{indent}}}")
-    emit("", "  ")
-    for w in g.wires:
-        lines += _wire_lines(w, flow)
-    lines.append("}")
-    return "\n".join(lines) + "\n"
-
-
-# -- Mermaid ---------------------------------------------------------------------------------------
-
-
-def _mid(path: str) -> str:
-    """A Mermaid node id: never a keyword (the 'n_' prefix), dots as '__'."""
-    return "n_" + path.replace(".", "__")
-
-
-def _mtext(text: str) -> str:
-    return text.replace("&", "#amp;").replace('"', "#quot;").replace("<", "#lt;").replace(">", "#gt;")
-
-
-def to_mermaid(g: BlockGraph) -> str:
-    """A Mermaid flowchart (for Markdown): nodes, subgraphs for expanded subsystems, labelled wires;
-    left to right, or top to bottom when subsystems are expanded (as `to_dot`)."""
-    lines = [f"flowchart {(DOWN if g.clusters else ACROSS).rankdir}"]
-    children: dict[str, list[str]] = {}
-    for c in g.clusters.values():
-        children.setdefault(c.parent, []).append(c.id)
-
-    def emit(cluster: str, indent: str) -> None:
-        for n in g.nodes.values():
-            if n.cluster != cluster:
-                continue
-            if n.kind in ("inport", "outport"):
-                lines.append(f'{indent}{_mid(n.id)}(["{_mtext(n.name)}"])')
-            else:
-                text = "<br/>".join([f"<b>{_mtext(n.name)}</b>", f"<i>{_mtext(n.type)}</i>"]
-                                    + [_mtext(p) for p in n.params])
-                open_, close = ("[[", "]]") if n.kind == "subsystem" else ("[", "]")
-                lines.append(f'{indent}{_mid(n.id)}{open_}"{text}"{close}')
-        for cid in children.get(cluster, []):
-            lines.append(f'{indent}subgraph c_{cid.replace(".", "__")}["{_mtext(g.clusters[cid].label)}"]')
-            emit(cid, indent + "  ")
-            lines.append(f"{indent}end")
-    emit("", "  ")
-    for w in g.wires:
-        text = w.text()
-        label = f'|"{_mtext(text)}"|' if text else ""
-        lines.append(f"  {_mid(w.src)} -->{label} {_mid(w.dst)}")
-    return "\n".join(lines) + "\n"
-
-
-# -- rendering -------------------------------------------------------------------------------------
-
-
-def run_dot(dot: str, fmt: str) -> bytes | None:
-    """Render DOT text with Graphviz; None when the ``dot`` program is not available."""
-    try:
-        import graphviz
-    except ImportError:
-        graphviz = None
-    if graphviz is not None:
-        try:
-            return graphviz.Source(dot).pipe(format=fmt)
-        except graphviz.ExecutableNotFound:
-            return None
-    exe = shutil.which("dot")
-    if exe is None:
-        return None
-    return subprocess.run([exe, f"-T{fmt}"], input=dot.encode(), capture_output=True, check=True).stdout
-
-
-def format_for(path: str | Path, given: str | None) -> str:
-    """The picture format: as given, else from the file's suffix (default svg)."""
-    if given:
-        return given
-    suffix = Path(path).suffix.lower()
-    return {".png": "png", ".dot": "dot", ".gv": "dot", ".mmd": "mermaid", ".mermaid": "mermaid",
-            ".md": "mermaid"}.get(suffix, "svg")
-
-
-def render(g: BlockGraph, fmt: str) -> tuple[bytes | str, str]:
-    """The picture as bytes (svg, png) or text (dot, mermaid), and the format actually produced
-    ('dot' when svg/png was asked for but Graphviz's ``dot`` is not installed)."""
-    if fmt == "mermaid":
-        return to_mermaid(g), "mermaid"
-    dot = to_dot(g)
-    if fmt == "dot":
-        return dot, "dot"
-    data = run_dot(dot, fmt)
-    return (dot, "dot") if data is None else (data, fmt)
+        out.setdefault(c.parent, []).append(c.id)
+    return out

@@ -6,7 +6,9 @@ import re
 import shutil
 from pathlib import Path
 
-from blockrun.engine.output import graph
+from blockrun.engine.output import graph, picture
+from blockrun.engine.output.dot import to_dot
+from blockrun.engine.output.mermaid import to_mermaid
 from blockrun.engine import load, load_text
 from blockrun.engine.app.cli import main
 from blockrun.engine.plan.elaborate import elaborate
@@ -21,7 +23,7 @@ _EDGE = re.compile(r'^\s*"([^"]+)"(?::"o_([^"]+)")?(?::([nsew]))? -> "([^"]+)"(?
 _TURN = ":feedback"     # the id of the point a feedback wire turns at ends so
 _CLUSTER = re.compile(r'subgraph "cluster_([^"]+)"')
 _MNODE = re.compile(r'^\s*(n_\w+)(?:\[\[|\[|\(\[)"(.*?)"(?:\]\]|\]|\]\))$', re.M)
-_MEDGE = re.compile(r'^\s*(n_\w+) -->(?:\|"(.*?)"\|)? (n_\w+)$', re.M)
+_MEDGE = re.compile(r'^\s*(n_\w+) (-->|-\.->)(?:\|"(.*?)"\|)? (n_\w+)$', re.M)   # -.-> : feedback
 
 
 def dot_edges(text):
@@ -43,7 +45,7 @@ def dot_edges(text):
 
 
 def dot_of(d, expand=False):
-    text = graph.to_dot(graph.build_graph(d, expand))
+    text = to_dot(graph.build_graph(d, expand))
     nodes = _NODE.findall(text)
     edges, _ = dot_edges(text)
     return text, nodes, edges
@@ -64,12 +66,12 @@ def test_dot_has_every_block_and_every_wire():
 
 
 def test_mermaid_has_every_block_and_every_wire():
-    text = graph.to_mermaid(graph.build_graph(load(MASS)))
+    text = to_mermaid(graph.build_graph(load(MASS)))
     assert text.startswith("flowchart LR\n")
     nodes = {m[0]: m[1] for m in _MNODE.findall(text)}
     assert list(nodes) == ["n_x", "n_v", "n_kx", "n_kv", "n_acc"]
     assert nodes["n_acc"] == "<b>acc</b><br/><i>Sum</i><br/>signs = ++"
-    edges = {(a[2:], *label.split(" → "), b[2:]) for a, label, b in _MEDGE.findall(text)}
+    edges = {(a[2:], *label.split(" → "), b[2:]) for a, _, label, b in _MEDGE.findall(text)}
     assert edges == {(s, sp, dp, d) for s, sp, d, dp in MASS_WIRES}
     assert len(_MEDGE.findall(text)) == 6
 
@@ -158,7 +160,7 @@ blocks:
     assert nodes == ["sub", "c", "end", "subgraph"]
     assert set(edges) == {("c", "out", "sub", "u"), ("sub", "", "end", "in"), ("sub", "y", "subgraph", "in")}
     assert '"sub" -> "end":"i_in":w [label="g.out"];' in dot
-    mermaid = graph.to_mermaid(graph.build_graph(d))
+    mermaid = to_mermaid(graph.build_graph(d))
     assert "  n_sub -->|\"g.out → in\"| n_end" in mermaid       # ids never clash with Mermaid keywords
     assert "n_subgraph" in mermaid and "\n  end\n" not in mermaid
     _, _, expanded = dot_of(d, expand=True)
@@ -169,9 +171,9 @@ blocks:
 def test_labels_are_escaped():
     d = load_text('blockrun: 1\nblocks:\n  a: {type: Constant, value: 1.0}\n'
                   '  e: {type: Expression, expression: "a < 1 and a > 0", ports: [a], inputs: [a]}\n')
-    dot = graph.to_dot(graph.build_graph(d))
+    dot = to_dot(graph.build_graph(d))
     assert "expression = a &lt; 1 and a &gt; 0" in dot
-    assert "expression = a #lt; 1 and a #gt; 0" in graph.to_mermaid(graph.build_graph(d))
+    assert "expression = a #lt; 1 and a #gt; 0" in to_mermaid(graph.build_graph(d))
 
 
 def test_long_values_and_many_params_are_shortened():
@@ -200,7 +202,7 @@ def test_a_param_passed_through_under_its_own_name_is_not_drawn():
         assert "initial = -omega0" in text
     g = graph.build_graph(d)
     assert g.nodes["motor1"].params == ["initial = omega0"]     # Ms, Omega_idle and tc pass through
-    assert g.nodes["quad"].params == [] and "<I>QuadcopterDynamics</I>" in graph.to_dot(g)
+    assert g.nodes["quad"].params == [] and "<I>QuadcopterDynamics</I>" in to_dot(g)
     # a subsystem shows the overrides it is given, but not those passed through
     sub = load_text("blockrun: 1\nparams: {k: 2.0}\nblocks:\n  c: {type: Constant, value: 1.0}\n"
                     "  s:\n    type: Subsystem\n    params: {k: k, j: 3 * k}\n    inputs: [c]\n"
@@ -225,7 +227,7 @@ def forward_is_acyclic(edges, feedback):
 def test_feedback_wires_are_the_sensor_readings_and_are_drawn_apart():
     """The wires closing quad_fl's loop are the readings fed back into the controller: they take
     no part in the left-to-right order and turn at a point of their own before their input."""
-    text = graph.to_dot(graph.build_graph(load(QUAD)))
+    text = to_dot(graph.build_graph(load(QUAD)))
     edges, feedback = dot_edges(text)
     assert feedback == QUAD_FEEDBACK and forward_is_acyclic(edges, feedback)
     assert '"rate_sensor":"o_rates":s -> "controller:rates:feedback" [constraint=false, arrowhead=none,' in text
@@ -233,16 +235,38 @@ def test_feedback_wires_are_the_sensor_readings_and_are_drawn_apart():
     assert '"controller:rates:feedback" [shape=point' in text
     assert text.count("constraint=false") == len(QUAD_FEEDBACK)
     # mass_spring has no source: the walk starts at its first block, and both loops are cut
-    edges, feedback = dot_edges(graph.to_dot(graph.build_graph(load(MASS))))
+    edges, feedback = dot_edges(to_dot(graph.build_graph(load(MASS))))
     assert feedback == {("v", "out", "x", "in"), ("kv", "out", "acc", "in2")}
     assert forward_is_acyclic(edges, feedback)
+
+
+def test_feedback_wires_are_dashed_in_dot_and_in_mermaid_alike():
+    """Every wire closing a loop, and no other, is dashed in the feedback colour in both formats:
+    DOT's two edges of it, and Mermaid's dotted link (-.->) styled by a linkStyle."""
+    for path, expand in ((MASS, False), (QUAD, False), (QUAD, True)):
+        g = graph.build_graph(load(path), expand)
+        marked = {i for i, w in enumerate(g.wires) if w.feedback}
+        assert marked, path
+        dashed = [line for line in to_dot(g).splitlines() if " -> " in line and "style=dashed" in line]
+        assert len(dashed) == 2 * len(marked)
+        assert all(f'color="{graph.FEEDBACK_COLOUR}"' in line and 'class="feedback"' in line for line in dashed)
+        text = to_mermaid(g)
+        links = _MEDGE.findall(text)
+        assert len(links) == len(g.wires)
+        assert {i for i, (_, arrow, _, _) in enumerate(links) if arrow == "-.->"} == marked
+        assert f"\n  linkStyle {','.join(str(i) for i in sorted(marked))} stroke:{graph.FEEDBACK_COLOUR}\n" in text
+    text = to_mermaid(graph.build_graph(load(MASS)))
+    assert '\n  n_v -.->|"out → in"| n_x\n' in text and '\n  n_kv -.->|"out → in2"| n_acc\n' in text
+    chain = graph.build_graph(load_text("blockrun: 1\nblocks:\n  c: {type: Constant, value: 1.0}\n"
+                                        "  g: {type: Gain, gain: 2.0, inputs: [c]}\n"))
+    assert "dashed" not in to_dot(chain) and "-.->" not in to_mermaid(chain) and "linkStyle" not in to_mermaid(chain)
 
 
 def test_feedback_is_found_level_by_level_when_expanded():
     """Expanded, the loop runs through the controller's insides; it is still cut where the
     diagram's author closed it: the sensor wires into the controller's Inports, nothing inside."""
     d = load(QUAD)
-    text = graph.to_dot(graph.build_graph(d, expand=True))
+    text = to_dot(graph.build_graph(d, expand=True))
     edges, feedback = dot_edges(text)
     assert feedback == {(s, p, f"controller.{port}", "") for s, p, _, port in QUAD_FEEDBACK}
     assert forward_is_acyclic(edges, feedback)
@@ -254,7 +278,7 @@ def test_feedback_is_found_level_by_level_when_expanded():
                      "      blocks:\n        u: {type: Inport}\n        x: {type: Integrator, inputs: [u]}\n"
                      "        y: {type: Outport, inputs: [x]}\n")
     for expand in (False, True):
-        edges, feedback = dot_edges(graph.to_dot(graph.build_graph(loop, expand)))
+        edges, feedback = dot_edges(to_dot(graph.build_graph(loop, expand)))
         assert feedback == {("s", "y", "e", "in2") if not expand else ("s.y", "", "e", "in2")}
         assert forward_is_acyclic(edges, feedback)
 
@@ -278,7 +302,7 @@ def test_an_expanded_diagram_flows_downwards_in_labelled_clusters():
     assert label.index('PORT="i_in1"') < label.index("<B>e_z</B>") < label.index('PORT="o_out"')
     collapsed, _, _ = dot_of(d)
     assert "rankdir=LR" in collapsed
-    assert "rankdir=LR" in graph.to_dot(graph.build_graph(d, expand=True), graph.ACROSS)
+    assert "rankdir=LR" in to_dot(graph.build_graph(d, expand=True), graph.ACROSS)
 
 
 def png_size(data: bytes) -> tuple[int, int]:
@@ -300,9 +324,9 @@ def test_quad_fl_pictures_read_at_page_width(tmp_path):
 
 
 def test_format_from_the_suffix():
-    assert [graph.format_for(p, None) for p in ("a.svg", "a.PNG", "a.dot", "a.gv", "a.mmd", "a.md", "a")] == \
+    assert [picture.format_for(p, None) for p in ("a.svg", "a.PNG", "a.dot", "a.gv", "a.mmd", "a.md", "a")] == \
         ["svg", "png", "dot", "dot", "mermaid", "mermaid", "svg"]
-    assert graph.format_for("a.svg", "dot") == "dot"
+    assert picture.format_for("a.svg", "dot") == "dot"
 
 
 # -- the command line ---------------------------------------------------------------------------------
@@ -325,12 +349,12 @@ def test_cli_svg_with_dot_or_the_dot_text_without_it(tmp_path, capsys):
 
 
 def test_cli_falls_back_to_dot_text_when_dot_is_missing(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr(graph, "run_dot", lambda dot, fmt: None)
+    monkeypatch.setattr(picture, "run_dot", lambda dot, fmt: None)
     out = tmp_path / "pics" / "quad.png"
     assert main(["graph", str(QUAD), "-o", str(out)]) == 0
     stdout, err = capsys.readouterr()
     written = tmp_path / "pics" / "quad.dot"
-    assert not out.exists() and written.read_text() == graph.to_dot(graph.build_graph(load(QUAD)))
+    assert not out.exists() and written.read_text() == to_dot(graph.build_graph(load(QUAD)))
     assert err.startswith(f"note: Graphviz's 'dot' program was not found, so {written} has the DOT text")
     assert f"dot -Tpng {written} -o {out}" in err
     assert main(["graph", str(QUAD), "-o", str(out), "--quiet"]) == 0
@@ -339,9 +363,9 @@ def test_cli_falls_back_to_dot_text_when_dot_is_missing(tmp_path, capsys, monkey
 
 def test_cli_text_formats(tmp_path, capsys):
     assert main(["graph", str(MASS), "-o", "-", "--format", "mermaid"]) == 0
-    assert capsys.readouterr().out == graph.to_mermaid(graph.build_graph(load(MASS)))
+    assert capsys.readouterr().out == to_mermaid(graph.build_graph(load(MASS)))
     assert main(["graph", str(MASS), "-o", "-"]) == 0
-    assert capsys.readouterr().out == graph.to_dot(graph.build_graph(load(MASS)))
+    assert capsys.readouterr().out == to_dot(graph.build_graph(load(MASS)))
     assert main(["graph", str(QUAD), "-o", str(tmp_path / "q.mmd"), "--expand", "-q"]) == 0
     mermaid = (tmp_path / "q.mmd").read_text()
     assert mermaid.startswith("flowchart TB\n") and "subgraph c_controller__vertical" in mermaid

@@ -24,7 +24,9 @@ from blockrun.engine.format.plots import PlotSpec
 from blockrun.engine.base.errors import DiagramError, Location, SimulationFault, printable
 from blockrun.engine.base.expr import CONSTANTS, FUNCTIONS
 from blockrun.engine.backends.fused import FusedSimulation
-from blockrun.engine.output.graph import build_graph, to_dot, to_mermaid
+from blockrun.engine.output.dot import to_dot
+from blockrun.engine.output.graph import build_graph
+from blockrun.engine.output.mermaid import to_mermaid
 from blockrun.engine.output.plotting import read_signals
 from blockrun.engine.output.recording import write_csv
 from blockrun.engine.app.runner import ONE_BY_ONE_MAX
