@@ -301,7 +301,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         require_matplotlib()
     if args.record_every < 1:
         raise DiagramError("--record-every must be at least 1", Location("<command line>"))
-    from ..output.recording import check_format_available
+    from ..output.parquet import check_format_available
     check_format_available(args.format, "--format csv (the default) or npz")
     d = load(args.diagram)
     sets = parse_sets(args.sets)
@@ -496,10 +496,10 @@ def cmd_graph(args: argparse.Namespace) -> int:
     path = Path(args.output)
     if made != fmt:  # svg/png asked for, but Graphviz's dot program is not installed
         path = path.with_suffix(".dot")
-    from ..output.recording import _atomic_write
+    from ..output.atomic import atomic_write
     _check_folder_path(path.parent, f"-o {args.output}", "the picture")
     payload = data.encode("utf-8") if isinstance(data, str) else data
-    _atomic_write(path, lambda f: f.write(payload), binary=True)  # a full disk leaves no partial picture
+    atomic_write(path, lambda f: f.write(payload), binary=True)  # a full disk leaves no partial picture
     if not args.quiet:
         if made != fmt:
             print(f"note: Graphviz's 'dot' program was not found, so {path} has the DOT text instead of "

@@ -196,7 +196,9 @@ def run_plan(args: argparse.Namespace, d: Any, plan: Any, out: Path, requested: 
     in `Outcome.write_error`, its partial files removed. `drive(sim, rec, progress, stop)`, when
     given, does the stepping instead of ``sim.run`` (the replay of a live flight's stick trace)."""
     from ..output.progress import progress_for
-    from ..output.recording import CsvStream, ParquetStream, Recording
+    from ..output.parquet import ParquetStream
+    from ..output.recording import Recording
+    from ..output.writers import CsvStream
     from ..base.units import header_units, record_units
     sim = simulation_for(plan, args.backend)
     header = Recording(plan).header()
@@ -262,7 +264,8 @@ def run_plan(args: argparse.Namespace, d: Any, plan: Any, out: Path, requested: 
 def _write_results(rec: Any, stream: Any, plan: Any, out: Path, args: argparse.Namespace, units: dict[str, str],
                    info: dict, status: str, header: list[str]) -> None:
     """Finish the signals file (or write the batch's instance folders and summary.csv), then run.json."""
-    from ..output.recording import ParquetStream, write_json, write_npz
+    from ..output.parquet import ParquetStream
+    from ..output.writers import write_json, write_npz
     if stream is not None:
         if isinstance(stream, ParquetStream):
             stream.metadata = info  # how the run ended goes into the file's footer
@@ -306,7 +309,8 @@ def _final_row(rec: Any, instance: int = 0) -> list[float]:
 def _write_batch_instances(rec: Any, plan: Any, out: Path, args: argparse.Namespace, units: dict[str, str],
                            info: dict) -> None:
     """One trace set per instance of a batch (instances/NNN/)."""
-    from ..output.recording import write_csv, write_json, write_npz_instance, write_parquet
+    from ..output.parquet import write_parquet
+    from ..output.writers import write_csv, write_json, write_npz_instance
     for i in range(plan.n):
         folder = out / "instances" / f"{i:03d}"
         meta = {"diagram": str(args.diagram), "diagram_path": str(Path(args.diagram).resolve()),
@@ -333,7 +337,7 @@ def _write_summary(path: Path, overrides: list[dict], statuses: list[str], final
     Every row has every column: a value an instance did not compute (it did not run, or recorded
     nothing) is an empty field. Fields are CSV-quoted where needed (a vector value '[1, 2]')."""
     import csv
-    from ..output.recording import _atomic_write
+    from ..output.atomic import atomic_write
     names = list(dict.fromkeys(k for o in overrides for k in o))
     metrics = metrics or [{} for _ in overrides]
     metric_names = list(dict.fromkeys(k for m in metrics for k in m))
@@ -348,7 +352,7 @@ def _write_summary(path: Path, overrides: list[dict], statuses: list[str], final
             values = [repr(v) for v in final] if len(final) == len(finals_header) else [""] * len(finals_header)
             measured = [_cell(m[k]) if k in m else "" for k in metric_names]
             out.writerow([str(i)] + [str(o.get(n, "")) for n in names] + [st] + measured + values)
-    _atomic_write(path, write)
+    atomic_write(path, write)
 
 
 def _cell(value: Any) -> str:
@@ -389,7 +393,7 @@ def _failed_writing(folder: outdir.OutputFolder, error: OutputError, info: dict)
     if folder.had_results:
         print(f"note: nothing of this run was kept; the earlier results in {out}/ are unchanged", file=sys.stderr)
         return EXIT_RUNTIME
-    from ..output.recording import write_json
+    from ..output.writers import write_json
     try:
         folder.restart()
         write_json(dict(info, status="failed", message=message), folder.work / "run.json")
@@ -500,7 +504,8 @@ def run_batch(args: argparse.Namespace, d: Any, plan: Any, out: Path) -> int:
 
 def run_one_by_one(args: argparse.Namespace, d: Any, plans: list[Any], instances: list[dict], out: Path) -> int:
     """Each sweep instance as its own scalar run into instances/NNN/, then summary.csv and run.json."""
-    from ..output.recording import Recording, write_json
+    from ..output.recording import Recording
+    from ..output.writers import write_json
     folder = _prepare(out)
     n = len(plans)
     statuses, finals, outcomes, figures = ["not run"] * n, [[] for _ in range(n)], [], []

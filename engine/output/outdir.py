@@ -44,7 +44,7 @@ _NAME_CHARS = 100
 
 def _owned_file(entry: os.DirEntry, names: frozenset[str]) -> bool:
     """A regular file (not a link) blockrun writes: one of `names`, a figure, or the temporary of
-    one of `names` that an interrupted write left (``.signals.csv.XXXX``, recording.py)."""
+    one of `names` that an interrupted write left (``.signals.csv.XXXX``, atomic.py)."""
     if not entry.is_file(follow_symlinks=False):
         return False
     name = entry.name

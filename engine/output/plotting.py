@@ -103,7 +103,7 @@ def read_signals(path: str | Path) -> Signals:
             cols = {k: (v[:, 0] if v.ndim == 2 else v[:, 0].reshape(len(v), -1)) for k, v in arrays.items()}
             return Signals(time, cols, str(path))
         if path.suffix == ".parquet":
-            from .recording import read_parquet
+            from .parquet import read_parquet
             header, data, _, _ = read_parquet(path)
         else:
             with open(path, encoding="utf-8") as f:
@@ -299,7 +299,7 @@ def _literal_unless_valid_math(fig: Any) -> Any:
 def save(figs: dict[str, Any], folder: str | Path, fmt: str = "png") -> list[Path]:
     """Write each figure as folder/<name>.<fmt> (each through a temporary file, so a failed write
     leaves no partial figure); return the paths. OutputError names the file that failed."""
-    from .recording import _atomic_write
+    from .atomic import atomic_write
     if fmt not in FORMATS:
         raise DiagramError(f"unknown plot format {fmt!r}", Location("<command line>"),
                            hint="formats: " + ", ".join(FORMATS))
@@ -307,8 +307,8 @@ def save(figs: dict[str, Any], folder: str | Path, fmt: str = "png") -> list[Pat
     paths = []
     for name, fig in figs.items():
         path = path_inside(folder, f"{name}.{fmt}", "a figure")  # names are checked at load too
-        _atomic_write(path, lambda f, fig=fig: fig.savefig(f, format=fmt, dpi=110, metadata=_metadata(fmt)),
-                      binary=True)
+        atomic_write(path, lambda f, fig=fig: fig.savefig(f, format=fmt, dpi=110, metadata=_metadata(fmt)),
+                     binary=True)
         paths.append(path)
     return paths
 

@@ -28,7 +28,7 @@ from blockrun.engine.output.dot import to_dot
 from blockrun.engine.output.graph import build_graph
 from blockrun.engine.output.mermaid import to_mermaid
 from blockrun.engine.output.plotting import read_signals
-from blockrun.engine.output.recording import write_csv
+from blockrun.engine.output.writers import write_csv
 from blockrun.engine.app.runner import ONE_BY_ONE_MAX
 from blockrun.engine.format.schema import diagram_schema
 

@@ -235,12 +235,12 @@ class _FullAfter:
 @pytest.fixture
 def disk_full_after(monkeypatch: pytest.MonkeyPatch):
     """Call with a byte count: every file blockrun writes then fails once that many bytes are written."""
-    from blockrun.engine.output import recording
+    from blockrun.engine.output import atomic
     real = os.fdopen
 
     def arm(limit: int) -> None:
         _FullAfter.budget = limit
-        monkeypatch.setattr(recording.os, "fdopen", lambda *a, **k: _FullAfter(real(*a, **k)))
+        monkeypatch.setattr(atomic.os, "fdopen", lambda *a, **k: _FullAfter(real(*a, **k)))
     yield arm
 
 

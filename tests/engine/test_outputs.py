@@ -99,7 +99,7 @@ def test_parquet_of_a_failed_run_keeps_its_samples_and_says_so(tmp_path: Path) -
                  "  minus: {type: Gain, gain: -1.0, inputs: [t]}\n  x: {type: Bias, bias: 1.0, inputs: [minus]}\n"
                  "  r: {type: Sqrt, inputs: [x]}\nrecord: {r: r, t: t}\n")   # sqrt(1 - t): NaN after t = 1
     assert main(["run", str(d), "--out", str(tmp_path / "o"), "--format", "parquet", "--quiet"]) == 1
-    from blockrun.engine.output.recording import read_parquet
+    from blockrun.engine.output.parquet import read_parquet
     run = read_parquet(tmp_path / "o" / "signals.parquet")
     assert run.header == ["time", "r", "t"] and run.units["t"] == "s" and run.units["r"] == ""
     assert run.info["status"] == "failed" and "r.out: output of Sqrt block is NaN" in run.info["message"]
@@ -168,12 +168,12 @@ def test_progress_line_names_the_instance() -> None:
 
 
 def test_parquet_without_pyarrow_is_a_usage_error_before_the_run(tmp_path: Path, monkeypatch, capsys) -> None:
-    from blockrun.engine.output import recording
+    from blockrun.engine.output import parquet
     from blockrun.engine.app.cli import main
 
     def missing() -> None:
-        raise recording.ParquetUnavailable("Parquet output needs pyarrow: pip install 'blockrun[parquet]'")
-    monkeypatch.setattr(recording, "require_pyarrow", missing)
+        raise parquet.ParquetUnavailable("Parquet output needs pyarrow: pip install 'blockrun[parquet]'")
+    monkeypatch.setattr(parquet, "require_pyarrow", missing)
     assert main(["run", MASS, "--format", "parquet", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "--format parquet: Parquet output needs pyarrow" in err and "or use --format csv" in err

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from ...base.errors import DiagramError, Location
-from ...output.recording import _atomic_write
+from ...output.atomic import atomic_write
 from .document import Document, file_digest
 from .operations import check
 from .workspace import Workspace
@@ -39,7 +39,7 @@ def _write(path: Path, data: bytes, mode: int) -> None:
         f.flush()
         os.fchmod(f.fileno(), mode)
         os.fsync(f.fileno())
-    _atomic_write(path, write, binary=True)
+    atomic_write(path, write, binary=True)
 
 
 def save(ws: Workspace, allow_invalid: bool = False, backup: bool = True) -> list[Document]:

@@ -19,7 +19,9 @@ from pathlib import Path
 from typing import Any
 
 from ...base.errors import DiagramError, Location
-from ...output.recording import CsvStream, ParquetStream, Recording, write_json
+from ...output.parquet import ParquetStream
+from ...output.recording import Recording
+from ...output.writers import CsvStream, write_json
 
 
 class FlightRecorder:

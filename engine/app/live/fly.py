@@ -282,7 +282,7 @@ def run_fly(args: Any) -> int:
     from .runtime import LiveRuntime
     from .server import Guard, LocalServer, bind_socket, require_live
     require_live()
-    from ...output.recording import check_format_available
+    from ...output.parquet import check_format_available
     check_format_available(args.format, "--format csv (the default)")
     cmd = Location("<command line>")
     speed = number(args.speed, "--speed")

@@ -113,7 +113,7 @@ class StickTrace:
 
     def write(self, path: Path) -> None:
         """sticks.csv (atomically): the rows, then the final step's row when `end` is set."""
-        from ...output.recording import _atomic_write
+        from ...output.atomic import atomic_write
         rows = list(self.rows)
         if self.end is not None and rows and rows[-1][0] < self.end:
             rows.append((self.end, rows[-1][1]))
@@ -122,7 +122,7 @@ class StickTrace:
             f.write(",".join(self.columns) + "\n")
             for k, values in rows:
                 f.write(",".join([str(k)] + [repr(float(v)) for v in values]) + "\n")
-        _atomic_write(Path(path), write)
+        atomic_write(Path(path), write)
 
 
 def read_trace(path: str | Path, slots: list[HostSlot]) -> StickTrace:
