@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from blockrun.engine import DiagramError, compile
-from blockrun.engine.app.live.runtime import BoundaryRows, LiveRuntime, replay
+from blockrun.engine.app.live.runtime import LiveRuntime
+from blockrun.engine.app.live.stepping import BoundaryRows, replay
 from blockrun.engine.app.live.sticks import StickTrace, host_slots, read_trace
 from blockrun.engine.output.recording import Recording
 

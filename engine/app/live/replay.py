@@ -24,7 +24,7 @@ def run_replay(args: Any, d: Any, sets: dict) -> int:
     """The --sticks run: returns the exit code."""
     from .. import runner
     from ...plan.compiler import compile
-    from .runtime import replay
+    from .stepping import replay
     from .sticks import host_slots, live_overrides, read_trace
     cmd = Location("<command line>")
     if getattr(args, "sweep", None) or getattr(args, "sweep_file", None):

@@ -40,98 +40,26 @@ keeps each one.
 from __future__ import annotations
 
 import collections
-import itertools
 import logging
 import math
 import threading
 import time
-from concurrent.futures import Future
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
-import numpy as np
-
-from ...base.errors import DiagramError, Location, SimulationFault
+from ...base.errors import SimulationFault
 from ...output.recording import Recording
-from .sticks import HostSlot, StickTrace, apply_values, host_slots, live_overrides
+from .commands import Commands
+from .frames import Frames
+from .hostinputs import HostInputs
+from .pacing import Pacing
+from .stepping import BoundaryRows, advance
+from .sticks import HostSlot, StickTrace, host_slots, live_overrides
 
 log = logging.getLogger("blockrun.live")
 
 SPEED_MIN, SPEED_MAX = 0.1, 10.0
 STATES = ("running", "paused", "fault", "ended")
-
-
-class BoundaryRows:
-    """A `Recording` adapter for stepping in pieces: each `run(t_end)` of a backend records the
-    rows of its steps and the row at its end; the next piece starts by recording that same step
-    again, with the host inputs it really takes, and that row replaces the held one. So the
-    recording has exactly one row per step, the one a single uninterrupted run would have."""
-
-    def __init__(self, target: Recording) -> None:
-        self.target = target
-        self.n, self.width = target.n, target.width
-        self._held: tuple[float, np.ndarray] | None = None   # (t, (N, C)) not yet passed on
-
-    def append(self, t: float, row: list) -> None:
-        n = self.n
-        flat = (np.concatenate([np.asarray(v, dtype=float).reshape(n, -1) for v in row], axis=1)
-                if row else np.zeros((n, 0)))
-        self.extend([t], flat[None])
-
-    def extend(self, times: Any, table: Any) -> None:
-        times = np.asarray(times, dtype=float)
-        if not len(times):
-            return
-        table = np.asarray(table, dtype=float).reshape(len(times), self.n, self.width)
-        if self._held is not None and self._held[0] != times[0]:
-            self.target.extend([self._held[0]], self._held[1][None])
-        self._held = None
-        if len(times) > 1:
-            self.target.extend(times[:-1], table[:-1])
-        self._held = (float(times[-1]), table[-1].copy())
-
-    @property
-    def last(self) -> tuple[float, np.ndarray] | None:
-        """(t, values of instance 0) of the latest row (held or passed on)."""
-        if self._held is not None:
-            return self._held[0], self._held[1][0]
-        row = self.target.last_row
-        return None if row is None else (float(row[0]), row[1:])
-
-    def flush(self) -> None:
-        """Pass the held row on (at the end of a flight)."""
-        if self._held is not None:
-            self.target.extend([self._held[0]], self._held[1][None])
-            self._held = None
-
-    def __len__(self) -> int:
-        return len(self.target) + (self._held is not None)
-
-
-def advance(sim: Any, rows: BoundaryRows, k_to: int, progress: Callable[[int, int], None] | None = None,
-            stop: Callable[[], bool] | None = None) -> None:
-    """Step `sim` to step index `k_to` with its own `run`, recording through `rows`."""
-    sim.run((k_to + 0.5) * sim.plan.dt, recording=rows, progress=progress, stop=stop)
-
-
-def replay(sim: Any, trace: StickTrace, end: int, recording: Recording,
-           progress: Callable[[int, int], None] | None = None, stop: Callable[[], bool] | None = None) -> None:
-    """Step `sim` from step 0 to `end`, applying each row of `trace` before the step of its
-    index, recording every step into `recording` (a `SimulationFault` propagates; what was
-    recorded before it stays). The same pieces of the same API the live runtime uses.
-    `progress(k, end)` as for a run; `stop()` true ends the replay early."""
-    rows = BoundaryRows(recording)
-    bar = None if progress is None else (lambda k, _: progress(k, end))
-    try:
-        advance(sim, rows, 0)
-        marks = [k for k, _ in trace.rows] + [end]
-        for (k, values), nxt in zip(trace.rows, marks[1:]):
-            if k > end or (stop is not None and stop()):
-                break
-            apply_values(sim, trace.slots, values)
-            advance(sim, rows, min(nxt, end), bar, stop)
-    finally:
-        rows.flush()
 
 
 @dataclass
@@ -167,19 +95,10 @@ class Flight:
         }
 
 
-class LiveRuntime:
+class LiveRuntime(Pacing, HostInputs, Commands, Frames):
     """A diagram flown live (see the module docstring). Thread-safe: every method may be called
-    from any thread; the stepping happens in the runtime's own thread."""
-
-    #: Shortest sleep between ticks [s]: steps come in batches of about this much schedule (each
-    #: piece costs about one step more, for its end row), and inputs wait at most this long.
-    TICK_S = 0.008
-    #: Most schedule one tick takes at once [s] (keeps inputs and commands responsive).
-    MAX_BATCH_S = 0.02
-    #: Lag behind schedule beyond which the schedule slips instead of catching up [s].
-    LAG_S = 0.1
-    #: How long after the last slip 'behind' stays set [s].
-    BEHIND_HOLD_S = 1.0
+    from any thread; the stepping happens in the runtime's own thread. Its pacing, host inputs,
+    commands and messages are the parts of engine/app/live/{pacing,hostinputs,commands,frames}.py."""
 
     def __init__(self, diagram: Any, *, params: dict | None = None, backend: str = "fused",
                  speed: float = 1.0, frame_hz: float = 60.0, failsafe_s: float | None = 0.5,
@@ -323,76 +242,6 @@ class LiveRuntime:
             if self.flight is not None:
                 self._end_flight("stop")
 
-    def _tick(self, now: float) -> float:
-        """Take the steps due by `now`; return how long to sleep."""
-        dt, speed = self.plan.dt, self.speed
-        wall0, k0 = self._anchor
-        due = k0 + int((now - wall0) * speed / dt + 1e-9)
-        end = self.end_step
-        if end is not None:
-            due = min(due, end)
-        n = min(due - self.k, max(1, math.ceil(self.MAX_BATCH_S * speed / dt)))
-        if n > 0:
-            self._apply_inputs()
-            self._advance(self.k + n)
-        after = self._clock()
-        self._pace(after)
-        if end is not None and self.k >= end and self.state == "running":
-            self.state = "ended"
-            self._status(f"the flight reached t_end = {self.t_end:g} s: reset for another")
-        wall0, k0 = self._anchor
-        next_due = wall0 + (self.k + 1 - k0) * dt / speed
-        return max(self.TICK_S, min(next_due - after, 1.0 / self.frame_hz))
-
-    def _pace(self, now: float) -> None:
-        """Slip the schedule when too far behind; measure the real-time factor."""
-        dt, speed = self.plan.dt, self.speed
-        wall0, k0 = self._anchor
-        lag = (now - wall0) - (self.k - k0) * dt / speed
-        if lag > self.LAG_S and self.state == "running":
-            if self.flight is not None:
-                self.flight.slipped_s += lag * speed
-            self._anchor = (now, self.k)
-            self._behind_until = now + self.BEHIND_HOLD_S
-            if not self.behind:
-                self.behind = True
-                if self.flight is not None:
-                    self.flight.behind_episodes += 1
-                log.warning("behind: %s cannot keep up with speed %g at t = %.3f s (real-time factor %.2f); "
-                            "simulated time slips behind wall time", self.plan.name, speed, self.t,
-                            self.rtf or 0.0)
-                self._status(f"behind: cannot keep up with speed {speed:g}; simulated time slips")
-        elif self.behind and now > self._behind_until:
-            self.behind = False
-            log.info("caught up: back on schedule at t = %.3f s", self.t)
-            self._status("back on schedule")
-        win = self._rtf_window
-        win.append((now, self.k))
-        while len(win) > 2 and now - win[0][0] > 1.0:
-            win.popleft()
-        if self._rtf_second is None:
-            self._rtf_second = (now, self.k)
-        elif now - self._rtf_second[0] >= 1.0 and self.flight is not None:
-            w, k = self._rtf_second
-            self.flight.rtf.append(round((self.k - k) * dt / (now - w), 6))
-            self._rtf_second = (now, self.k)
-
-    @property
-    def rtf(self) -> float | None:
-        """Simulated seconds per wall second over the last second of running (0 when paused)."""
-        if self.state != "running":
-            return 0.0
-        win = list(self._rtf_window)
-        if len(win) < 2 or win[-1][0] - win[0][0] < 0.05:
-            return None
-        return (win[-1][1] - win[0][1]) * self.plan.dt / (win[-1][0] - win[0][0])
-
-    def _reanchor(self) -> None:
-        now = self._clock()
-        self._anchor = (now, self.k)
-        self._rtf_window.clear()
-        self._rtf_second = None
-
     def _advance(self, k_to: int) -> None:
         try:
             advance(self.sim, self.rows, k_to)
@@ -404,215 +253,6 @@ class LiveRuntime:
                 self.flight.status, self.flight.message = "failed", exc.format()
             log.error("fault: %s", exc.format())
             self._status(f"paused by a fault at t = {exc.t:.6g} s: {exc.block}.{exc.port}; reset or restart")
-
-    # -- host inputs --------------------------------------------------------------------------------
-
-    def set_input(self, name: str, value: Any) -> None:
-        """The client's latest value for host input `name` (taken at the next step boundary).
-        Raises ValueError for an unknown name, a wrong shape or a non-finite value."""
-        slot = next((s for s in self.slots if s.name == name), None)
-        if slot is None:
-            raise ValueError(f"no host input named {name!r}; inputs: {', '.join(s.name for s in self.slots) or 'none'}")
-        try:
-            arr = np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
-            raise ValueError(f"input {name!r} takes numbers, got {value!r}") from None
-        if arr.shape != slot.shape:
-            what = "a number" if not slot.shape else f"{slot.size} numbers"
-            raise ValueError(f"input {name!r} takes {what} ({', '.join(slot.axes) if slot.shape else 'shape ()'}), "
-                             f"got shape {arr.shape}")
-        if not np.isfinite(arr).all():
-            raise ValueError(f"input {name!r}: values must be finite, got {value!r}")
-        with self._lock:
-            self._client[name] = tuple(arr.reshape(-1).tolist())
-        self.ping()
-
-    def ping(self) -> None:
-        """A sign of life from the controlling client (keeps the failsafe from firing)."""
-        with self._lock:
-            self._contact = self._clock()
-            restored = self.failsafe_active
-            self.failsafe_active = False
-        if restored:
-            self._status("contact restored")
-
-    def release(self, reason: str = "the controlling client disconnected") -> None:
-        """Every host input back to neutral now (and the failsafe disarmed until the next contact)."""
-        with self._lock:
-            self._client.clear()
-            self._contact = None
-        self._status(f"{reason}: inputs neutral")
-        self._wake.set()
-
-    def _check_failsafe(self, now: float) -> None:
-        if self.failsafe_s is None:
-            return
-        with self._lock:
-            fire = self._contact is not None and not self.failsafe_active and now - self._contact > self.failsafe_s
-            if fire:
-                self._client.clear()
-                self.failsafe_active = True
-        if fire:
-            log.warning("failsafe: no message from the controlling client for %g s; inputs neutral", self.failsafe_s)
-            self._status(f"failsafe: no message for {self.failsafe_s:g} s; inputs neutral")
-
-    def _neutral(self) -> tuple[float, ...]:
-        return tuple(itertools.chain.from_iterable(s.neutral for s in self.slots))
-
-    def _wanted(self) -> tuple[float, ...]:
-        with self._lock:
-            client = dict(self._client)
-        return tuple(itertools.chain.from_iterable(client.get(s.name, s.neutral) for s in self.slots))
-
-    def _apply_inputs(self) -> None:
-        """At a step boundary: the client's values become the inputs in effect (a trace row)."""
-        values = self._wanted()
-        if values != self._applied:
-            apply_values(self.sim, self.slots, values)
-            self._applied = values
-            self.flight.trace.add(self.k, values)
-
-    def inputs(self) -> dict[str, Any]:
-        """The host inputs in effect, by name (a list for a vector input)."""
-        out, pos = {}, 0
-        for s in self.slots:
-            chunk = list(self._applied[pos:pos + s.size])
-            pos += s.size
-            out[s.name] = chunk if s.shape else chunk[0]
-        return out
-
-    # -- commands -----------------------------------------------------------------------------------
-
-    def submit(self, action: str, *args: Any) -> Future:
-        """Queue a command for the runtime's thread; the Future gets its result (or its error:
-        ValueError for a command that does not apply now, DiagramError for bad restart params)."""
-        fut: Future = Future()
-        if action not in ("pause", "resume", "step", "reset", "restart", "speed"):
-            fut.set_exception(ValueError(f"unknown action {action!r}"))
-            return fut
-        if self._thread is None or not self._thread.is_alive():
-            try:
-                fut.set_result(getattr(self, f"_do_{action}")(*args))
-            except Exception as exc:
-                fut.set_exception(exc)
-            return fut
-        self._commands.append((action, args, fut))
-        self._wake.set()
-        return fut
-
-    def _call(self, action: str, *args: Any, timeout: float = 60.0) -> Any:
-        return self.submit(action, *args).result(timeout)
-
-    def pause(self) -> None:
-        self._call("pause")
-
-    def resume(self) -> None:
-        self._call("resume")
-
-    def step(self) -> None:
-        """One step (pausing first when running)."""
-        self._call("step")
-
-    def reset(self) -> None:
-        """A new flight from the initial state (same params)."""
-        self._call("reset")
-
-    def restart(self, params: dict) -> None:
-        """A new flight with top-level `params` changed (expressions, as ``--set``; cumulative
-        over restarts). Raises DiagramError with the compiler's words; the flight goes on then."""
-        self._call("restart", params)
-
-    def set_speed(self, speed: float) -> None:
-        self._call("speed", speed)
-
-    def _run_commands(self) -> None:
-        while self._commands:
-            action, args, fut = self._commands.popleft()
-            try:
-                fut.set_result(getattr(self, f"_do_{action}")(*args))
-            except Exception as exc:  # reported to the caller; the flight goes on
-                fut.set_exception(exc)
-
-    def _do_pause(self) -> None:
-        if self.state == "running":
-            self.state = "paused"
-            self._status("paused")
-
-    def _do_resume(self) -> None:
-        self._not_stopped("resume")
-        if self.state == "paused":
-            self.state = "running"
-            self._reanchor()
-            self._status("running")
-
-    def _do_step(self) -> None:
-        self._not_stopped("step")
-        if self.state == "running":
-            self.state = "paused"
-        self._apply_inputs()
-        self._advance(self.k + 1)
-        self._status(f"stepped to t = {self.t:.6g} s")
-        self._maybe_frame(force=True)
-
-    def _not_stopped(self, what: str) -> None:
-        if self.state == "fault":
-            raise ValueError(f"cannot {what}: the flight is stopped by a fault; reset or restart")
-        if self.state == "ended":
-            raise ValueError(f"cannot {what}: the flight reached t_end; reset or restart")
-
-    def _do_reset(self) -> None:
-        self._end_flight("reset")
-        self.sim.reset()
-        self._after_new_flight("reset: a new flight from the initial state")
-
-    def _do_restart(self, params: dict) -> None:
-        params = self.check_params(params)
-        overrides = dict(self.overrides, **params)
-        plan, sim = self._build(overrides)        # a DiagramError leaves the flight as it is
-        self._end_flight("restart")
-        self.overrides, self.plan, self.sim = overrides, plan, sim
-        self.slots = host_slots(plan)
-        self._record_layout, self._quads = self._layout(), self._quad_signals()
-        # before the new flight's status and frame: a client rebuilds what it drew from the old
-        # plan (its params form, inputs, charts) first
-        self._emit("plan", {"type": "plan", "flight": len(self.flights) + 1})
-        self._after_new_flight("restart with " + ", ".join(f"{k}={v}" for k, v in params.items()))
-
-    def check_params(self, params: Any) -> dict:
-        """`params` for a restart: top-level params only, values as for ``--set`` (an expression
-        string, a number, or a list of them). Names and values are then checked by the compiler,
-        with the same words as ``--set``."""
-        where = Location("<restart>")
-        if not isinstance(params, dict) or not params:
-            raise DiagramError("restart needs params: a map of top-level param names to values", where)
-        out = {}
-        for name, value in params.items():
-            if not isinstance(name, str) or not name or "." in name:
-                raise DiagramError(f"restart takes top-level params, not {name!r}", where,
-                                   hint="block parameters ('block.param') are set with --set on the command line")
-            if not _plain_value(value):
-                raise DiagramError(f"param {name!r}: expected a number, an expression string or a list of them",
-                                   where, hint="for example \"8\", \"deg(20)\" or [1, 2, 3]")
-            out[name] = repr(value) if isinstance(value, (int, float)) else value
-        return out
-
-    def _do_speed(self, speed: float) -> None:
-        self._check_speed(speed)
-        self.speed = float(speed)
-        self._reanchor()
-        if self.flight is not None:
-            self.flight.speeds.append({"step": self.k, "t": self.t, "speed": self.speed})
-        self._status(f"speed {self.speed:g}")
-
-    def _after_new_flight(self, message: str) -> None:
-        self.fault = None
-        if self.state in ("fault", "ended"):
-            self.state = "paused"
-        self.behind = False
-        self._begin_flight()
-        self._reanchor()
-        self._status(message)
-        self._maybe_frame(force=True)
 
     # -- flights ------------------------------------------------------------------------------------
 
@@ -645,71 +285,6 @@ class LiveRuntime:
         if self.recorder is not None:
             self.recorder.end(self, fl)
 
-    # -- frames and status ----------------------------------------------------------------------
-
-    def add_listener(self, fn: Callable[[str, dict], None]) -> None:
-        """`fn(kind, message)` for every 'frame' and 'status' message, and a 'plan' message
-        when a restart has compiled a new plan (`plan`, `slots` and params are the new ones
-        then). Called in the runtime's thread: return quickly."""
-        self._listeners.append(fn)
-
-    def remove_listener(self, fn: Callable[[str, dict], None]) -> None:
-        if fn in self._listeners:
-            self._listeners.remove(fn)
-
-    def _emit(self, kind: str, msg: dict) -> None:
-        for fn in list(self._listeners):
-            try:
-                fn(kind, msg)
-            except Exception:  # a listener's bug must not stop the flight
-                log.exception("live listener failed")
-
-    def status(self) -> dict:
-        """The status message (protocol v1)."""
-        return {"type": "status", "state": self.state, "speed": self.speed,
-                "flight": self.flight.number if self.flight else len(self.flights),
-                "fault": self.fault, "behind": self.behind, "failsafe": self.failsafe_active,
-                "message": self.message}
-
-    def _status(self, message: str) -> None:
-        self.message = message
-        self._emit("status", self.status())
-
-    def frame(self) -> dict:
-        """The frame message at the current step (protocol v1): every record value, each
-        QuadcopterDynamics block's position, angles and rotor speeds, the inputs in effect."""
-        last = self.rows.last if self.flight is not None else None
-        values: dict[str, Any] = {}
-        if last is not None:
-            flat = last[1]
-            for name, a, b, shape in self._record_layout:
-                values[name] = _num(flat[a]) if shape == () else [_num(v) for v in flat[a:b]]
-        quads = {}
-        for path, pos, ang, om in self._quads:
-            quads[path] = {"position": self._signal(pos), "angles": self._signal(ang), "omega": self._signal(om)}
-        rtf = self.rtf
-        return {"type": "frame", "t": self.t, "k": self.k, "state": self.state,
-                "rtf": None if rtf is None else round(rtf, 4), "behind": self.behind,
-                "values": values, "quads": quads, "inputs": self.inputs()}
-
-    def _signal(self, name: str) -> list:
-        try:
-            return [_num(v) for v in np.asarray(self.sim.signal(name), dtype=float).reshape(-1)]
-        except (ArithmeticError, ValueError):  # after a fault a value may not be computable
-            return []
-
-    def _maybe_frame(self, force: bool = False) -> None:
-        now = self._clock()
-        key = (self.k, self.state, self._applied, self.behind)
-        if not force and (now < self._frame_wall or key == self._frame_key):
-            return
-        # frames on a fixed grid of 1/frame_hz (a late one does not push the next ones back)
-        period = 1.0 / self.frame_hz
-        self._frame_wall = max(self._frame_wall + period, now - period / 2)
-        self._frame_key = key
-        self.latest_frame = self.frame()
-        self._emit("frame", self.latest_frame)
-
     def wait_until(self, predicate: Callable[[], bool], timeout: float) -> bool:
         """Poll `predicate` (every millisecond) until true or `timeout` seconds; return it."""
         deadline = time.monotonic() + timeout
@@ -718,21 +293,3 @@ class LiveRuntime:
                 return True
             time.sleep(0.001)
         return bool(predicate())
-
-
-def _num(v: Any) -> float | None:
-    """A float for JSON: NaN and Inf become None (JSON has no such numbers)."""
-    f = float(v)
-    return f if math.isfinite(f) else None
-
-
-def _plain_value(v: Any) -> bool:
-    if isinstance(v, bool):
-        return False
-    if isinstance(v, (int, float)):
-        return math.isfinite(v)
-    if isinstance(v, str):
-        return 0 < len(v) <= 200
-    if isinstance(v, list):
-        return 0 < len(v) <= 64 and all(_plain_value(x) and not isinstance(x, list) for x in v)
-    return False
