@@ -289,7 +289,7 @@ class Block:
     #: Why generated code cannot be derived from this block's numpy methods (engine/model/trace.py),
     #: e.g. "searches a table" or "reads a counter-based random stream"; "" (the default) means
     #: it is derived. A block that sets it is called through its numpy methods by the fused
-    #: backend (and is refused by numba) unless it writes ``emit_*`` methods by hand.
+    #: backend (and is refused by numba) unless it writes its output code by hand (``emit_output``).
     not_traced: ClassVar[str] = ""
 
     def untraced_reason(self, p: Any) -> str:
