@@ -59,7 +59,8 @@ def test_a_hand_written_timeline_runs_like_its_numpy_method():
             "  y: {type: Outport, inputs: [tl]}\nrecord: {y: tl}\n")
     plan = compile(load_text(text))
     code = generate(plan)
-    assert "_v" in code.source  # the hand-written search writes locals through e.let
+    # the hand-written search (sources.count_le), written to a local through e.let
+    assert "_v1 = ((0 if t < 0.0 else 1) if t < 0.2 else (2 if t < 0.35 else 3))" in code.source
     from blockrun.engine.backends.fused import FusedSimulation
     from blockrun.engine.backends.simulation import Simulation
     assert np.array_equal(FusedSimulation(plan).run()["y"], Simulation(plan).run()["y"])
