@@ -143,7 +143,9 @@ def run_plan(opts: RunOptions, d: Any, plan: Any, out: Path, requested: list[str
     in `Outcome.write_error`, its partial files removed. `drive(sim, rec, progress, stop)`, when
     given, does the stepping instead of ``sim.run`` (the replay of a live flight's stick trace)."""
     from ..output.progress import progress_for
-    from ..output.recording import CsvStream, ParquetStream, Recording
+    from ..output.parquet import ParquetStream
+    from ..output.recording import Recording
+    from ..output.writers import CsvStream
     from ..base.units import header_units
     sim = simulation_for(plan, opts.backend)
     header = Recording(plan).header()
@@ -236,7 +238,7 @@ def failed_writing(folder: outdir.OutputFolder, error: OutputError, info: dict) 
     if folder.had_results:
         print(f"note: nothing of this run was kept; the earlier results in {out}/ are unchanged", file=sys.stderr)
         return EXIT_RUNTIME
-    from ..output.recording import write_json
+    from ..output.writers import write_json
     try:
         folder.restart()
         write_json(dict(info, status="failed", message=message), folder.work / "run.json")

@@ -13,7 +13,8 @@ from .runoptions import RunOptions
 def write_results(rec: Any, stream: Any, plan: Any, out: Path, opts: RunOptions, units: dict[str, str],
                    info: dict, status: str, header: list[str]) -> None:
     """Finish the signals file (or write the batch's instance folders and summary.csv), then run.json."""
-    from ..output.recording import ParquetStream, write_json, write_npz
+    from ..output.parquet import ParquetStream
+    from ..output.writers import write_json, write_npz
     if stream is not None:
         if isinstance(stream, ParquetStream):
             stream.metadata = info  # how the run ended goes into the file's footer
@@ -53,7 +54,8 @@ def final_row(rec: Any, instance: int = 0) -> list[float]:
 def _write_batch_instances(rec: Any, plan: Any, out: Path, opts: RunOptions, units: dict[str, str],
                            info: dict) -> None:
     """One trace set per instance of a batch (instances/NNN/)."""
-    from ..output.recording import write_csv, write_json, write_npz_instance, write_parquet
+    from ..output.parquet import write_parquet
+    from ..output.writers import write_csv, write_json, write_npz_instance
     for i in range(plan.n):
         folder = out / "instances" / f"{i:03d}"
         meta = {"diagram": str(opts.diagram), "diagram_path": str(Path(opts.diagram).resolve()),
@@ -79,7 +81,7 @@ def write_summary(path: Path, overrides: list[dict], statuses: list[str], finals
     Every row has every column: a value an instance did not compute (it did not run, or recorded
     nothing) is an empty field. Fields are CSV-quoted where needed (a vector value '[1, 2]')."""
     import csv
-    from ..output.recording import _atomic_write
+    from ..output.atomic import atomic_write
     names = list(dict.fromkeys(k for o in overrides for k in o))
     metrics = metrics or [{} for _ in overrides]
     metric_names = list(dict.fromkeys(k for m in metrics for k in m))
@@ -94,7 +96,7 @@ def write_summary(path: Path, overrides: list[dict], statuses: list[str], finals
             values = [repr(v) for v in final] if len(final) == len(finals_header) else [""] * len(finals_header)
             measured = [_cell(m[k]) if k in m else "" for k in metric_names]
             out.writerow([str(i)] + [str(o.get(n, "")) for n in names] + [st] + measured + values)
-    _atomic_write(path, write)
+    atomic_write(path, write)
 
 def _cell(value: Any) -> str:
     """A metric in summary.csv: the float's repr (it reads back exactly), or 'nan' for a run whose

@@ -19,7 +19,8 @@ from .runwrite import final_row, metric_rows, write_summary
 
 def run_one_by_one(opts: RunOptions, d: Any, plans: list[Any], instances: list[dict], out: Path) -> int:
     """Each sweep instance as its own scalar run into instances/NNN/, then summary.csv and run.json."""
-    from ..output.recording import Recording, write_json
+    from ..output.recording import Recording
+    from ..output.writers import write_json
     folder = prepare_folder(out)
     n = len(plans)
     statuses, finals, outcomes, figures = ["not run"] * n, [[] for _ in range(n)], [], []

@@ -19,13 +19,16 @@ from blockrun.engine.base import names
 from blockrun.engine.model.block import Port
 from blockrun.engine.app.cli import main
 from blockrun.engine.plan.codegen import generate
-from blockrun.engine.format.diagram import PlotSpec, load
+from blockrun.engine.format.diagram import load
+from blockrun.engine.format.plots import PlotSpec
 from blockrun.engine.base.errors import DiagramError, Location, SimulationFault, printable
 from blockrun.engine.base.expr import CONSTANTS, FUNCTIONS
 from blockrun.engine.backends.fused import FusedSimulation
-from blockrun.engine.output.graph import build_graph, to_dot, to_mermaid
+from blockrun.engine.output.dot import to_dot
+from blockrun.engine.output.graph import build_graph
+from blockrun.engine.output.mermaid import to_mermaid
 from blockrun.engine.output.plotting import read_signals
-from blockrun.engine.output.recording import write_csv
+from blockrun.engine.output.writers import write_csv
 from blockrun.engine.app.runner import ONE_BY_ONE_MAX
 from blockrun.engine.format.schema import diagram_schema
 
