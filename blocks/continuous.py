@@ -5,13 +5,12 @@ numpy over a leading batch axis of N instances. Time is in seconds.
 """
 from __future__ import annotations
 
-import math
-from typing import Any, Optional
+from typing import Annotated, Any, Optional
 
 import numpy as np
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, model_validator
 
-from blockrun.engine import (Block, Matrix, ParamsModel, Port, Scalar, ScalarOrVector, ShapeError, Vector,
+from blockrun.engine import (Block, Bounds, Matrix, ParamsModel, Port, Scalar, ScalarOrVector, ShapeError, Vector,
                              broadcast, lift, ops, register)
 from blockrun.engine.model.block import shape_text
 from blockrun.engine.model.params import field_error
@@ -163,16 +162,9 @@ class Derivative(Block):
 
 
 class _LagParams(ParamsModel):
-    time_constant: Scalar = Field(1.0, description="time constant tau, > 0 [s]")
+    time_constant: Annotated[Scalar, Bounds(gt=0, unit="s")] = Field(1.0, description="time constant tau, > 0 [s]")
     gain: ScalarOrVector = Field(1.0, description="static gain K (scalar or vector) [output unit / input unit]")
     initial: ScalarOrVector = Field(0.0, description="initial output x(0) (scalar or vector) [output unit]")
-
-    @field_validator("time_constant")
-    @classmethod
-    def _positive(cls, v: float) -> float:
-        if not (v > 0 and math.isfinite(v)):
-            raise ValueError(f"time_constant must be a finite number > 0 s, got {v}")
-        return v
 
 
 @register

@@ -6,29 +6,18 @@ diagram's base step dt. Time is in seconds.
 """
 from __future__ import annotations
 
-import math
 from typing import Annotated
 
 import numpy as np
-from pydantic import AfterValidator, Field
+from pydantic import Field
 
-from blockrun.engine import (INHERIT, Block, ParamsModel, Port, Scalar, ScalarOrVector, ShapeError, broadcast, lift,
-                             register)
+from blockrun.engine import (INHERIT, Block, Bounds, ParamsModel, Port, Scalar, ScalarOrVector, ShapeError, broadcast,
+                             lift, register)
 
 _TS_DOC = "sample time Ts > 0, or -1 for the diagram's base step [s]"
 
 
-def _check_sample_time(v: float) -> float:
-    if not ((v > 0 and math.isfinite(v)) or v == INHERIT):
-        raise ValueError(f"sample_time must be a finite number > 0 s, or -1 to inherit the base step; got {v}")
-    return v
-
-
-SampleTime = Annotated[Scalar, AfterValidator(_check_sample_time)]
-
-
-
-
+SampleTime = Annotated[Scalar, Bounds(gt=0, or_value=INHERIT, unit="s")]
 
 
 class _Sampled(Block):

@@ -12,9 +12,9 @@ import math
 from typing import Annotated, Optional
 
 import numpy as np
-from pydantic import AfterValidator, Field, ValidationInfo, model_validator
+from pydantic import Field, model_validator
 
-from blockrun.engine import (INHERIT, Boolean, Matrix, ParamsModel, Port, ScalarOrVector, ShapeError, Vector,
+from blockrun.engine import (INHERIT, Boolean, Bounds, Length, Matrix, ParamsModel, Port, ScalarOrVector, ShapeError, Vector,
                              broadcast, lift, register)
 from blockrun.engine.model.block import param_error, shape_text
 from blockrun.engine.model.params import field_error
@@ -313,13 +313,7 @@ class KalmanFilter(_Sampled):
 # ----------------------------------------------------------------------------------------------
 
 
-def _finite_vector3(v: list, info: ValidationInfo) -> list:
-    if len(v) != 3 or not all(math.isfinite(e) for e in v):
-        raise ValueError(f"{info.field_name} must be 3 finite numbers (x, y, z), got {v}")
-    return v
-
-
-Vector3 = Annotated[Vector, AfterValidator(_finite_vector3)]
+Vector3 = Annotated[Vector, Length(3), Bounds()]
 
 
 class _AttitudeEstimatorParams(ParamsModel):

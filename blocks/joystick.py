@@ -7,13 +7,13 @@ network link) is a function and a name in the `source` Literal.
 """
 from __future__ import annotations
 
-from typing import Any, Callable, Literal, Optional
+from typing import Annotated, Any, Callable, Literal, Optional
 
 import numpy as np
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, model_validator
 
 from blockrun.blocks.sources import _jump_edge, batch_cells, count_le, pick
-from blockrun.engine import Block, Matrix, ParamsModel, Port, Scalar, register
+from blockrun.engine import Block, Bounds, Matrix, ParamsModel, Port, Scalar, register
 from blockrun.engine.model.params import field_error
 
 STICKS = ("left_x", "left_y", "right_x", "right_y")
@@ -35,7 +35,7 @@ SOURCES: dict[str, Callable[[float, tuple, Any], np.ndarray]] = {"script": _from
 
 
 class _JoystickParams(ParamsModel):
-    deadband: Scalar = Field(0.0, description="half-width of the dead band around neutral, "
+    deadband: Annotated[Scalar, Bounds(ge=0, lt=1)] = Field(0.0, description="half-width of the dead band around neutral, "
                                               "0 <= deadband < 1 [-]")
     source: Literal["script", "input"] = Field(
         "script", description="'script': the rows of `script`; 'input': set by the host with "
@@ -44,13 +44,6 @@ class _JoystickParams(ParamsModel):
     script: Optional[Matrix] = Field(
         None, description="rows [t, left_x, left_y, right_x, right_y], t strictly increasing [s], "
                           "values in [-1, 1]; required with source 'script', ignored with 'input' [s, -]")
-
-    @field_validator("deadband")
-    @classmethod
-    def _check_deadband(cls, v: float) -> float:
-        if not 0.0 <= v < 1.0:
-            raise ValueError(f"deadband must satisfy 0 <= deadband < 1, got {v}")
-        return v
 
     @model_validator(mode="after")
     def _check_script(self):

@@ -23,9 +23,9 @@ import math
 from typing import Annotated
 
 import numpy as np
-from pydantic import AfterValidator, Field, ValidationInfo
+from pydantic import Field
 
-from blockrun.engine import INHERIT, ParamsModel, Port, Scalar, ShapeError, register
+from blockrun.engine import INHERIT, Array, Bounds, Length, ParamsModel, Port, Scalar, ShapeError, register
 from blockrun.engine.base import limits
 from blockrun.engine.model.block import param_error, shape_text
 
@@ -73,21 +73,7 @@ MAG_NOISE_STD = 0.2
 FIELD_WORLD = [20.0, 0.0, -45.0]
 
 
-def _finite(unit: str):
-    def check(v: float, info: ValidationInfo) -> float:
-        if not math.isfinite(v):
-            raise ValueError(f"{info.field_name} must be a finite number [{unit}], got {v}")
-        return v
-    return Annotated[Scalar, AfterValidator(check)]
-
-
-def _finite_three(v, info: ValidationInfo):
-    if not np.all(np.isfinite(np.asarray(v, dtype=float))):
-        raise ValueError(f"{info.field_name} must be finite, got {v!r}")
-    return v
-
-
-Vec3 = Annotated[Offset, AfterValidator(_finite_three)]
+Vec3 = Offset
 
 _TS_DOC = "sample time Ts > 0 (a multiple of the base step), or -1 for the base step [s]"
 _SEED_DOC = "noise seed, a whole number; may differ per batch instance [-]"
@@ -311,7 +297,7 @@ class _BarometerParams(ParamsModel):
                                                  "deviation per sample [m]")
     bias_random_walk: _non_negative("m/s/sqrt(Hz)") = Field(
         BARO_BIAS_RANDOM_WALK, description="altitude bias random walk K [m/s/sqrt(Hz)]")
-    bias: _finite("m") = Field(0.0, description="altitude bias at t = 0 [m]")
+    bias: Annotated[Scalar, Bounds()] = Field(0.0, description="altitude bias at t = 0 [m]")
     seed: Seed = Field(0.0, description=_SEED_DOC)
 
 
@@ -352,15 +338,9 @@ class Barometer(_NavSensor):
 # -- Magnetometer ---------------------------------------------------------------------------------
 
 
-def _three_values(v, info: ValidationInfo):
-    if not (isinstance(v, list) and len(v) == 3):
-        raise ValueError(f"{info.field_name} must be a list of 3 numbers (x, y, z), got {v!r}")
-    return v
-
-
 class _MagnetometerParams(ParamsModel):
     sample_time: SampleTime = Field(MAG_SAMPLE_TIME, description=_TS_DOC)
-    field_world: Annotated[Vec3, AfterValidator(_three_values)] = Field(
+    field_world: Annotated[Array, Length(3), Bounds()] = Field(
         FIELD_WORLD, description="the magnetic field in the world frame (X_W magnetic north, Z_W up) [uT]")
     noise_std: Std = Field(MAG_NOISE_STD, description="noise standard deviation, a number or one per axis [uT]")
     bias: Vec3 = Field(0.0, description="constant offset (hard iron), a number or one per axis [uT]")

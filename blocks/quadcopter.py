@@ -15,9 +15,9 @@ import math
 from typing import Annotated, Any, Optional
 
 import numpy as np
-from pydantic import AfterValidator, Field, ValidationInfo
+from pydantic import Field
 
-from blockrun.engine import Block, ParamsModel, Port, Scalar, ScalarOrVector, ShapeError, Vector, ops, register
+from blockrun.engine import Block, Bounds, Length, ParamsModel, Port, Scalar, ScalarOrVector, ShapeError, Vector, ops, register
 from blockrun.engine.model.block import broadcast, shape_text
 
 #: Table 1's idle speed, 3246 rpm, in rad/s (ERRATA 3).
@@ -50,29 +50,17 @@ def motor_inertia(Ms: Any, tc: Any, Omega_idle: Any) -> Any:
 
 def _positive(unit: str) -> Any:
     """A Scalar param that must be finite and > 0 (`unit` for the message)."""
-    def check(v: float, info: ValidationInfo) -> float:
-        if not (math.isfinite(v) and v > 0):
-            raise ValueError(f"{info.field_name} must be a finite number > 0 [{unit}], got {v}")
-        return v
-    return Annotated[Scalar, AfterValidator(check)]
+    return Annotated[Scalar, Bounds(gt=0, unit=unit)]
 
 
 def _non_negative(unit: str) -> Any:
     """A Scalar param that must be finite and >= 0."""
-    def check(v: float, info: ValidationInfo) -> float:
-        if not (math.isfinite(v) and v >= 0):
-            raise ValueError(f"{info.field_name} must be a finite number >= 0 [{unit}], got {v}")
-        return v
-    return Annotated[Scalar, AfterValidator(check)]
+    return Annotated[Scalar, Bounds(ge=0, unit=unit)]
 
 
 def _vec3(unit: str) -> Any:
-    """A Vector param of exactly 3 values."""
-    def check(v: list, info: ValidationInfo) -> list:
-        if len(v) != 3:
-            raise ValueError(f"{info.field_name} must be a vector of 3 values [{unit}], got {len(v)}")
-        return v
-    return Annotated[Vector, AfterValidator(check)]
+    """A Vector param of exactly 3 finite values."""
+    return Annotated[Vector, Length(3), Bounds(unit=unit)]
 
 
 def _four_rotors(in_shapes) -> None:

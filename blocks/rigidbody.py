@@ -9,10 +9,8 @@ the thrust along +Z_B. Angles are radians inside.
 """
 from __future__ import annotations
 
-from typing import Annotated
-
 import numpy as np
-from pydantic import AfterValidator, Field, ValidationInfo
+from pydantic import Field
 
 from blockrun.engine import Block, Boolean, Port, register
 
@@ -50,14 +48,8 @@ def rotation_columns(w, x, y, z):
             2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y))
 
 
-def _finite_angles(v: list, info: ValidationInfo) -> list:
-    if not all(np.isfinite(a) for a in v):
-        raise ValueError(f"{info.field_name} must be finite angles [rad], got {v}")
-    return v
-
-
 class _RigidBodyParams(_DynamicsParams):
-    angles0: Annotated[_vec3("rad"), AfterValidator(_finite_angles)] = Field(
+    angles0: _vec3("rad") = Field(
         [0.0, 0.0, 0.0], description="initial attitude (phi, theta, psi) of R = Rz(psi) Ry(theta) Rx(phi) [rad]")
     rates0: _vec3("rad/s") = Field(
         [0.0, 0.0, 0.0], description="initial body rates (p, q, r) about X_B, Y_B, Z_B [rad/s]")

@@ -28,9 +28,9 @@ from __future__ import annotations
 from typing import Annotated, Any, ClassVar, Literal, Optional
 
 import numpy as np
-from pydantic import AfterValidator, Field, ValidationInfo, model_validator
+from pydantic import Field, model_validator
 
-from blockrun.engine import INHERIT, Array, Block, ParamsModel, Port, Scalar, ShapeError, register
+from blockrun.engine import INHERIT, Array, Block, Bounds, Length, ParamsModel, Port, Scalar, ShapeError, register
 from blockrun.engine.model.block import shape_text
 from blockrun.engine.model.params import field_error
 
@@ -73,37 +73,11 @@ def gaussian_noise(seed: Any, sample: Any, element: Any) -> np.ndarray:
 # -- params -----------------------------------------------------------------------------------------
 
 
-def _three(v: Any, info: ValidationInfo) -> Any:
-    """A number or a list of 3 numbers (the sensors measure 3-vectors)."""
-    if isinstance(v, list) and (len(v) != 3 or any(isinstance(e, list) for e in v)):
-        raise ValueError(f"{info.field_name} must be a number or a list of 3 numbers (one per axis), "
-                         f"got {v!r}")
-    return v
-
-
-def _non_negative(v: Any, info: ValidationInfo) -> Any:
-    if not np.all(np.asarray(v, dtype=float) >= 0):
-        raise ValueError(f"{info.field_name} must be >= 0 (a standard deviation), got {v!r}")
-    return v
-
-
-def _check_seed(v: float) -> float:
-    if not (0 <= v < 2 ** 53 and v == int(v)):
-        raise ValueError(f"seed must be a whole number with 0 <= seed < 2**53, got {v!r}")
-    return v
-
-
-def _check_sample_time(v: Optional[float]) -> Optional[float]:
-    if v is not None and not ((v > 0 and np.isfinite(v)) or v == INHERIT):
-        raise ValueError(f"sample_time must be a finite number > 0 s, -1 for the base step, or unset "
-                         f"(continuous); got {v}")
-    return v
-
-
-Std = Annotated[Array, AfterValidator(_three), AfterValidator(_non_negative)]
-Offset = Annotated[Array, AfterValidator(_three)]
-Seed = Annotated[Scalar, AfterValidator(_check_seed)]
-SampleTime = Annotated[Optional[Scalar], AfterValidator(_check_sample_time)]
+#: The sensors measure 3-vectors: a number (every axis) or one value per axis.
+Std = Annotated[Array, Length(3, number=True), Bounds(ge=0)]
+Offset = Annotated[Array, Length(3, number=True), Bounds()]
+Seed = Annotated[Scalar, Bounds(ge=0, lt=2 ** 53, whole=True)]
+SampleTime = Annotated[Optional[Scalar], Bounds(gt=0, or_value=INHERIT)]
 
 _TS_DOC = ("sample time Ts > 0 (a multiple of the base step), -1 for the base step, or unset: "
            "continuous when ideal, the base step when noisy [s]")

@@ -15,9 +15,9 @@ from __future__ import annotations
 from typing import Annotated, Literal, Union
 
 import numpy as np
-from pydantic import AfterValidator, BeforeValidator, Field, WithJsonSchema, model_validator
+from pydantic import BeforeValidator, Field, WithJsonSchema, model_validator
 
-from blockrun.engine import Block, ParamsModel, Port, Scalar, ScalarOrVector, Vector, ops, register
+from blockrun.engine import Block, Bounds, ParamsModel, Port, Scalar, ScalarOrVector, Vector, ops, register
 from blockrun.engine.model.params import _EXPR_SCHEMA, NUMERIC, _num_schema, _reject_bool, _vec_schema, field_error
 
 #: Relative tolerance of jump times (see the module docstring).
@@ -57,14 +57,6 @@ def pick(cells: list, k: str) -> str:
 
 
 
-def _finite_times(value, info):
-    """Jump and breakpoint times are instants of the run: an infinite one would make the
-    tolerance of `_jump_edge` (or an interpolation weight) NaN."""
-    if not np.all(np.isfinite(value)):
-        raise ValueError(f"{info.field_name} must be finite [s], got {value!r}")
-    return value
-
-
 def check_increasing(model, name: str, times) -> None:
     """Raise a located error on field `name` of `model` unless `times` is strictly increasing."""
     for i in range(1, len(times)):
@@ -73,9 +65,10 @@ def check_increasing(model, name: str, times) -> None:
                                            f"is not greater than {name}[{i - 1}] = {times[i - 1]}")
 
 
-#: A time (or times) at which a source changes [s].
-Time = Annotated[Scalar, AfterValidator(_finite_times)]
-Times = Annotated[Vector, AfterValidator(_finite_times)]
+#: A time (or times) at which a source changes [s]: finite, an instant of the run (an infinite
+#: one would make the tolerance of `_jump_edge`, or an interpolation weight, NaN).
+Time = Annotated[Scalar, Bounds()]
+Times = Annotated[Vector, Bounds()]
 
 
 class _ConstantParams(ParamsModel):

@@ -11,9 +11,9 @@ import math
 from typing import Annotated, Literal, Optional
 
 import numpy as np
-from pydantic import AfterValidator, Field, ValidationInfo, model_validator
+from pydantic import Field, model_validator
 
-from blockrun.engine import Block, Matrix, ParamsModel, Port, Scalar, Vector, register
+from blockrun.engine import Block, Bounds, Length, Matrix, ParamsModel, Port, Scalar, Vector, register
 from blockrun.engine.model.params import field_error
 
 from .quadcopter import _non_negative, _positive
@@ -28,45 +28,33 @@ _PARAMETRIC = ("centre", "radius", "width", "period", "height", "phase", "ramp")
 _WAYPOINT = ("times", "points", "minimize")
 
 
-def _finite(v, info: ValidationInfo):
-    if not np.all(np.isfinite(v)):
-        raise ValueError(f"{info.field_name} must be finite, got {v}")
-    return v
-
-
-def _three(v: list, info: ValidationInfo) -> list:
-    if len(v) != 3:
-        raise ValueError(f"{info.field_name} must be a vector of 3 values (x, y, z) [m], got {len(v)}")
-    return _finite(v, info)
-
-
 class _TrajectoryParams(ParamsModel):
     kind: Literal["waypoints", "figure_eight", "circle", "helix"] = Field(
         ..., description="'waypoints' (times and points), or the parametric 'figure_eight', 'circle', 'helix'")
     # waypoints
-    times: Optional[Annotated[Vector, AfterValidator(_finite)]] = Field(
+    times: Optional[Annotated[Vector, Bounds()]] = Field(
         None, description="waypoints: the times the path passes its points, strictly increasing, >= 2 [s]")
-    points: Optional[Annotated[Matrix, AfterValidator(_finite)]] = Field(
+    points: Optional[Annotated[Matrix, Bounds()]] = Field(
         None, description="waypoints: one point (x, y, z) per time [m]")
     minimize: Literal["snap", "jerk"] = Field(
         "snap", description="waypoints: minimise the integral of the squared 'snap' (degree-7 pieces) "
                             "or 'jerk' (degree-5 pieces)")
     # parametric
-    centre: Annotated[Vector, AfterValidator(_three)] = Field(
+    centre: Annotated[Vector, Length(3), Bounds()] = Field(
         [0.0, 0.0, 1.0], description="centre of the figure-eight or circle, start of the helix's axis [m]")
     radius: _positive("m") = Field(
         1.0, description="circle and helix radius; figure-eight half-length along X [m]")
     width: Optional[_positive("m")] = Field(
         None, description="figure-eight half-width along Y; default radius / 2 [m]")
     period: _positive("s") = Field(10.0, description="time of one lap (one turn) at full speed [s]")
-    height: Annotated[Scalar, AfterValidator(_finite)] = Field(0.0, description="helix: rise per turn [m]")
-    phase: Annotated[Scalar, AfterValidator(_finite)] = Field(0.0, description="path parameter at t = 0 [rad]")
+    height: Annotated[Scalar, Bounds()] = Field(0.0, description="helix: rise per turn [m]")
+    phase: Annotated[Scalar, Bounds()] = Field(0.0, description="path parameter at t = 0 [rad]")
     ramp: _non_negative("s") = Field(
         0.0, description="time to reach full speed from rest (smoothstep speed profile); 0: full speed from t = 0 [s]")
     # heading
     heading: Literal["constant", "velocity"] = Field(
         "constant", description="yaw: 'constant' (the yaw param) or 'velocity' (facing the direction of travel)")
-    yaw: Annotated[Scalar, AfterValidator(_finite)] = Field(
+    yaw: Annotated[Scalar, Bounds()] = Field(
         0.0, description="the constant yaw; with heading 'velocity', the yaw of a waypoint path that "
                          "starts or stops vertically [rad]")
 

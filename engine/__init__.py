@@ -3,13 +3,14 @@ from __future__ import annotations
 
 from .model.block import INHERIT, Block, Port, ShapeError, broadcast, lift
 from .base.errors import DiagramError, DiagramWarning, Location, SimulationFault
+from .model.constraints import Bounds, Length
 from .model.params import Array, Boolean, Integer, Matrix, ParamsModel, PortCount, Scalar, ScalarOrVector, Vector
 from .model.registry import register
 from .model.traceops import ops
 
 __all__ = [
     "INHERIT", "Block", "Port", "ShapeError", "broadcast", "lift", "DiagramError", "DiagramWarning", "Location",
-    "SimulationFault",
+    "SimulationFault", "Bounds", "Length",
     "Array", "Boolean", "Integer", "Matrix", "ParamsModel", "PortCount", "Scalar", "ScalarOrVector", "Vector", "register",
     "ops",
 ]
