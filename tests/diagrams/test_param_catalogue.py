@@ -46,6 +46,7 @@ from blockrun.engine.base import limits
 from blockrun.engine.model import registry
 from blockrun.engine.app.cli import main
 from blockrun.engine.app.edit.yamltext import number_text
+from blockrun.engine.model.constraints import Bounds, declared
 from blockrun.engine.model.params import NumericMarker, check_port_count
 
 #: Block types whose params are covered elsewhere (see the module docstring).
@@ -67,111 +68,88 @@ INPUT_SHAPES: dict[tuple[str, str], tuple] = {("Demux", "in"): (6,), ("Selector"
                                               ("Normalize", "in"): (3,), ("MatrixProduct", "a"): (9,),
                                               ("MatrixProduct", "b"): (9,)}
 
-# Bad values from the blocks' documented constraints: {(type, param): {label: value}}.
-_POSITIVE = {"zero": 0.0, "negative": -1.0, "infinite": INF}          # "> 0", finite
-_NON_NEGATIVE = {"negative": -1.0, "infinite": INF}                   # ">= 0", finite
-_SAMPLE_TIME = {"zero": 0.0, "negative": -0.5, "infinite": INF}      # "> 0, or -1"
-_THREE = {"two-elements": [0.0, 0.0], "four-elements": [0.0, 0.0, 0.0, 0.0]}
-_SEED = {"negative": -1.0, "fraction": 0.5, "too-large": 2.0 ** 53}
+# Bad values no declaration can state, by reason: {(type, param): {label: value}}. Every other
+# constraint is declared on the block's Params (`Bounds`, `Length`, Literal choices, port counts)
+# and its bad values are derived (`declared_bad_values`); `test_hand_written_cases_are_not_derivable`
+# fails when an entry here becomes a declaration's business.
+BETWEEN_PARAMS = "a relation between two params (lower <= upper, a mode that forbids a param, matrix sizes)"
+WITHIN_VALUE = "a relation between the elements of one value (increasing times, row lengths, index lists)"
+GRAMMAR = "the grammar of a string or name list, checked by its own parser"
+NEEDS_DT = "depends on the diagram's base step dt, which the params do not know"
+STRUCTURE = "a structural param of the engine (a port's shape, a transfer function's degree)"
+
 # With both limits given, a mismatch is reported at `upper` (so no length case for `lower`).
 _LIMITS = {"lower": {"above-upper": 2.0},
            "upper": {"below-lower": -2.0, "length-mismatch": [1.0, 1.0, 1.0]}}
 
-DOCUMENTED: dict[tuple[str, str], dict[str, Any]] = {
-    ("Sum", "signs"): {"not-a-sign": "+*", "empty": "", "too-many": "+" * (MAX_PORTS + 1)},
-    ("Product", "ops"): {"not-an-op": "*+", "empty": "", "too-many": "*" * (MAX_PORTS + 1)},
-    ("Saturation", "lower"): _LIMITS["lower"],
-    ("Saturation", "upper"): _LIMITS["upper"],
-    ("DeadZone", "lower"): _LIMITS["lower"],
-    ("DeadZone", "upper"): _LIMITS["upper"],
-    ("Logic", "n"): {"one": 1, "with-not": 2},
-    ("Integrator", "lower"): {"above-initial": 1.0},
-    ("Integrator", "upper"): {"below-initial": -1.0, "below-lower": -1.0},
-    ("FirstOrderLag", "time_constant"): _POSITIVE,
-    ("TransferFunction", "num"): {"improper": [1.0, 2.0, 3.0], "empty": []},
-    ("TransferFunction", "den"): {"leading-zero": [0.0, 1.0], "pure-gain": [1.0], "empty": []},
-    ("TransferFunction", "initial"): {"wrong-length": [0.0, 0.0]},
-    ("StateSpace", "A"): {"not-square": [[-1.0, 0.0]], "empty": [], "ragged": [[-1.0], [0.0, 1.0]]},
-    ("StateSpace", "B"): {"wrong-rows": [[1.0], [1.0]], "empty": []},
-    ("StateSpace", "C"): {"wrong-columns": [[1.0, 1.0]], "empty": []},
-    ("StateSpace", "D"): {"wrong-shape": [[1.0, 1.0]]},
-    ("StateSpace", "initial"): {"wrong-length": [0.0, 0.0]},
-    ("UnitDelay", "sample_time"): _SAMPLE_TIME,
-    ("ZeroOrderHold", "sample_time"): _SAMPLE_TIME,
-    ("DiscreteIntegrator", "sample_time"): _SAMPLE_TIME,
-    ("Demux", "n"): {"disagrees-with-sizes": 3},
-    ("Demux", "sizes"): {"empty": [], "zero": [0], "fraction": [2.5, 3.5], "unknown-name": ["nosuch + 1"]},
-    ("Selector", "indices"): {"negative": -1, "negative-in-list": [0, -1], "empty": []},
-    ("Expression", "expression"): {"syntax": "a +", "unknown-function": "nosuch(a)",
-                                   "attribute": "a.__class__"},
-    ("Expression", "ports"): {"not-in-expression": ["zz"], "not-names": [1], "missing-port": ["a"]},
-    ("Expression", "constant_names"): {"set-by-hand": ["k"]},
-    ("Expression", "constant_values"): {"set-by-hand": [1.0]},
-    ("Joystick", "deadband"): {"negative": -0.1, "one": 1.0},
-    ("Joystick", "script"): {"short-row": [[0.0, 0.0, 0.0, 0.0]], "empty": [],
-                             "not-increasing": [[1.0, 0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0, 0.0]],
-                             "stick-out-of-range": [[0.0, 2.0, 0.0, 0.0, 0.0]],
-                             "infinite-time": [[INF, 0.0, 0.0, 0.0, 0.0]]},
-    ("Step", "time"): {"infinite": INF},
-    ("Ramp", "start"): {"minus-infinite": -INF},
-    ("Timeline", "times"): {"not-increasing": [1.0, 0.0], "repeated": [0.0, 0.0], "empty": [],
-                            "infinite": [0.0, INF], "minus-infinite": [-INF, 0.0]},
-    ("Timeline", "values"): {"too-few-rows": [0.0], "ragged": [[0.0], [1.0, 2.0]], "bare-number": 1.0,
-                             "empty-rows": [[], []]},
-    ("ElectricMotor", "Ms"): _POSITIVE,
-    ("ElectricMotor", "Omega_idle"): _POSITIVE,
-    ("ElectricMotor", "tc"): _POSITIVE,
-    ("ElectricMotor", "u_max"): _POSITIVE,
-    ("Inport", "shape"): {"negative": [-1], "zero": [0], "matrix": [2, 3], "not-integers": ["n"]},
-    ("Inport", "value"): {"wrong-shape": [1.0, 2.0]},
+HAND_WRITTEN: dict[str, dict[tuple[str, str], dict[str, Any]]] = {
+    GRAMMAR: {
+        ("Sum", "signs"): {"not-a-sign": "+*", "empty": "", "too-many": "+" * (MAX_PORTS + 1)},
+        ("Product", "ops"): {"not-an-op": "*+", "empty": "", "too-many": "*" * (MAX_PORTS + 1)},
+        ("Expression", "expression"): {"syntax": "a +", "unknown-function": "nosuch(a)",
+                                       "attribute": "a.__class__"},
+        ("Expression", "ports"): {"not-in-expression": ["zz"], "not-names": [1], "missing-port": ["a"]},
+        ("Expression", "constant_names"): {"set-by-hand": ["k"]},
+        ("Expression", "constant_values"): {"set-by-hand": [1.0]},
+    },
+    BETWEEN_PARAMS: {
+        ("Saturation", "lower"): _LIMITS["lower"],
+        ("Saturation", "upper"): _LIMITS["upper"],
+        ("DeadZone", "lower"): _LIMITS["lower"],
+        ("DeadZone", "upper"): _LIMITS["upper"],
+        ("Logic", "n"): {"one": 1, "with-not": 2},
+        ("Integrator", "lower"): {"above-initial": 1.0},
+        ("Integrator", "upper"): {"below-initial": -1.0, "below-lower": -1.0},
+        ("TransferFunction", "initial"): {"wrong-length": [0.0, 0.0]},
+        ("StateSpace", "A"): {"not-square": [[-1.0, 0.0]], "empty": [], "ragged": [[-1.0], [0.0, 1.0]]},
+        ("StateSpace", "B"): {"wrong-rows": [[1.0], [1.0]], "empty": []},
+        ("StateSpace", "C"): {"wrong-columns": [[1.0, 1.0]], "empty": []},
+        ("StateSpace", "D"): {"wrong-shape": [[1.0, 1.0]]},
+        ("StateSpace", "initial"): {"wrong-length": [0.0, 0.0]},
+        ("Demux", "n"): {"disagrees-with-sizes": 3},
+        ("Inport", "value"): {"wrong-shape": [1.0, 2.0]},
+        ("PositionSensor", "velocity_noise_std"): {"with-differentiate": 0.1},
+        ("PositionSensor", "velocity_bias"): {"with-differentiate": 0.1},
+        ("Trajectory", "height"): {"not-a-helix": 1.0},          # the example is a figure-eight
+        ("Trajectory", "times"): {"not-waypoints": [0.0, 1.0]},
+        ("Trajectory", "points"): {"not-waypoints": [[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]],
+                                   "too-few-rows": [[0.0, 0.0, 0.0]], "two-values": [[0.0, 0.0], [1.0, 1.0]]},
+        ("Trajectory", "minimize"): {"not-waypoints": "jerk"},
+        ("AttitudeEstimator", "field_world"): {"no-horizontal-part": [0.0, 0.0, -45.0]},
+    },
+    WITHIN_VALUE: {
+        ("Demux", "sizes"): {"empty": [], "zero": [0], "fraction": [2.5, 3.5], "unknown-name": ["nosuch + 1"]},
+        ("Selector", "indices"): {"negative": -1, "negative-in-list": [0, -1], "empty": []},
+        ("Joystick", "script"): {"short-row": [[0.0, 0.0, 0.0, 0.0]], "empty": [],
+                                 "not-increasing": [[1.0, 0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0, 0.0]],
+                                 "stick-out-of-range": [[0.0, 2.0, 0.0, 0.0, 0.0]],
+                                 "infinite-time": [[INF, 0.0, 0.0, 0.0, 0.0]]},
+        ("Timeline", "times"): {"not-increasing": [1.0, 0.0], "repeated": [0.0, 0.0], "empty": []},
+        ("Timeline", "values"): {"too-few-rows": [0.0], "ragged": [[0.0], [1.0, 2.0]], "bare-number": 1.0,
+                                 "empty-rows": [[], []]},
+        ("Trajectory", "times"): {"not-increasing": [1.0, 0.0], "one-time": [0.0]},
+    },
+    STRUCTURE: {
+        ("TransferFunction", "num"): {"improper": [1.0, 2.0, 3.0], "empty": []},
+        ("TransferFunction", "den"): {"leading-zero": [0.0, 1.0], "pure-gain": [1.0], "empty": []},
+        ("Inport", "shape"): {"negative": [-1], "zero": [0], "matrix": [2, 3], "not-integers": ["n"]},
+    },
+    NEEDS_DT: {
+        ("GPS", "sample_time"): {"off-the-step": 0.0015},
+        ("GPS", "latency"): {"not-whole-steps": 0.0015, "too-long": 1e6},
+    },
 }
-for _rotor in ("RotorForces", "QuadcopterDynamics", "QuadcopterRigidBody"):
-    DOCUMENTED.update({(_rotor, "k"): _POSITIVE, (_rotor, "b"): _NON_NEGATIVE,
-                       (_rotor, "lx"): _POSITIVE, (_rotor, "ly"): _POSITIVE})
-for _body in ("QuadcopterDynamics", "QuadcopterRigidBody"):
-    DOCUMENTED.update({(_body, p): _POSITIVE for p in ("m", "Ix", "Iy", "Iz")})
-    DOCUMENTED.update({(_body, p): _NON_NEGATIVE for p in ("g", "kd")})
-    DOCUMENTED.update({(_body, p): _THREE for p in ("position0", "velocity0", "angles0", "rates0")})
-DOCUMENTED.update({("QuadcopterRigidBody", "Ir"): _NON_NEGATIVE,
-                   ("QuadcopterRigidBody", "angles0"): {"infinite": [INF, 0.0, 0.0], **_THREE}})
-for _sensor in ("PositionSensor", "AttitudeSensor", "AngularRateSensor"):
-    DOCUMENTED.update({(_sensor, "sample_time"): _SAMPLE_TIME, (_sensor, "seed"): _SEED,
-                       (_sensor, "noise_std"): {"negative": -0.1, **_THREE}, (_sensor, "bias"): _THREE})
-DOCUMENTED.update({("PositionSensor", "velocity_noise_std"): {"negative": -0.1, "with-differentiate": 0.1, **_THREE},
-                   ("PositionSensor", "velocity_bias"): {"with-differentiate": 0.1, **_THREE}})
+
+
+def hand_written(type_name: str, param: str) -> dict[str, Any]:
+    """The hand-written bad values of one param (from every reason)."""
+    out: dict[str, Any] = {}
+    for cases in HAND_WRITTEN.values():
+        out.update(cases.get((type_name, param), {}))
+    return out
+
+
 _WAYPOINTS = {"kind": "waypoints", "times": [0.0, 1.0], "points": [[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]]}
-DOCUMENTED.update({("Trajectory", p): _POSITIVE for p in ("radius", "width", "period")})
-DOCUMENTED.update({
-    ("Trajectory", "ramp"): _NON_NEGATIVE,
-    ("Trajectory", "centre"): {"infinite": [INF, 0.0, 0.0], **_THREE},
-    ("Trajectory", "height"): {"not-a-helix": 1.0},          # the example is a figure-eight
-    ("Trajectory", "times"): {"not-increasing": [1.0, 0.0], "one-time": [0.0], "not-waypoints": [0.0, 1.0]},
-    ("Trajectory", "points"): {"too-few-rows": [[0.0, 0.0, 0.0]], "two-values": [[0.0, 0.0], [1.0, 1.0]],
-                               "not-waypoints": [[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]]},
-    ("Trajectory", "minimize"): {"unknown": "crackle", "not-waypoints": "jerk"},
-    ("Trajectory", "kind"): {"unknown": "spiral"},
-    ("Trajectory", "heading"): {"unknown": "north"},
-})
-_STD = {"negative": -0.1, **_THREE}
-_FINITE_THREE = {"infinite": [INF, 0.0, 0.0], **_THREE}
-DOCUMENTED.update({("IMU", "sample_time"): _SAMPLE_TIME, ("IMU", "seed"): _SEED,
-                   ("IMU", "gyro_range"): _POSITIVE, ("IMU", "accel_range"): _POSITIVE,
-                   ("IMU", "gyro_bias"): _FINITE_THREE, ("IMU", "accel_bias"): _FINITE_THREE})
-DOCUMENTED.update({("IMU", f"{s}_{p}"): _STD for s in ("gyro", "accel") for p in ("noise_density", "bias_random_walk")})
-DOCUMENTED.update({("GPS", "sample_time"): {"off-the-step": 0.0015, **_SAMPLE_TIME}, ("GPS", "seed"): _SEED,
-                   ("GPS", "position_std"): _STD, ("GPS", "velocity_std"): _STD,
-                   ("GPS", "latency"): {"not-whole-steps": 0.0015, "too-long": 1e6, **_NON_NEGATIVE}})
-DOCUMENTED.update({("Barometer", "sample_time"): _SAMPLE_TIME, ("Barometer", "seed"): _SEED,
-                   ("Barometer", "noise_std"): _NON_NEGATIVE, ("Barometer", "bias_random_walk"): _NON_NEGATIVE,
-                   ("Barometer", "bias"): {"infinite": INF}})
-DOCUMENTED.update({("Magnetometer", "sample_time"): _SAMPLE_TIME, ("Magnetometer", "seed"): _SEED,
-                   ("Magnetometer", "noise_std"): _STD, ("Magnetometer", "bias"): _FINITE_THREE,
-                   ("Magnetometer", "field_world"): {"bare-number": 1.0, **_FINITE_THREE}})
-DOCUMENTED.update({("AttitudeEstimator", "kp"): _NON_NEGATIVE, ("AttitudeEstimator", "ki"): _NON_NEGATIVE,
-                   ("AttitudeEstimator", "sample_time"): _SAMPLE_TIME,
-                   ("AttitudeEstimator", "angles0"): _FINITE_THREE,
-                   ("AttitudeEstimator", "field_world"): {"no-horizontal-part": [0.0, 0.0, -45.0],
-                                                          **_FINITE_THREE}})
 
 #: Base params the block under test needs for a case beyond its `example` (e.g. a
 #: Saturation vector limit to mismatch).
@@ -288,6 +266,55 @@ def _near_miss(choices: tuple) -> str:
             if miss not in choices:
                 return miss
     raise AssertionError(f"no near miss for {choices}")
+
+
+def bounds_violations(bounds: Bounds) -> dict[str, float]:
+    """Numbers just outside a declared `Bounds`: at an open bound, beyond a closed one (one
+    unit, or half a unit where that is the allowed `or_value`), the infinities on a side
+    without a bound, and a fraction when the numbers must be whole."""
+    bad: dict[str, float] = {}
+    low = bounds.lower()
+    if low is not None:
+        if bounds.gt is not None:
+            bad["zero" if low == 0 else "at-lower-bound"] = low
+        below = low - 1.0 if low - 1.0 != bounds.or_value else low - 0.5
+        bad["negative" if low == 0 else "below-lower-bound"] = below
+    high = bounds.upper()
+    if high is not None:
+        bad["at-upper-bound" if bounds.lt is not None else "above-upper-bound"] = high if bounds.lt is not None else high + 1.0
+    if bounds.finite or bounds.whole:
+        if high is None:
+            bad["infinite"] = INF
+        if low is None:
+            bad["minus-infinite"] = -INF
+    if bounds.whole:
+        bad["fraction"] = (low or 0.0) + 0.5
+    return bad
+
+
+def declared_bad_values(kind: Kind, valid: Any, field: Any) -> dict[str, Any]:
+    """Bad values of a field from its declared `Bounds` and `Length` (engine/model/constraints.py):
+    a violating number in place of the first number of a valid value; vectors one element short
+    and one too long (and a bare number where the length admits none)."""
+    bounds, length = declared(field)
+    bad: dict[str, Any] = {}
+    if bounds is not None:
+        bad.update({label: numeric_value(kind, valid, number) for label, number in bounds_violations(bounds).items()})
+    if length is not None:
+        element = (_numbers(valid) or [0.5])[0]
+        bad["empty" if length.n == 1 else f"{length.n - 1}-elements"] = [element] * (length.n - 1)
+        bad[f"{length.n + 1}-elements"] = [element] * (length.n + 1)
+        if not length.number:
+            bad["bare-number"] = element
+    return bad
+
+
+def _numbers(value: Any) -> list[float]:
+    if isinstance(value, bool):
+        return []
+    if isinstance(value, (int, float)):
+        return [float(value)]
+    return [n for item in value for n in _numbers(item)] if isinstance(value, list) else []
 
 
 def generic_bad_values(kind: Kind, valid: Any) -> dict[str, Any]:
@@ -407,8 +434,8 @@ def valid_value(cls: type, name: str) -> Any:
 def bad_cases(type_name: str, cls: type) -> list[Case]:
     out = []
     for name, f in cls.Params.model_fields.items():
-        bad = generic_bad_values(field_kind(f), valid_value(cls, name))
-        bad.update(DOCUMENTED.get((type_name, name), {}))
+        kind, valid = field_kind(f), valid_value(cls, name)
+        bad = {**generic_bad_values(kind, valid), **declared_bad_values(kind, valid, f), **hand_written(type_name, name)}
         for label, value in bad.items():
             context = CASE_CONTEXT.get((type_name, name, label), {})
             out.append(Case(type_name, name, label, value, tuple(context.items())))
@@ -519,9 +546,40 @@ def test_every_block_and_param_has_cases() -> None:
         for name, f in cls.Params.model_fields.items():
             assert (type_name, name) in covered, f"no bad-input case for {type_name}.{name}"
             if field_kind(f).name in ("string", "names"):  # no generic bad value beyond the type
-                assert (type_name, name) in DOCUMENTED, f"give {type_name}.{name} bad values in DOCUMENTED"
+                assert hand_written(type_name, name), f"give {type_name}.{name} bad values in HAND_WRITTEN"
     assert EXCLUDED <= set(registry.all_types()), "EXCLUDED names a block type that no longer exists"
-    for type_name, name in list(DOCUMENTED) + [k[:2] for k in CASE_CONTEXT]:
+    for type_name, name in [k for cases in HAND_WRITTEN.values() for k in cases] + [k[:2] for k in CASE_CONTEXT]:
         assert name in registry.all_types()[type_name].Params.model_fields, f"{type_name}.{name} is not a param"
     ids = [c.id for c in ALL_CASES + ALL_EDGE_CASES]
     assert len(ids) == len(set(ids)), "case ids must be unique"
+
+
+def test_hand_written_cases_are_not_derivable() -> None:
+    """A hand-written case is one no declaration states: not a number outside the param's
+    declared `Bounds` (that case is derived), nor a label a derived case already has."""
+    for reason, cases in HAND_WRITTEN.items():
+        assert reason.strip(), "every group of hand-written cases says why it cannot be derived"
+        for (type_name, name), bad in cases.items():
+            f = registry.all_types()[type_name].Params.model_fields[name]
+            kind, valid = field_kind(f), valid_value(registry.all_types()[type_name], name)
+            derived = {**generic_bad_values(kind, valid), **declared_bad_values(kind, valid, f)}
+            assert not set(bad) & set(derived), f"{type_name}.{name}: {sorted(set(bad) & set(derived))} are derived"
+            bounds, _ = declared(f)
+            for label, value in bad.items():
+                numbers = _numbers(value) if not isinstance(value, str) else []
+                assert bounds is None or all(map(bounds.holds, numbers)), \
+                    f"{type_name}.{name}-{label} breaks the declared Bounds: it is derived, delete it here"
+
+
+def test_declared_constraints_give_their_cases() -> None:
+    """The derivation itself: what a few declarations turn into."""
+    assert bounds_violations(Bounds(gt=0)) == {"zero": 0.0, "negative": -1.0, "infinite": INF}
+    assert bounds_violations(Bounds(gt=0, or_value=-1)) == {"zero": 0.0, "negative": -0.5, "infinite": INF}
+    assert bounds_violations(Bounds(ge=0, lt=1)) == {"negative": -1.0, "at-upper-bound": 1.0}
+    assert bounds_violations(Bounds(ge=0, lt=2 ** 53, whole=True)) == {"negative": -1.0, "at-upper-bound": 2.0 ** 53,
+                                                                       "fraction": 0.5}
+    assert bounds_violations(Bounds()) == {"infinite": INF, "minus-infinite": -INF}
+    cls = registry.all_types()["Magnetometer"]
+    bad = declared_bad_values(Kind("array"), valid_value(cls, "field_world"), cls.Params.model_fields["field_world"])
+    assert bad == {"infinite": [INF, 0.0, -45.0], "minus-infinite": [-INF, 0.0, -45.0], "2-elements": [20.0, 20.0],
+                   "4-elements": [20.0] * 4, "bare-number": 20.0}
