@@ -210,10 +210,13 @@ def _times_fast_pole(den: list[float], times: int, tau: float = 0.01) -> list[fl
 
 
 class _TFParams(ParamsModel):
-    num: Vector = Field(..., description="numerator coefficients, highest power of s first")
-    den: Vector = Field(..., description="denominator coefficients, highest power of s first; den[0] != 0")
+    num: Vector = Field(..., description="numerator coefficients, highest power of s first; "
+                                         "that of s^k in [output unit s^k / input unit]")
+    den: Vector = Field(..., description="denominator coefficients, highest power of s first; den[0] != 0; "
+                                         "that of s^k in [s^k]")
     initial: Optional[Vector] = Field(None, description="initial state of the controllable canonical "
-                                                        "realization (len(den) - 1 values); zeros if omitted")
+                                                        "realization (len(den) - 1 values); zeros if omitted "
+                                                        "[state unit]")
 
     @model_validator(mode="after")
     def _proper(self) -> "_TFParams":
@@ -336,7 +339,7 @@ class _SSParams(ParamsModel):
     C: Matrix = Field(..., description="output matrix, p x n [output unit / state unit]")
     D: Optional[Matrix] = Field(None, description="feedthrough matrix, p x m; zeros if omitted "
                                                   "[output unit / input unit]")
-    initial: Optional[Vector] = Field(None, description="initial state x(0), n values; zeros if omitted")
+    initial: Optional[Vector] = Field(None, description="initial state x(0), n values; zeros if omitted [state unit]")
 
     @model_validator(mode="after")
     def _shapes(self) -> "_SSParams":

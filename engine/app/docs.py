@@ -11,6 +11,7 @@ from pydantic_core import PydanticUndefined
 
 from ..model import registry
 from ..model.block import Block
+from ..model.constraints import constraint_text
 from ..model.params import NumericMarker
 
 
@@ -124,7 +125,8 @@ def block_reference(cls: type[Block], width: int | None = None) -> str:
     fields = {n: f for n, f in cls.Params.model_fields.items() if not f.exclude}
     lines.append("Parameters:" if fields else "Parameters: none")
     for name, f in fields.items():
-        lines.append(f"  {name}: {_type_name(f)} = {_default(f)}")
+        must = constraint_text(f, name)
+        lines.append(f"  {name}: {_type_name(f)} = {_default(f)}" + (f" ({must})" if must else ""))
         if f.description:
             desc = plain(f.description)
             lines += (textwrap.wrap(desc, max(width, 40), initial_indent="      ", subsequent_indent="      ",

@@ -24,7 +24,10 @@ from pydantic_core import core_schema
 
 
 def _number(v: float) -> str:
-    return f"{v:g}" if v != int(v) or abs(v) < 1e6 else f"{v:.0f}"
+    """A bound as a person writes it: 0.5, -1, 1e+06, 2**53."""
+    if v > 2 ** 20 and math.log2(v).is_integer():
+        return f"2**{int(math.log2(v))}"
+    return f"{v:g}"
 
 
 @dataclass(frozen=True)
@@ -138,8 +141,8 @@ def declared(field: Any) -> tuple[Bounds | None, Length | None]:
     return (bounds[0] if bounds else None), (lengths[0] if lengths else None)
 
 
-def constraint_text(field: Any) -> str:
-    """What `declared` says about a field, for the block reference ('' when nothing)."""
+def constraint_text(field: Any, name: str) -> str:
+    """What `declared` says about the field `name`, for the block reference ('' when nothing)."""
     bounds, length = declared(field)
-    parts = ([length.text()] if length else []) + ([bounds.text()] if bounds else [])
+    parts = ([length.text()] if length else []) + ([bounds.text(name)] if bounds else [])
     return "; ".join(parts)

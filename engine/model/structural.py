@@ -21,7 +21,7 @@ class _InportParams(ParamsModel):
                              description="[] for a scalar, [n] for a vector of n; inside a subsystem, "
                                          "[] accepts any shape unless 'value' says otherwise")
     dtype: Literal["float", "bool", "int"] = Field("float", description="signal type")
-    value: Array = Field(0.0, description="value until the host sets one (top level only)")
+    value: Array = Field(0.0, description="value until the host sets one (top level only) [signal unit]")
 
     @field_validator("shape")
     @classmethod
