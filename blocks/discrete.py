@@ -1,4 +1,4 @@
-"""Discrete blocks: UnitDelay, ZeroOrderHold, DiscreteIntegrator, TrackHold.
+"""Discrete blocks: UnitDelay, ZeroOrderHold, DiscreteIntegrator, RateLimiter, TrackHold.
 
 They are sampled: outputs are computed at the sample hits t_k = j * Ts and held in
 between; `update` runs at the same hits. ``sample_time = -1`` (`INHERIT`) means the
@@ -146,6 +146,54 @@ class DiscreteIntegrator(_Sampled):
 
 
 # ----------------------------------------------------------------------------------------------
+
+
+class _RateLimiterParams(ParamsModel):
+    sample_time: SampleTime = Field(INHERIT, description=_TS_DOC)
+    rising: Annotated[ScalarOrVector, Bounds(ge=0, finite=False)] = Field(
+        1.0, description="largest rate of increase R >= 0, inf for none (scalar or vector) [unit of in/s]")
+    falling: Annotated[ScalarOrVector, Bounds(le=0, finite=False)] = Field(
+        -1.0, description="largest rate of decrease F <= 0, -inf for none (scalar or vector) [unit of in/s]")
+    initial: ScalarOrVector = Field(0.0, description="the output the first sample starts from, x[0] [unit of in]")
+
+
+@register
+class RateLimiter(_Sampled):
+    """Limit how fast a signal may change:
+    ``out[k] = x[k] + clip(in[k] - x[k], falling * Ts, rising * Ts)``, ``x[k+1] = out[k]``, ``x[0] = initial``.
+
+    The output follows ``in`` but rises by at most ``rising * Ts`` and falls by at most
+    ``-falling * Ts`` per sample (elementwise), as Simulink's Rate Limiter does at a fixed step;
+    Ts is sample_time, or the base step dt when sample_time is -1. The first sample starts from
+    ``initial``: a step of the input becomes a ramp of slope ``rising`` (or ``falling``) that
+    ends exactly on the new value (within the limits, out is in). ``rising = inf`` (``falling = -inf``) leaves that direction
+    unlimited. Ports: ``in`` (float, scalar or vector) -> ``out`` (float, broadcast of ``in``,
+    ``rising``, ``falling`` and ``initial``). Units: out has the unit of in; rising and falling
+    in that unit per second; sample_time in seconds.
+    """
+
+    family = "discrete"
+    unit_from_inputs = ("in",)
+    inputs = (Port("in"),)
+    outputs = (Port("out"),)
+    Params = _RateLimiterParams
+    broadcast_params = ("rising", "falling", "initial")
+
+    def dstate_shape(self):
+        return self.out_shapes[0]
+
+    def initial_dstate(self, p):
+        return p.initial
+
+    def output(self, t, u, x, xd, p):
+        target = lift(u[0], xd.ndim)
+        up, down = p.rising * p.Ts, p.falling * p.Ts
+        change = target - xd
+        # within the limits out is in itself (x + (in - x) may round off it)
+        return np.where(change > up, xd + up, np.where(change < down, xd + down, target)).astype(np.float64)
+
+    def update(self, t, u, x, xd, p):
+        return self.output(t, u, x, xd, p)
 
 
 class _TrackHoldParams(ParamsModel):

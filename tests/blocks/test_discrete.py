@@ -1,15 +1,16 @@
-"""Discrete blocks against hand-computed values: UnitDelay, ZeroOrderHold, DiscreteIntegrator."""
+"""Discrete blocks against hand-computed values: UnitDelay, ZeroOrderHold, DiscreteIntegrator,
+RateLimiter, TrackHold."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from blockrun.blocks.discrete import DiscreteIntegrator, UnitDelay, ZeroOrderHold
+from blockrun.blocks.discrete import DiscreteIntegrator, RateLimiter, UnitDelay, ZeroOrderHold
 from blockrun.engine import INHERIT, ShapeError
 from blockrun.engine.testing import BlockUnderTest
 
-SAMPLED = [UnitDelay, ZeroOrderHold, DiscreteIntegrator]
+SAMPLED = [UnitDelay, ZeroOrderHold, DiscreteIntegrator, RateLimiter]
 
 
 @pytest.mark.parametrize("cls", SAMPLED)
@@ -138,6 +139,71 @@ def test_discrete_integrator_shapes():
         BlockUnderTest(DiscreteIntegrator, gain=[1.0, 2.0], in_shapes=[(3,)])
     with pytest.raises(ValidationError, match="matrix"):
         DiscreteIntegrator.Params(gain=[[1.0, 2.0]])
+
+
+# -- RateLimiter ----------------------------------------------------------------------------------
+# dt = 0.125 and rates of whole units: every limit R * Ts is a binary fraction, so the hand-computed
+# values below are exact.
+
+
+def test_rate_limiter_limits_each_direction_and_passes_small_changes_exactly():
+    b = BlockUnderTest(RateLimiter, rising=2.0, falling=-4.0, dt=0.125)   # +0.25, -0.5 per sample
+    assert b.block.input_ports()[0].feedthrough is True
+    assert b.state_shape is None and b.dstate_shape == () and b.initial_dstate() == 0.0
+    assert b.output(1.0) == 0.25                      # rising: at most 2 * 0.125
+    assert b.output(-3.0) == -0.5                     # falling: at most 4 * 0.125
+    assert b.output(0.1) == 0.1                       # inside the limits: in itself, not x + (in - x)
+    assert b.output(0.05, xd=0.2) == 0.05             # where 0.2 + (0.05 - 0.2) is 0.04999999999999999
+    assert b.output(1.0, xd=0.5) == 0.75
+    assert b.update(1.0, xd=0.5) == 0.75              # the state is the output
+    assert BlockUnderTest(RateLimiter, initial=2.0, dt=0.125).output(0.0) == 1.875   # starts from initial
+
+
+def test_rate_limiter_unlimited_direction():
+    b = BlockUnderTest(RateLimiter, rising=float("inf"), falling=-1.0, dt=0.125)
+    assert b.output(1e6) == 1e6
+    assert b.output(-1e6) == -0.125
+    b = BlockUnderTest(RateLimiter, rising=0.0, falling=-float("inf"), dt=0.125)   # may only fall
+    assert b.output(5.0, xd=1.0) == 1.0 and b.output(-5.0, xd=1.0) == -5.0
+
+
+def test_rate_limiter_vector_and_batch():
+    b = BlockUnderTest(RateLimiter, rising=[1.0, 2.0, 8.0], falling=-8.0, in_shapes=[()], dt=0.125)
+    assert b.out_shapes == [(3,)]
+    np.testing.assert_array_equal(b.output(0.5), [0.125, 0.25, 0.5])
+    np.testing.assert_array_equal(b.output(-2.0, xd=[0.0, 0.0, 0.0]), [-1.0, -1.0, -1.0])
+    BlockUnderTest.batch_invariant(RateLimiter, [{"rising": 1.0}, {"rising": 2.0, "initial": 1.0}, {"falling": -0.5}],
+                                   inputs=[[3.0], [-4.0], [0.25]], xd=[0.0, 1.0, -2.0])
+    BlockUnderTest.batch_invariant(RateLimiter, [{"rising": [1.0, 3.0]}] * 3,
+                                   inputs=[[[1.0, 2.0]], [[-1.0, 0.0]], [[0.0, 9.0]]], in_shapes=[(2,)])
+
+
+def test_rate_limiter_params():
+    with pytest.raises(ValidationError, match="rising must be >= 0"):
+        RateLimiter.Params(rising=-1.0)
+    with pytest.raises(ValidationError, match="falling must be <= 0"):
+        RateLimiter.Params(falling=[0.0, 1.0])
+    with pytest.raises(ShapeError):
+        BlockUnderTest(RateLimiter, rising=[1.0, 2.0], in_shapes=[(3,)])
+
+
+def test_rate_limiter_turns_a_step_into_a_ramp_in_a_diagram():
+    from blockrun.engine import Simulation, compile, load_text
+    d = load_text("""
+blockrun: 1
+simulation: {t_end: 1.0, dt: 0.125, solver: rk4}
+blocks:
+  up:   {type: Step, time: 0.25, before: 0.0, after: 1.0}
+  rl:   {type: RateLimiter, rising: 2.0, falling: -1.0, inputs: [up]}
+  down: {type: Step, time: 0.5, before: 1.0, after: 0.0}
+  slow: {type: RateLimiter, sample_time: 0.25, initial: 1.0, inputs: [down]}
+record: {rl: rl, slow: slow}
+""")
+    rec = Simulation(compile(d)).run()
+    # t = 0, 0.125, ..., 1: the step at 0.25 rises 0.25 per step and ends exactly on 1
+    np.testing.assert_array_equal(rec["rl"], [0, 0, 0.25, 0.5, 0.75, 1, 1, 1, 1])
+    # sampled every 0.25 s (held in between): falls by 1 * 0.25 per sample from t = 0.5
+    np.testing.assert_array_equal(rec["slow"], [1, 1, 1, 1, 0.75, 0.75, 0.5, 0.5, 0.25])
 
 
 # -- TrackHold -------------------------------------------------------------------------------------
