@@ -6,6 +6,7 @@ third-party block authors alike).
     b = BlockUnderTest("Gain", gain=2.0, in_shapes=[(3,)])
     BlockUnderTest.batch_invariant("Gain", [{"gain": 1}, {"gain": 2}, {"gain": 3}],
                                    inputs=[[1.0], [2.0], [3.0]])
+    assert_backends_agree("Gain")      # interpreter, fused scalar and batch code, numba
 
 Inputs and results are given without the batch axis; `output_batch` and friends
 take and return arrays with it.
@@ -173,3 +174,20 @@ class BlockUnderTest:
             per_instance("derivative")
         if batch.dstate_shape is not None:
             per_instance("update")
+
+
+def assert_backends_agree(*type_names: str, numba: bool = True) -> None:
+    """Run the block types on generated inputs (their class's `example` params) on the
+    interpreter, fused scalar code, fused batch code and, with `numba`, numba, as
+    tests/engine/test_conformance.py does for every registered type; raise AssertionError
+    naming every output that differs from the interpreter by more than its block's `max_ulps`."""
+    from .backends import conformance
+    found = conformance.cases(type_names)
+    missing = sorted(set(type_names) - {c["type"] for c in found})
+    if missing:
+        raise AssertionError(f"{missing}: no generated inputs (scalar, vector of 3 or 4) compile with the "
+                             "class's `example` params: give the class an `example` that does")
+    ran = conformance.runs(found, with_numba=numba)
+    problems = [p for backend in conformance.BACKENDS for p in conformance.disagreements(ran, backend)]
+    if problems:
+        raise AssertionError("\n".join(problems))

@@ -21,13 +21,17 @@ Bad values are derived from each field's annotation and metadata (`field_kind`):
 - Literal choices: a near miss (another case, or a doubled symbol) and an unknown word;
 - Boolean params: ``2`` and ``"maybe"`` (no block has one today).
 
-`DOCUMENTED` adds the constraints the blocks state in their docstrings and validators
-(positive time constants, sample times > 0 or -1, vector lengths, proper transfer
-functions, square matrices, increasing times, ...); string params get all their bad values
-there. `CASE_CONTEXT` gives a case the other params it needs (a Logic ``op: not`` for its
-``n``). `test_every_block_and_param_has_cases` fails when a block or a param is added
-without cases here. `test_edge_number` also puts extreme numbers (±inf, ±1e308, 1e-300,
-1e20) in every numeric param: accepted or refused by the contract, never a crash.
+The params' declared constraints (`Bounds`, `Length`: engine/model/constraints.py) add their
+bad values (`declared_bad_values`): zero and a negative number where a param must be > 0,
+an infinity where it must be finite, a fraction where it must be whole, vectors one element
+short and one too long. What no declaration can state (relations between params or between
+the elements of one value, string grammars, rules that depend on dt) is in `HAND_WRITTEN`,
+grouped by that reason; string params get all their bad values there.
+`test_hand_written_cases_are_not_derivable` keeps it so. `CASE_CONTEXT` gives a case the
+other params it needs (a Logic ``op: not`` for its ``n``). `test_every_block_and_param_has_cases`
+fails when a block or a param is added without cases. `test_edge_number` also puts extreme
+numbers (±inf, ±1e308, 1e-300, 1e20) in every numeric param: accepted or refused by the
+contract, never a crash.
 
 `Subsystem` is left out: its params (a diagram path or an inline diagram, and param
 overrides) are covered by the hand-written cases in ``bad/`` (``subsystem_*.yaml``).
@@ -281,7 +285,10 @@ def bounds_violations(bounds: Bounds) -> dict[str, float]:
         bad["negative" if low == 0 else "below-lower-bound"] = below
     high = bounds.upper()
     if high is not None:
-        bad["at-upper-bound" if bounds.lt is not None else "above-upper-bound"] = high if bounds.lt is not None else high + 1.0
+        if bounds.lt is not None:
+            bad["at-upper-bound"] = high
+        else:
+            bad["positive" if high == 0 else "above-upper-bound"] = high + 1.0
     if bounds.finite or bounds.whole:
         if high is None:
             bad["infinite"] = INF
