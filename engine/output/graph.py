@@ -17,7 +17,6 @@ or Mermaid (`blockrun.engine.output.mermaid`), both drawing a feedback wire dash
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 from ..format.diagram import BlockSpec, Diagram

@@ -27,3 +27,18 @@ def test_doc_example_runs_and_checks_its_result(name, index, code, capsys):
         exec(compile(code, f"{name}[{index}]", "exec", dont_inherit=True), {"__name__": "__doc_example__"})
     finally:
         os.chdir(cwd)
+
+
+def test_the_walkthroughs_listing_of_rate_limiter_is_its_source():
+    # docs/extending.md shows RateLimiter's code (its docstring shortened with "..."): every
+    # code line of the listing is a line of the real class, so the listing cannot drift
+    import inspect
+
+    from blockrun.blocks.discrete import RateLimiter, _RateLimiterParams
+    text = (ROOT / "docs" / "extending.md").read_text()
+    listing = re.search(r"```py\n(\s*class _RateLimiterParams.*?)```", text, re.S).group(1)
+    source = {line.strip() for obj in (RateLimiter, _RateLimiterParams) for line in inspect.getsource(obj).splitlines()}
+    code = [line.strip() for line in listing.splitlines()
+            if line.strip() and "..." not in line and not line.strip().startswith(('"""', "``", "Ports:"))]
+    assert len(code) > 15
+    assert [line for line in code if line not in source] == []
