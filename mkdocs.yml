@@ -41,6 +41,7 @@ nav:
   - The quadcopter: quadcopter.md
   - Trajectory tracking: tracking.md
   - Real sensors and filters: sensors.md
+  - "Scale: many runs on many machines": scale.md
   - Errors: errors.md
   - Resource limits: limits.md
   - Benchmarks: benchmarks.md

@@ -101,7 +101,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="with --executor dask and no --scheduler: the LocalCluster's worker processes "
                           "(default: one per core)")
     run.add_argument("--chunk", type=int, metavar="N",
-                     help="with --executor dask: instances per task (default: about 4 tasks per worker)")
+                     help="with --executor dask: instances per task (default: about 4 tasks per worker, of at least "
+                          "500 instances, at least one task per worker)")
     run.add_argument("--sticks", metavar="OUT/sticks.csv",
                      help="replay a live flight: apply its stick trace at the same steps (joysticks switched "
                           "to host input as in 'blockrun fly'; the flight's params from the run.json beside it); "

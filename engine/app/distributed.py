@@ -27,8 +27,11 @@ import numpy as np
 from ..base.errors import DiagramError, Location, SimulationFault
 from ..plan.layout import State
 
-#: Chunks per worker by default: enough that a slow or lost worker delays the end little.
+#: Chunks per worker by default: enough that a slow or lost worker delays the end little...
 CHUNKS_PER_WORKER = 4
+#: ...but no fewer instances a chunk than this: a batch step costs a fixed part (every block's
+#: call) plus a part per instance, and below some hundreds of instances the fixed part rules.
+MIN_CHUNK = 500
 CONNECT_TIMEOUT_S = 10
 
 
@@ -98,7 +101,10 @@ def chunk_bounds(n: int, chunk: int) -> list[tuple[int, int]]:
 
 
 def default_chunk(n: int, workers: int) -> int:
-    return max(1, math.ceil(n / (CHUNKS_PER_WORKER * max(workers, 1))))
+    """About `CHUNKS_PER_WORKER` chunks a worker, of at least `MIN_CHUNK` instances, but at
+    least one chunk for every worker."""
+    workers = max(workers, 1)
+    return max(1, min(max(math.ceil(n / (CHUNKS_PER_WORKER * workers)), MIN_CHUNK), math.ceil(n / workers)))
 
 
 def connect(settings: DaskSettings) -> tuple[Any, Any]:

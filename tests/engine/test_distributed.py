@@ -105,7 +105,9 @@ def test_a_worker_killed_mid_run_has_its_chunks_rerun_with_the_same_results(clus
 def test_chunks_cover_the_batch_once_in_order():
     assert chunk_bounds(7, 3) == [(0, 3), (3, 6), (6, 7)]
     assert chunk_bounds(3, 5) == [(0, 3)]
-    assert default_chunk(10_000, 2) == 1250 and default_chunk(3, 8) == 1
+    assert default_chunk(10_000, 2) == 1250          # 4 chunks a worker
+    assert default_chunk(2_000, 2) == 500            # of at least 500 instances
+    assert default_chunk(40, 2) == 20 and default_chunk(3, 8) == 1   # and a chunk for every worker
 
 
 @pytest.mark.parametrize("extra, words", [

@@ -1,0 +1,71 @@
+"""Monte Carlo of quad_fl with sensor noise on Dask: ``python -m benchmarks.bench_montecarlo``.
+
+Runs ``blockrun diagrams/quad_fl_sensors.yaml --monte-carlo N --vary m=normal(5, 0.1)
+--executor dask --workers W`` (no traces: summary.csv and run.json, as a design study does)
+for each W given, as whole commands (wall time, cluster start-up included), and prints the
+wall times, the flights per second, the speed-up from the first W to the others, and from
+these what a million flights would take on 10, 100 and 1,000 workers, assuming each worker
+is one core like these and that the per-flight cost stays that of the largest W measured
+(no scheduler limit: Dask's overhead per task is about a millisecond, a chunk of flights
+runs for seconds).
+
+Not part of ``python -m benchmarks`` (it runs for minutes): run it on a quiet machine.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from .common import ROOT
+
+DIAGRAM = "diagrams/quad_fl_sensors.yaml"
+
+
+def run(flights: int, workers: int, t_end: float | None, chunk: int | None) -> float:
+    """Wall seconds of one whole Monte Carlo command on a LocalCluster of `workers`."""
+    with tempfile.TemporaryDirectory() as out:
+        cmd = [sys.executable, "-m", "blockrun.engine.app.cli", "run", DIAGRAM, "--monte-carlo", str(flights),
+               "--vary", "m=normal(5, 0.1)", "--seed", "1", "--executor", "dask", "--workers", str(workers),
+               "--quiet", "--out", str(Path(out) / "mc")]
+        if t_end is not None:
+            cmd += ["--t-end", str(t_end)]
+        if chunk is not None:
+            cmd += ["--chunk", str(chunk)]
+        t0 = time.perf_counter()
+        subprocess.run(cmd, cwd=ROOT, check=True)
+        return time.perf_counter() - t0
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.bench_montecarlo", description=__doc__.splitlines()[0])
+    ap.add_argument("--flights", type=int, default=10_000, help="draws (default 10,000)")
+    ap.add_argument("--workers", type=int, nargs="+", default=[1, 2], help="LocalCluster sizes (default 1 2)")
+    ap.add_argument("--t-end", type=float, default=None, help="seconds per flight (default: the diagram's 25 s)")
+    ap.add_argument("--chunk", type=int, default=None, help="flights per task (default: blockrun's)")
+    args = ap.parse_args(argv)
+    walls = {w: run(args.flights, w, args.t_end, args.chunk) for w in args.workers}
+    seconds = args.t_end if args.t_end is not None else 25.0
+    first = args.workers[0]
+    print(f"# Monte Carlo of {DIAGRAM}: {args.flights:,} flights of {seconds:g} s, sensor noise on "
+          f"({os.cpu_count()} cores)\n")
+    print("| workers | wall time | flights/s | speed-up vs " + f"{first} |")
+    print("|---|---|---|---|")
+    for w, wall in walls.items():
+        print(f"| {w} | {wall:,.1f} s | {args.flights / wall:,.1f} | {walls[first] / wall:.2f}x |")
+    widest = max(walls)
+    per_flight_core = walls[widest] * widest / args.flights     # core-seconds per flight, start-up included
+    print(f"\nA million flights at {per_flight_core:.3f} core-seconds each (measured with {widest} workers):\n")
+    print("| workers | wall time |")
+    print("|---|---|")
+    for w in (10, 100, 1000):
+        print(f"| {w:,} | {1e6 * per_flight_core / w / 3600:,.2f} h |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
