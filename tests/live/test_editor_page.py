@@ -224,3 +224,44 @@ def test_zoom_with_ctrl_wheel_and_pan_by_dragging_the_background(editor):
     wait_for(page, f"window.blockrun.editor.zoom() > {fit * 1.25 + 0.01}")
     drag(page, (900, 700), (600, 500))   # empty background, low on the canvas
     assert page.evaluate("document.getElementById('canvas-wrap').scrollLeft") > 100
+
+
+def test_edit_the_record_list_from_the_page(editor):
+    page, quad = editor
+    before = quad.read_text()
+    columns = lambda: page.evaluate("window.blockrun.editor.model().record.map(r => r.column)")  # noqa: E731
+    assert columns()[:3] == ["x", "y", "z"] and page.get_by_test_id("record-omega4").count() == 1
+    page.get_by_test_id("record-remove-omega4").click()
+    wait_for(page, f"!window.blockrun.editor.model().record.some(r => r.column === 'omega4') && {IDLE}")
+    page.get_by_test_id("record-up-y").click()
+    wait_for(page, f"window.blockrun.editor.model().record[0].column === 'y' && {IDLE}")
+    page.get_by_test_id("record-signal").fill("quad.nope")
+    page.get_by_test_id("record-add").click()      # refused with the engine's message: nothing changes
+    wait_for(page, f"window.blockrun.editor.notice().includes('nope') && {IDLE}")
+    page.get_by_test_id("record-signal").fill("quad.position")
+    page.get_by_test_id("record-as").fill("p")
+    page.get_by_test_id("record-add").click()
+    wait_for(page, f"window.blockrun.editor.model().record.some(r => r.column === 'p') && {IDLE}")
+    page.get_by_test_id("block-motor4").click()   # a block's output recorded from its form
+    page.get_by_test_id("record-port-omega").click()
+    wait_for(page, f"window.blockrun.editor.model().record.some(r => r.column === 'motor4') && {IDLE}")
+    assert page.evaluate("window.blockrun.editor.errors()") == []
+    save(page)
+    removed, added = _changed(before, quad.read_text())
+    moved = {"  x: pos.out1", "  y: pos.out2"}   # one of the two lines is the moved one, as difflib sees it
+    assert len(removed) == 3 and set(removed) - moved == {
+        "  omega4: motor4", "      - {signals: [omega1, omega2, omega3, omega4], label: rotor speed, unit: rad/s}"}
+    assert len(added) == 4 and set(added) - moved == {
+        "  p: quad.position", "  motor4: motor4",
+        "      - {signals: [omega1, omega2, omega3], label: rotor speed, unit: rad/s}"}
+    lines = quad.read_text().splitlines()
+    at = lines.index("record:")
+    assert lines[at + 1:at + 3] == ["  y: pos.out2", "  x: pos.out1"]
+    assert lines[at + 21:at + 23] == ["  p: quad.position", "  motor4: motor4"]
+    assert main(["validate", str(quad)]) == 0
+
+
+def _changed(before: str, after: str) -> tuple[list[str], list[str]]:
+    import difflib
+    diff = list(difflib.ndiff(before.splitlines(), after.splitlines()))
+    return [d[2:] for d in diff if d.startswith("- ")], [d[2:] for d in diff if d.startswith("+ ")]

@@ -176,6 +176,8 @@ def level_model(ws: Workspace, chain: tuple[str, ...], plan: Any = None,
         b["placed"] = b["name"] in placed
     return {"chain": list(chain), "name": d.name, "file": lvl.doc.shown, "blocks": blocks, "wires": wires,
             "params": _section(lvl, "params"), "simulation": _section(lvl, "simulation"),
+            "record": [] if chain else [{"column": col, "signal": ref.text, "unit": d.record_units.get(col, "")}
+                                        for col, ref in d.record],
             "errors": level_errors(error, lvl, blocks)}
 
 

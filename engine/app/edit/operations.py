@@ -19,6 +19,7 @@ from ...format.diagram import BLOCK_KEYS, SIM_KEYS, TOP_KEYS, WHY_BLOCK, Diagram
 from ...base.errors import DiagramError, Location
 from . import yamltext as yt
 from .connections import connect_text, disconnect_text, input_ports, output_ref
+from . import recording
 from .references import delete_block, rename_block
 from .values import (block_param_text, expression_text, expression_value, position, reraise_load,
                      simulation_text)
@@ -33,6 +34,7 @@ OPS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "delete_block": (("name",), ()),
     "rename_block": (("name", "new"), ()),
     "move": (("name", "x", "y"), ()),
+    **recording.RECORD_OPS,
 }
 SET_SECTIONS = ("params", "simulation", "blocks")
 
@@ -336,5 +338,5 @@ def _move(ws: Workspace, diagram: Diagram, op: dict) -> None:
 
 HANDLERS: dict[str, Callable[[Workspace, Diagram, dict], None]] = {
     "set": _set, "add_block": _add_block, "connect": _connect, "disconnect": _disconnect,
-    "delete_block": _delete, "rename_block": _rename, "move": _move,
+    "delete_block": _delete, "rename_block": _rename, "move": _move, **recording.HANDLERS,
 }

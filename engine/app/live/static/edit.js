@@ -262,6 +262,7 @@
         form.append(h("h3", "Simulation"));
         const hints = {t_end: "end time [s]", dt: "base step [s]", solver: "euler, heun or rk4"};
         for (const k of ["t_end", "dt", "solver"]) field(form, k, m.simulation[k], "sim-" + k, (val) => set("simulation." + k, val), "", hints[k]);
+        renderRecord(form, m);
       }
       return;
     }
@@ -278,6 +279,7 @@
     dup.title = "a copy of the block, its parameters as written, its inputs unconnected";
     dup.onclick = () => addBlock(b.type, b.name + "_copy", b.params);
     form.append(del, " ", dup);
+    recordButtons(form, b);
     for (const f of b.fields) {
       const v = b.params[f.name];
       if (f.name === "diagram" && v !== null && typeof v === "object") {
@@ -293,6 +295,69 @@
       field(form, f.name, v, "param-" + f.name, (val) => set(`blocks.${b.name}.${f.name}`, val),
             f.default !== undefined && f.default !== null ? JSON.stringify(f.default) : (f.required ? "required" : ""), hint);
     }
+  }
+
+  // -- the record list: the columns a run writes (top level), added, removed and reordered --
+  function button(text, testid, title, onclick) {
+    const b = h("button", text);
+    b.dataset.testid = testid;
+    b.title = title;
+    b.onclick = onclick;
+    return b;
+  }
+
+  function renderRecord(form, m) {
+    form.append(h("h3", "Recorded signals"));
+    const list = document.createElement("ol");
+    list.className = "record";
+    list.dataset.testid = "record";
+    const n = m.record.length;
+    m.record.forEach((r, i) => {
+      const li = document.createElement("li");
+      li.dataset.testid = "record-" + r.column;
+      const label = h("span", r.column === r.signal ? r.column : `${r.column}: ${r.signal}`, "signal");
+      label.title = `column ${r.column} of signals.csv: signal ${r.signal}` + (r.unit ? ` [${r.unit}]` : "");
+      const move = (to) => apply([{op: "record_move", column: r.column, to}]);
+      const up = button("↑", "record-up-" + r.column, "earlier in the record", () => move(i - 1));
+      const down = button("↓", "record-down-" + r.column, "later in the record", () => move(i + 1));
+      up.disabled = i === 0; down.disabled = i === n - 1;
+      li.append(label, up, down, button("✕", "record-remove-" + r.column,
+        "stop recording it (the plots of it go too)", () => apply([{op: "record_remove", column: r.column}])));
+      list.append(li);
+    });
+    if (!n) list.append(h("li", "nothing is recorded yet", "dim"));
+    form.append(list);
+    const row = document.createElement("div");
+    row.className = "record-add";
+    const signal = document.createElement("input"), as = document.createElement("input");
+    Object.assign(signal, {placeholder: "signal, e.g. quad.position", spellcheck: false});
+    Object.assign(as, {placeholder: "column (optional)", spellcheck: false});
+    signal.dataset.testid = "record-signal"; as.dataset.testid = "record-as";
+    const add = () => { if (signal.value.trim()) recordAdd(signal.value.trim(), as.value.trim()); };
+    for (const input of [signal, as]) input.addEventListener("keydown", (ev) => { if (ev.key === "Enter") add(); });
+    row.append(signal, as, button("Add", "record-add", "record this signal (a run writes it as a column)", add));
+    form.append(row);
+  }
+
+  function recordAdd(signal, column) {
+    const op = {op: "record_add", signal};
+    if (column) op.as = column;
+    return apply([op], {refuse_invalid: true});
+  }
+
+  function recordButtons(form, b) {  // record an output of the selected block (at any level, by its path)
+    const path = state.level ? state.level.split("/") : [];
+    const row = h("div", "record: ", "doc");
+    row.dataset.testid = "record-outputs";
+    for (const p of b.outputs) {
+      const signal = [...path, b.name].join(".") + (b.outputs.length === 1 && !b.subsystem ? "" : "." + p.name);
+      const column = [...path, b.name].join("_") + (b.outputs.length === 1 ? "" : "_" + p.name);
+      const done = !path.length && state.model.record.some((r) => r.signal === signal || r.signal === `${b.name}.${p.name}`);
+      const btn = button(p.name, `record-port-${p.name}`, `record ${signal} as column ${column}`, () => recordAdd(signal, column));
+      btn.disabled = done;
+      row.append(btn, " ");
+    }
+    if (b.outputs.length) form.append(row);
   }
 
   function removeBlock(name) {
