@@ -44,6 +44,7 @@ class EditServer:
 
     def stop(self) -> None:
         self.server.stop()
+        self.session.close()
 
 
 @pytest.fixture

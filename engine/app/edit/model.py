@@ -198,6 +198,18 @@ def palette() -> list[dict]:
     return sorted(rows, key=lambda r: (r["family"], r["type"]))
 
 
+def reference(type_name: str) -> dict:
+    """A block type's reference text, the text of its docs/blocks page and of `blockrun blocks TYPE`
+    (an unknown type: an error with the registry's suggestion)."""
+    from ...model import registry
+    from ..docs import block_reference
+    cls = registry.get(type_name)
+    if cls is None:
+        return {"type": type_name, "error": f"unknown block type {type_name!r}", "hint": registry.suggest(type_name)}
+    return {"type": type_name, "family": getattr(cls, "family", "misc"), "summary": cls.summary(),
+            "text": block_reference(cls)}
+
+
 def level_errors(error: DiagramError | None, lvl: Level, blocks: list[dict]) -> list[dict]:
     """The engine's error as the page shows it: its CLI text and the block of this level it
     names (by its block path, else by the line it is at in this level's file), if any."""

@@ -15,11 +15,12 @@ import yaml
 
 from ...base import names
 from ...model import registry
-from ...format.diagram import BLOCK_KEYS, SIM_KEYS, TOP_KEYS, WHY_BLOCK, Diagram
+from ...format.diagram import BLOCK_KEYS, SIM_KEYS, WHY_BLOCK, Diagram
 from ...base.errors import DiagramError, Location
 from . import yamltext as yt
 from .connections import connect_text, disconnect_text, input_ports, output_ref
 from . import recording
+from .sections import next_top_key as _next_top_key, nested_flow as _nested_flow, section_text as _section_text
 from .references import delete_block, rename_block
 from .values import (block_param_text, expression_text, expression_value, position, reraise_load,
                      simulation_text)
@@ -196,29 +197,6 @@ def _write(lvl: Level, section: tuple[str, ...], keys: list[str], text: Callable
         if not isinstance(vnode, yaml.MappingNode):
             raise OpError(f"'{'.'.join(path[:depth + 1])}' is not a mapping", hint="set it as a whole")
         node = vnode
-
-
-def _nested_flow(keys: tuple[str, ...], value_text: str) -> str:
-    for key in reversed(keys):
-        value_text = "{" + f"{key}: {value_text}" + "}"
-    return value_text
-
-
-def _section_text(text: str, mapping: Any, keys: tuple[str, ...], value_text: str, flow: bool) -> str:
-    """A new top-level section holding `keys` -> value: `{k: v}` if `flow` or the level is a flow
-    mapping, else the block lines below it."""
-    inner = _nested_flow(keys[1:], value_text)
-    if flow or mapping.flow_style:
-        return "{" + f"{keys[0]}: {inner}" + "}"
-    indent = yt.column(text, yt.start(mapping.value[0][0])) + 2
-    return yt.newline_of(text) + " " * indent + f"{keys[0]}: {inner}"
-
-
-def _next_top_key(mapping: Any, key: str) -> str | None:
-    """The first key after `key` in TOP_KEYS order that the mapping has (insert before it)."""
-    present = {k.value for k, _ in mapping.value}
-    later = TOP_KEYS[TOP_KEYS.index(key) + 1:] if key in TOP_KEYS else ()
-    return next((k for k in later if k in present), None)
 
 
 def _remove(lvl: Level, path: tuple[str, ...], what: str) -> None:

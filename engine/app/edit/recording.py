@@ -17,6 +17,7 @@ from ...base import names
 from ...format.diagram import Diagram
 from . import yamltext as yt
 from .columns import remove_metrics_of, remove_plot_columns
+from .sections import next_top_key, section_text
 from .values import reference
 from .workspace import OpError, Workspace, near_hint
 
@@ -97,11 +98,9 @@ def record_add(ws: Workspace, diagram: Diagram, op: dict) -> None:
     doc = ws.top
     mapping = doc.mapping_at(())
     if rec is None:
-        from .operations import _next_top_key, _section_text
         key = yt.scalar_text(column)
-        doc.text = yt.insert_entry(doc.text, mapping, "record",
-                                   _section_text(doc.text, mapping, (key,), value, False),
-                                   before=_next_top_key(mapping, "record"))
+        doc.text = yt.insert_entry(doc.text, mapping, "record", section_text(doc.text, mapping, (key,), value, False),
+                                   before=next_top_key(mapping, "record"))
         return
     if isinstance(rec, yaml.SequenceNode):
         if column != signal:

@@ -10,7 +10,11 @@ Endpoints (each behind the guard; a POST's Origin, when sent, must be the page's
 - ``POST /api/save {"allow_invalid": false}`` `edit.save`: refused when the diagram is invalid
   (unless allowed) or a file changed on disk since it was opened;
 - ``POST /api/undo``, ``/api/redo`` the texts before/after an apply (`Workspace.snapshot`);
-- ``POST /api/reload`` opens the files again from disk (the edits and their history dropped).
+- ``POST /api/reload`` opens the files again from disk (the edits and their history dropped);
+- ``POST /api/run`` runs the diagram as edited (editor_run.py) and answers with how the run ended
+  and its figures or signals; ``POST /api/run/stop`` stops it;
+- ``POST /api/fly`` starts ``blockrun fly`` on the saved file (or points to the one running);
+- ``GET  /api/reference?type=T`` a block type's reference text (as ``blockrun blocks T``).
 Every answer carries ``state``: whether the diagram is valid, the engine's message, what is
 unsaved, whether undo/redo are possible. Requests are served one at a time (a lock).
 """
@@ -24,7 +28,7 @@ from typing import Any
 
 from ...base.errors import DiagramError
 from ..edit import Workspace, apply, save
-from ..edit.model import level_model, palette
+from ..edit.model import level_model, palette, reference
 from ..edit.workspace import OpError
 
 STATIC = Path(__file__).with_name("static")
@@ -38,10 +42,15 @@ class EditSession:
     """One diagram opened for editing: its workspace, the engine's verdict on the current
     texts, and the undo/redo stacks of texts."""
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, exposed: bool = False) -> None:
+        from .editor_run import FlyLauncher
         self.path = str(path)
         self.lock = threading.Lock()
+        self.exposed = exposed      # reachable from other machines (--host): fly is not started from the page
+        self.run_lock = threading.Lock()
+        self.stop_run: list[str] = []
         self.open()
+        self.fly = FlyLauncher(self.path, self.ws.shown)
 
     def open(self) -> None:
         self.ws = Workspace(self.path)
@@ -123,6 +132,56 @@ class EditSession:
         return {"saved": [d.shown for d in written], "refused": "", "message": ""}
 
 
+    def run(self) -> dict:
+        """Run the diagram as edited (editor_run.run_diagram), one run at a time; the session's
+        lock is held only while the texts are compiled, so the page stays usable during the run."""
+        from ...plan.compiler import compile
+        from .editor_run import run_diagram
+        if not self.run_lock.acquire(blocking=False):
+            return {"status": "busy", "message": "a run is going already (Stop stops it)"}
+        try:
+            with self.lock:
+                try:
+                    d = self.ws.load()
+                    plan = compile(d)
+                except DiagramError as exc:
+                    return {"status": "invalid", "message": exc.format() + "\nthe diagram is invalid, so it cannot run"}
+                self.stop_run = []
+                stop = self.stop_run
+            return run_diagram(d, plan, self.ws.shown, stop)
+        finally:
+            self.run_lock.release()
+
+    def stop(self) -> dict:
+        running = self.run_lock.locked()
+        if running:
+            self.stop_run.append("Stop on the editor page")
+        return {"stopping": running}
+
+    def open_fly(self) -> dict:
+        """`blockrun fly` on the file as saved: started (or the one running pointed to), unless the
+        page has unsaved edits or the editor is reachable from other machines (then the command)."""
+        from .editor_run import fly_command
+        command = fly_command(self.ws.shown)
+        if self.exposed:
+            return {"url": "", "command": command,
+                    "message": "this editor is reachable from other machines, and blockrun fly started from it "
+                               "would listen on 127.0.0.1 only: run it yourself where you want it:\n" + command}
+        unsaved = [d.shown for d in self.ws.changed()]
+        if unsaved:
+            return {"url": "", "command": command,
+                    "message": f"unsaved edits in {', '.join(unsaved)}: blockrun fly flies the file as saved, "
+                               "so save first (or run it yourself: " + command + ")"}
+        if self.error is not None:
+            return {"url": "", "command": command, "message": self.error.format() + "\nthe diagram is invalid, so it cannot fly"}
+        return self.fly.open("".join(d.digest for d in self.ws.docs.values()))
+
+    def close(self) -> None:
+        """Stop what the session started: a run from the page, the fly server."""
+        self.stop()
+        self.fly.stop()
+
+
 def _crumbs(chain: tuple[str, ...]) -> list[dict]:
     out = [{"name": "top", "level": ""}]
     for i, name in enumerate(chain):
@@ -150,7 +209,7 @@ def make_app(session: EditSession, guard: Any) -> Any:
             raise ValueError(f"the request is larger than {MAX_BODY} bytes")
         return json.loads(data or b"{}")
 
-    def endpoint(handler: Any, post: bool) -> Any:
+    def endpoint(handler: Any, post: bool, lock: bool = True) -> Any:
         async def run(request: Any) -> Any:
             from starlette.concurrency import run_in_threadpool
             why = guard.check_http(request)
@@ -166,6 +225,8 @@ def make_app(session: EditSession, guard: Any) -> Any:
                 return refused("bad request: the body must be a JSON object", 400)
 
             def locked() -> Any:
+                if not lock:   # the handler takes the session's lock itself, for as long as it needs it
+                    return handler(request, body)
                 with session.lock:
                     return handler(request, body)
             return JSONResponse(await run_in_threadpool(locked))
@@ -206,7 +267,14 @@ def make_app(session: EditSession, guard: Any) -> Any:
               Route("/api/save", endpoint(post_save, True), methods=["POST"]),
               Route("/api/undo", endpoint(post_step(True), True), methods=["POST"]),
               Route("/api/redo", endpoint(post_step(False), True), methods=["POST"]),
-              Route("/api/reload", endpoint(post_reload, True), methods=["POST"])]
+              Route("/api/reload", endpoint(post_reload, True), methods=["POST"]),
+              Route("/api/run", endpoint(lambda request, body: {"run": session.run()}, True, lock=False),
+                    methods=["POST"]),
+              Route("/api/run/stop", endpoint(lambda request, body: session.stop(), True, lock=False),
+                    methods=["POST"]),
+              Route("/api/fly", endpoint(lambda request, body: {"fly": session.open_fly()}, True), methods=["POST"]),
+              Route("/api/reference", endpoint(lambda request, body: reference(request.query_params.get("type", "")),
+                                               False), methods=["GET"])]
     app = create_app(STATIC, guard=guard, page=page_response, routes=routes)
     app.state.session = session
     return app
@@ -219,8 +287,8 @@ def run_editor(args: Any) -> int:
     from ..runner import EXIT_OK
     from .server import Guard, LocalServer, bind_socket, require_live, serve
     require_live()
-    session = EditSession(args.diagram)
     guard = Guard(args.host)
+    session = EditSession(args.diagram, exposed=guard.token is not None)
     server = LocalServer(make_app(session, guard), host=args.host, token=guard.token,
                          sock=bind_socket(args.host, args.port))
     if guard.token is not None:
@@ -228,7 +296,10 @@ def run_editor(args: Any) -> int:
               file=sys.stderr)
     if session.error is not None:
         print(f"note: the diagram does not validate yet:\n{session.error.format()}", file=sys.stderr)
-    serve(server, args.open)
+    try:
+        serve(server, args.open)
+    finally:
+        session.close()
     unsaved = [d.shown for d in session.ws.changed()]
     if unsaved:
         print(f"note: unsaved edits dropped in {', '.join(unsaved)}", file=sys.stderr)

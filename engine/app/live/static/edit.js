@@ -367,6 +367,8 @@
 
   function select(name) {  // no redraw: a double-click's second click must find the same element
     state.selected = name;
+    const b = name && block(name);
+    if (b) showReference(b.type);
     for (const g of canvas.querySelectorAll("g.block")) g.classList.toggle("selected", g.dataset.testid === "block-" + name);
     renderForm();
   }
@@ -518,6 +520,7 @@
         if (b.family !== family) { family = b.family; list.append(h("div", family, "family")); }
         const item = h("div", b.type, "item");
         item.title = b.summary;
+        item.addEventListener("mouseenter", () => showReference(b.type));
         item.dataset.testid = "palette-" + b.type;
         item.onclick = () => addBlock(b.type);
         list.append(item);
@@ -539,6 +542,108 @@
     const add = {op: "add_block", name: prefix() + name, type};
     if (params && Object.keys(params).length) add.params = params;
     apply([add, {op: "move", name: prefix() + name, x: 20, y}]);
+  }
+
+  // -- run: the diagram as edited, through blockrun run's runner; its plots, or its record signals --
+  const COLOURS = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf"];
+
+  function runStatus(text, failed) {
+    const el = $("run-status");
+    el.textContent = text;
+    el.className = failed ? "failed" : "";
+  }
+
+  async function run() {
+    $("results").hidden = false;
+    $("figures").replaceChildren();
+    $("run").disabled = true;
+    $("run-stop").disabled = false;
+    runStatus("running…");
+    state.run = null;
+    state.busy++;
+    try {
+      const r = await fetch(url("api/run"), {method: "POST", headers: {"Content-Type": "application/json"}, body: "{}"});
+      const data = await r.json();
+      if (!r.ok) throw new Error(data.error || r.statusText);
+      showRun(data.run);
+    } catch (err) {
+      runStatus(String(err.message || err), true);
+    } finally {
+      state.busy--;
+      $("run").disabled = false;
+      $("run-stop").disabled = true;
+    }
+  }
+
+  function showRun(res) {
+    state.run = res;
+    const ok = res.status === "ok";
+    const summary = res.steps !== undefined
+      ? `${res.status}: ${res.steps} steps to t = ${res.t_final} s in ${res.wall_s} s; wrote ${res.out}/` : res.status;
+    runStatus(summary + (res.message ? "\n" + res.message : "") + (res.note ? "\n" + res.note : ""), !ok);
+    const box = $("figures");
+    for (const f of res.figures || []) {
+      const img = document.createElement("img");
+      img.src = f.png;
+      img.alt = img.title = f.name;
+      img.dataset.testid = "figure-" + f.name;
+      box.append(img);
+    }
+    for (const c of res.charts || []) box.append(chart(c));
+  }
+
+  function chart(c) {  // one record column against time: a line per element, its range on the axis
+    const W = 560, H = 170, L = 56, R = 10, T = 18, B = 24;
+    const svg = el("svg", {class: "chart", width: W, height: H, "data-testid": "chart-" + c.column});
+    const all = c.values.flat().filter((v) => v !== null);
+    let lo = Math.min(...all), hi = Math.max(...all);
+    if (!all.length) { lo = -1; hi = 1; } else if (lo === hi) { lo -= 1; hi += 1; }
+    const t0 = c.time[0] || 0, t1 = c.time[c.time.length - 1] || 1;
+    const x = (t) => L + (W - L - R) * (t - t0) / ((t1 - t0) || 1);
+    const y = (v) => T + (H - T - B) * (hi - v) / (hi - lo);
+    el("rect", {class: "axis", x: L, y: T, width: W - L - R, height: H - T - B}, svg);
+    el("text", {x: L, y: 12}, svg).textContent = c.column + (c.unit ? ` [${c.unit}]` : "") +
+      (c.labels.length > 1 ? "  (" + c.labels.join(", ") + ")" : "");
+    el("text", {x: L - 4, y: T + 8, "text-anchor": "end"}, svg).textContent = hi.toPrecision(3);
+    el("text", {x: L - 4, y: H - B, "text-anchor": "end"}, svg).textContent = lo.toPrecision(3);
+    el("text", {x: L, y: H - 8}, svg).textContent = t0.toPrecision(3);
+    el("text", {x: W - R, y: H - 8, "text-anchor": "end"}, svg).textContent = `${t1.toPrecision(3)} s`;
+    c.values.forEach((vals, j) => {
+      const pts = vals.map((v, i) => (v === null ? null : `${x(c.time[i]).toFixed(1)},${y(v).toFixed(1)}`)).filter(Boolean);
+      el("polyline", {points: pts.join(" "), stroke: COLOURS[j % COLOURS.length]}, svg);
+    });
+    return svg;
+  }
+
+  async function fly() {
+    const r = await call("api/fly", {});
+    const f = r.fly;
+    if (f.url) {
+      window.open(f.url, "_blank");
+      notice(`blockrun fly ${f.started ? "started" : "is running"}: ${f.url}\n(the same as: ${f.command})`, "info");
+    } else {
+      notice(f.message, "", [["Copy the command", () => navigator.clipboard && navigator.clipboard.writeText(f.command)]]);
+    }
+  }
+
+  $("run").onclick = run;
+  $("run-stop").onclick = () => fetch(url("api/run/stop"), {method: "POST", headers: {"Content-Type": "application/json"}, body: "{}"});
+  $("results-close").onclick = () => { $("results").hidden = true; };
+  $("fly").onclick = fly;
+
+  // -- a block type's reference text (its docs/blocks page), for the palette and the selected block --
+  const references = {};
+  async function showReference(type) {
+    const pre = $("reference");
+    if (!type) { pre.hidden = true; return; }
+    if (!references[type]) {
+      const r = await fetch(url("api/reference", {type}));
+      const data = await r.json();
+      references[type] = data.text || `${data.error}${data.hint ? "\n" + data.hint : ""}`;
+    }
+    pre.textContent = references[type];
+    pre.dataset.type = type;
+    pre.hidden = false;
   }
 
   $("save").onclick = () => save(false);
@@ -579,6 +684,7 @@
     zoom: () => state.zoom,
     idle: () => state.busy === 0 && state.model !== null,
     model: () => state.model,
+    run: () => state.run,
     state: () => state.st,
   }};
   const t0 = performance.now();
