@@ -265,3 +265,44 @@ def _changed(before: str, after: str) -> tuple[list[str], list[str]]:
     import difflib
     diff = list(difflib.ndiff(before.splitlines(), after.splitlines()))
     return [d[2:] for d in diff if d.startswith("- ")], [d[2:] for d in diff if d.startswith("+ ")]
+
+
+def test_run_from_the_page_shows_the_plots_then_fly_opens_the_saved_diagram(editor):
+    page, quad = editor
+    page.get_by_test_id("canvas").click(position={"x": 5, "y": 5})
+    t_end = page.get_by_test_id("sim-t_end")
+    t_end.fill("1.0")
+    t_end.press("Enter")
+    wait_for(page, f"window.blockrun.editor.state().unsaved.length === 1 && {IDLE}")
+    started = time.perf_counter()
+    page.get_by_test_id("run").click()
+    wait_for(page, f"window.blockrun.editor.run() !== null && {IDLE}", 120)
+    print(f"quad_fl run for 1 s from the page, plots shown: {(time.perf_counter() - started) * 1000:.0f} ms")
+    assert page.get_by_test_id("run-status").inner_text().startswith("ok: 1000 steps to t = 1")
+    assert page.get_by_test_id("figure-position").is_visible() and page.get_by_test_id("figure-trajectory").count() == 1
+    assert page.evaluate("document.querySelector('[data-testid=figure-position]').naturalWidth") > 300
+    page.get_by_test_id("results-close").click()
+    assert not page.get_by_test_id("results").is_visible()
+    page.get_by_test_id("fly").click()     # unsaved: the page says to save first, and the command
+    wait_for(page, f"window.blockrun.editor.notice().includes('save first') && {IDLE}")
+    assert page.get_by_test_id("notice-copy-the-command").count() == 1
+    save(page)
+    with page.context.expect_page(timeout=90000) as popup:
+        page.get_by_test_id("fly").click()
+    fly_page = popup.value
+    fly_page.wait_for_load_state(timeout=60000)
+    assert fly_page.url.startswith("http://127.0.0.1:") and fly_page.url != page.url
+    assert "blockrun fly" in page.get_by_test_id("notice").inner_text()
+    fly_page.close()
+
+
+def test_the_library_shows_each_blocks_reference_text(editor):
+    from blockrun.engine.app.docs import block_reference
+    from blockrun.engine.model import registry
+    page, _ = editor
+    page.get_by_test_id("palette-Integrator").hover()
+    wait_for(page, "document.querySelector('[data-testid=reference]').dataset.type === 'Integrator'")
+    assert page.get_by_test_id("reference").inner_text() == block_reference(registry.get("Integrator"))
+    page.get_by_test_id("block-quad").click()       # the selected block's type
+    wait_for(page, "document.querySelector('[data-testid=reference]').dataset.type === 'QuadcopterDynamics'")
+    assert "Parameters:" in page.get_by_test_id("reference").inner_text()
