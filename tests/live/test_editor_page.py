@@ -306,3 +306,20 @@ def test_the_library_shows_each_blocks_reference_text(editor):
     page.get_by_test_id("block-quad").click()       # the selected block's type
     wait_for(page, "document.querySelector('[data-testid=reference]').dataset.type === 'QuadcopterDynamics'")
     assert "Parameters:" in page.get_by_test_id("reference").inner_text()
+
+
+def test_a_list_param_is_edited_a_row_a_line_and_saved_as_that_rows_change(editor):
+    page, quad = editor
+    before = quad.read_text()
+    page.get_by_test_id("block-joystick").click()
+    script = page.get_by_test_id("param-script")
+    rows = script.input_value().split("\n")
+    assert len(rows) == 7 and rows[1] == "[1.0, 0.0, 0.5, 0.0, 0.0]"   # the file keeps its own spacing
+    rows[1] = "[1.0, 0.0, 0.8, 0.0, 0.0]"
+    script.fill("\n".join(rows))
+    script.press("Control+Enter")
+    wait_for(page, f"window.blockrun.editor.state().unsaved.length === 1 && {IDLE}")
+    save(page)
+    assert _changed(before, quad.read_text()) == (
+        ["      - [1.0,  0.0, 0.5, 0.0, 0.0]     # climb at 0.5 m/s for 2 s: z_d = 1 m"],
+        ["      - [1.0,  0.0, 0.8, 0.0, 0.0]     # climb at 0.5 m/s for 2 s: z_d = 1 m"])

@@ -140,9 +140,11 @@ def level_model(ws: Workspace, chain: tuple[str, ...], plan: Any = None,
     fed = {(w["to"], w["to_port"]): w["ref"] for w in wires}
     for name, spec in d.blocks.items():
         node = nodes[name]
-        params = {}
+        params, rows = {}, {}
         if isinstance(node, yaml.MappingNode):
             params = {k.value: _written(text, v) for k, v in node.value if k.value not in ("type", "inputs")}
+            rows = {k.value: [_flow(text, item) for item in v.value] for k, v in node.value  # a list over lines
+                    if isinstance(v, yaml.SequenceNode) and yt.is_block(v) and k.value not in ("type", "inputs")}
         pathname = prefix + name
         nd = types.nodes.get(pathname)
         inputs = []
@@ -162,7 +164,7 @@ def level_model(ws: Workspace, chain: tuple[str, ...], plan: Any = None,
                 info.update(types.named(f"{pathname}.{port}") or types.named(pathname))
             outputs.append(info)
         blocks.append({"name": name, "type": spec.type, "subsystem": spec.sub is not None,
-                       "params": params, "inputs": inputs, "outputs": outputs, "fields": _schema(spec.cls),
+                       "params": params, "rows": rows, "inputs": inputs, "outputs": outputs, "fields": _schema(spec.cls),
                        "line": spec.loc.line, "file": spec.loc.file,
                        "h": block_height(max(len(inputs), len(outputs))),
                        "w": block_width(spec.type, ins_of[name], outs_of[name])})

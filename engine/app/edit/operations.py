@@ -188,8 +188,14 @@ def _write(lvl: Level, section: tuple[str, ...], keys: list[str], text: Callable
         if depth == len(path) - 1:
             style = vnode.style if getattr(vnode, "style", None) in ('"', "'") else ""
             new_text = text(style)
-            if not yt.same_value(doc.text[yt.start(vnode):yt.end(doc.text, vnode)], new_text):
-                doc.text = yt.replace_value(doc.text, knode, vnode, new_text)
+            if yt.same_value(doc.text[yt.start(vnode):yt.end(doc.text, vnode)], new_text):
+                return
+            if isinstance(vnode, yaml.SequenceNode) and vnode.value:  # a list: only the elements that changed
+                whole, new_node = yt.compose_value(new_text)
+                if isinstance(new_node, yaml.SequenceNode) and new_node.value:
+                    doc.text = yt.splice_all(doc.text, yt.sequence_edits(doc.text, vnode, whole, new_node))
+                    return
+            doc.text = yt.replace_value(doc.text, knode, vnode, new_text)
             return
         if isinstance(vnode, yaml.ScalarNode) and vnode.tag.endswith(":null"):  # 'key:' with nothing yet
             doc.text = yt.replace_value(doc.text, knode, vnode, _nested_flow(path[depth + 1:], text("")))

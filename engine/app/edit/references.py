@@ -21,7 +21,7 @@ from .connections import disconnect_text
 from .ports import spec_ports
 from .workspace import Level, OpError, Workspace
 
-Span = tuple[int, int, str]
+Span = yt.Span
 
 
 def _levels_up(lvl: Level) -> Iterator[tuple[Level, tuple[str, ...]]]:
@@ -150,18 +150,7 @@ def rename_block(ws: Workspace, lvl: Level, old: str, new: Any) -> None:
             if found is not None and isinstance(found[1], yaml.MappingNode):
                 rekey(doc, sub, "inputs")
     for doc, edits in spans.values():
-        doc.text = _splice_all(doc.text, edits)
-
-
-def _splice_all(text: str, spans: list[Span]) -> str:
-    """Apply non-overlapping replacements, last first (so earlier offsets stay valid)."""
-    stop = len(text) + 1
-    for a, b, new in sorted(set(spans), key=lambda s: s[0], reverse=True):
-        if b > stop:
-            raise ValueError("internal error: overlapping edits")
-        text = yt.splice_aligned(text, a, b, new)
-        stop = a
-    return text
+        doc.text = yt.splice_all(doc.text, edits)
 
 
 def delete_block(ws: Workspace, chain: tuple[str, ...], name: str) -> None:

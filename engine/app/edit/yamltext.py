@@ -301,3 +301,66 @@ def remove_item(text: str, seq: Node, i: int) -> str:
         return splice(text, start(items[i]), end(text, items[i]), "")
     dash = text.rfind("-", 0, start(items[i]))
     return splice(text, line_start(text, dash), next_line(text, end(text, items[i])), "")
+
+
+# -- lists, element by element ------------------------------------------------------------------
+
+Span = tuple[int, int, str]
+
+
+def splice_all(text: str, spans: list[Span]) -> str:
+    """Apply non-overlapping replacements (a, b, new), last first, so earlier offsets stay valid."""
+    stop = len(text) + 1
+    for a, b, new in sorted(set(spans), key=lambda s: s[0], reverse=True):
+        if b > stop:
+            raise ValueError("internal error: overlapping edits")
+        text = splice_aligned(text, a, b, new)
+        stop = a
+    return text
+
+
+def compose_value(value_text: str) -> tuple[str, Node]:
+    """The node tree of one flow value, composed by blockrun's YAML loader, with the text its
+    marks index."""
+    text = "k: " + value_text
+    nodes: list[Any] = []
+    parse_yaml(text, "<value>", require_mapping=True, inspect=lambda node, _: nodes.append(node))
+    return text, nodes[0].value[0][1]
+
+
+def sequence_edits(text: str, old: Node, new_text: str, new: Node) -> list[Span]:
+    """The spans that turn the sequence `old` (in `text`) into `new` (in `new_text`) element by
+    element: an item that reads the same keeps its text, a changed scalar is replaced where it
+    stands, a list inside a list is edited the same way, items past the old end are appended and
+    items past the new end removed. So a change to one element of a list written over several
+    lines, with comments, is a change to that element only."""
+    spans: list[Span] = []
+    olds, news = old.value, new.value
+    for o, n in zip(olds, news):
+        if isinstance(o, yaml.SequenceNode) and isinstance(n, yaml.SequenceNode) and o.value and n.value:
+            spans += sequence_edits(text, o, new_text, n)
+            continue
+        o_text, n_text = text[start(o):end(text, o)], new_text[start(n):end(new_text, n)]
+        if not (isinstance(o, yaml.ScalarNode) and same_value(o_text, n_text)):
+            spans.append((start(o), end(text, o), n_text))
+    added = [new_text[start(n):end(new_text, n)] for n in news[len(olds):]]
+    if added:
+        at = end(text, olds[-1])
+        if old.flow_style:
+            spans.append((at, at, ", " + ", ".join(added)))
+        else:
+            at = next_line(text, at)
+            dash = text.rfind("-", 0, start(olds[-1]))
+            nl = newline_of(text)
+            lines = "".join(" " * column(text, dash) + "- " + a + nl for a in added)
+            if at == len(text) and not text.endswith("\n"):
+                lines = nl + lines[:-len(nl)]
+            spans.append((at, at, lines))
+    if len(news) < len(olds):
+        first, last = olds[len(news)], olds[-1]
+        if old.flow_style:
+            spans.append((end(text, olds[len(news) - 1]), end(text, last), ""))
+        else:
+            dash = text.rfind("-", 0, start(first))
+            spans.append((line_start(text, dash), next_line(text, end(text, last)), ""))
+    return spans

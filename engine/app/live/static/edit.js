@@ -240,6 +240,26 @@
     form.append(row);
   }
 
+  function rowsField(form, f, rows, onset) {  // each element on its own line; the file keeps its comments
+    const l = h("label", f.name + " (one element a line)");
+    l.title = f.description || "";
+    const area = document.createElement("textarea");
+    area.value = area.defaultValue = rows.join("\n");
+    area.rows = Math.min(12, rows.length + 1);
+    area.spellcheck = false;
+    area.dataset.testid = "param-" + f.name;
+    const commit = () => {
+      if (area.value === area.defaultValue) return;
+      const lines = area.value.split("\n").map((t) => t.trim()).filter(Boolean);
+      onset(lines.length ? "[" + lines.join(", ") + "]" : null);
+    };
+    area.addEventListener("change", commit);
+    area.addEventListener("keydown", (ev) => { if (ev.key === "Enter" && (ev.ctrlKey || ev.metaKey)) { ev.preventDefault(); commit(); } });
+    const row = h("div", "", "field rows");
+    row.append(l, area);
+    form.append(row);
+  }
+
   function h(tag, text, cls) {
     const e = document.createElement(tag);
     e.textContent = text;
@@ -289,6 +309,10 @@
       if (v !== null && typeof v === "object") {
         form.append(h("div", f.name + ":", "doc"));
         for (const [k, kv] of Object.entries(v)) field(form, "  " + k, kv, `param-${f.name}.${k}`, (val) => set(`blocks.${b.name}.${f.name}.${k}`, val));
+        continue;
+      }
+      if (b.rows && b.rows[f.name]) {   // a list written over lines: one row each, so a change is that row's
+        rowsField(form, f, b.rows[f.name], (val) => set(`blocks.${b.name}.${f.name}`, val));
         continue;
       }
       const hint = (f.description || "") + (f.choices && f.choices.length ? ` (one of ${f.choices.join(", ")})` : "");
@@ -668,7 +692,7 @@
     zoomTo(Math.min(2, Math.max(0.2, state.zoom * (ev.deltaY < 0 ? 1.1 : 1 / 1.1))));
   }, {passive: false});
   window.addEventListener("keydown", (ev) => {
-    if (ev.target.tagName === "INPUT") return;  // an input's own undo
+    if (ev.target.tagName === "INPUT" || ev.target.tagName === "TEXTAREA") return;  // a field's own undo
     const key = ev.key.toLowerCase();
     if ((key === "delete" || key === "backspace") && state.selected) { ev.preventDefault(); return removeBlock(state.selected); }
     if (!(ev.ctrlKey || ev.metaKey)) return;
