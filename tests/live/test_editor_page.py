@@ -323,3 +323,34 @@ def test_a_list_param_is_edited_a_row_a_line_and_saved_as_that_rows_change(edito
     assert _changed(before, quad.read_text()) == (
         ["      - [1.0,  0.0, 0.5, 0.0, 0.0]     # climb at 0.5 m/s for 2 s: z_d = 1 m"],
         ["      - [1.0,  0.0, 0.8, 0.0, 0.0]     # climb at 0.5 m/s for 2 s: z_d = 1 m"])
+
+
+def test_select_several_blocks_then_move_and_delete_them_as_one_edit(editor):
+    page, quad = editor
+    page.get_by_test_id("block-motor1").click()
+    page.get_by_test_id("block-motor2").click(modifiers=["Shift"])
+    page.get_by_test_id("block-motor3").click(modifiers=["Shift"])
+    assert page.evaluate("window.blockrun.editor.selection()") == ["motor1", "motor2", "motor3"]
+    assert page.get_by_test_id("form").inner_text().startswith("3 blocks selected")
+    xs = page.evaluate("window.blockrun.editor.model().blocks.filter(b => b.name.startsWith('motor')).map(b => b.x)")
+    box = page.get_by_test_id("block-motor2").locator("rect").bounding_box()
+    drag(page, (box["x"] + 30, box["y"] + 10), (box["x"] + 30, box["y"] + 210))
+    wait_for(page, f"window.blockrun.editor.model().blocks.filter(b => b.placed).length === 3 && {IDLE}")
+    placed = page.evaluate("window.blockrun.editor.model().blocks.filter(b => b.placed).map(b => [b.name, b.x])")
+    assert placed == [["motor1", xs[0]], ["motor2", xs[1]], ["motor3", xs[2]]]   # moved down together
+    page.get_by_test_id("undo").click()          # the move of three blocks is one step
+    wait_for(page, f"!window.blockrun.editor.model().blocks.some(b => b.placed) && {IDLE}")
+    wrap = page.get_by_test_id("canvas").bounding_box()      # Shift-drag a rectangle around motors 1 to 4
+    boxes = [page.get_by_test_id(f"block-motor{i}").locator("rect").bounding_box() for i in (1, 4)]
+    page.keyboard.down("Shift")
+    drag(page, (boxes[0]["x"] - 10, boxes[0]["y"] - 10),
+         (boxes[1]["x"] + boxes[1]["width"] + 10, boxes[1]["y"] + boxes[1]["height"] + 10))
+    page.keyboard.up("Shift")
+    assert wrap is not None and page.evaluate("window.blockrun.editor.selection()") == [
+        "motor1", "motor2", "motor3", "motor4"]
+    page.keyboard.press("Delete")
+    wait_for(page, f"!window.blockrun.editor.model().blocks.some(b => b.name.startsWith('motor')) && {IDLE}")
+    assert page.evaluate("window.blockrun.editor.state().can_undo")
+    page.get_by_test_id("undo").click()
+    wait_for(page, f"window.blockrun.editor.model().blocks.filter(b => b.name.startsWith('motor')).length === 4 && {IDLE}")
+    assert page.evaluate("window.blockrun.editor.errors()") == [] and quad.read_text() == (ROOT / "diagrams" / "quad_fl.yaml").read_text()

@@ -8,7 +8,8 @@
   const HEADER = 30, PITCH = 18, PAD = 40;
   const query = new URLSearchParams(location.search);
   const token = query.get("token");
-  const state = {level: query.get("level") || "", model: null, st: null, selected: null, notice: "", busy: 0,
+  // `selected`: the one block whose form is shown; `group`: the blocks selected together (two or more)
+  const state = {level: query.get("level") || "", model: null, st: null, selected: null, group: new Set(), notice: "", busy: 0,
                  zoom: null, size: [0, 0]};
   const $ = (id) => document.getElementById(id);
   const canvas = $("canvas");
@@ -53,6 +54,8 @@
     else if (data.note) notice(data.note, "info");
     else notice("");
     if (state.selected && state.model && !state.model.blocks.some((b) => b.name === state.selected)) state.selected = null;
+    if (state.model) state.group = new Set([...state.group].filter((n) => state.model.blocks.some((b) => b.name === n)));
+    if (state.group.size < 2) state.group.clear();
     render();
   }
 
@@ -162,7 +165,7 @@
 
   function drawBlock(b, bad) {
     const kind = b.subsystem ? " subsystem" : b.type === "Inport" ? " inport" : b.type === "Outport" ? " outport" : "";
-    const g = el("g", {class: "block" + kind + (bad ? " error" : "") + (state.selected === b.name ? " selected" : ""),
+    const g = el("g", {class: "block" + kind + (bad ? " error" : "") + (selection().includes(b.name) ? " selected" : ""),
                        transform: `translate(${b.x},${b.y})`, "data-testid": "block-" + b.name}, canvas);
     el("rect", {class: "box", width: b.w, height: b.h, rx: b.subsystem ? 6 : 3}, g);
     el("text", {class: "type", x: b.w / 2, y: 14, "text-anchor": "middle"}, g).textContent = b.type;
@@ -274,6 +277,7 @@
     if (!m) return;
     const b = state.selected && block(state.selected);
     const set = (path, value) => apply([{op: "set", path: prefix() + path, value}]);
+    if (state.group.size) return groupForm(form);
     if (!b) {
       form.append(h("h3", `Parameters of ${m.chain.length ? m.chain.join("/") : m.name}`),
                   h("div", m.file + (m.chain.length ? " (the subsystem block's params override these)" : ""), "doc"));
@@ -293,7 +297,7 @@
     const del = h("button", "Delete block");
     del.dataset.testid = "delete";
     del.title = "delete the block (Delete); the inputs it fed stay unconnected";
-    del.onclick = () => removeBlock(b.name);
+    del.onclick = () => removeBlocks([b.name]);
     const dup = h("button", "Duplicate");
     dup.dataset.testid = "duplicate";
     dup.title = "a copy of the block, its parameters as written, its inputs unconnected";
@@ -384,17 +388,43 @@
     if (b.outputs.length) form.append(row);
   }
 
-  function removeBlock(name) {
-    state.selected = null;
-    apply([{op: "delete_block", name: prefix() + name}]);
+  function groupForm(form) {  // several blocks selected: what they share, delete
+    const names = selection();
+    form.append(h("h3", `${names.length} blocks selected`), h("div", names.join(", "), "doc"),
+                h("div", "drag one of them to move them all; Shift-click a block to add it or take it out", "doc"));
+    form.append(button(`Delete ${names.length} blocks`, "delete", "delete them all (Delete), as one edit", () => removeBlocks(names)));
   }
 
-  function select(name) {  // no redraw: a double-click's second click must find the same element
-    state.selected = name;
-    const b = name && block(name);
+  function removeBlocks(names) {  // one apply: one step of undo
+    state.selected = null;
+    state.group.clear();
+    apply(names.map((name) => ({op: "delete_block", name: prefix() + name})));
+  }
+
+  const selection = () => (state.group.size ? [...state.group] : state.selected ? [state.selected] : []);
+
+  function select(name, additive) {  // no redraw: a double-click's second click must find the same element
+    if (additive && name) {
+      const now = new Set(selection());
+      if (now.has(name)) now.delete(name); else now.add(name);
+      state.group = now.size > 1 ? now : new Set();
+      state.selected = now.size === 1 ? [...now][0] : null;
+    } else {
+      state.group = new Set();
+      state.selected = name;
+    }
+    const b = state.selected && block(state.selected);
     if (b) showReference(b.type);
-    for (const g of canvas.querySelectorAll("g.block")) g.classList.toggle("selected", g.dataset.testid === "block-" + name);
+    const chosen = new Set(selection());
+    for (const g of canvas.querySelectorAll("g.block")) g.classList.toggle("selected", chosen.has(g.dataset.testid.slice(6)));
     renderForm();
+  }
+
+  function selectInside(x1, y1, x2, y2) {  // Shift-drag on the background: the blocks the rectangle touches
+    const [ax, bx, ay, by] = [Math.min(x1, x2), Math.max(x1, x2), Math.min(y1, y2), Math.max(y1, y2)];
+    const inside = state.model.blocks.filter((b) => b.x < bx && b.x + b.w > ax && b.y < by && b.y + b.h > ay).map((b) => b.name);
+    select(null);
+    for (const name of inside) select(name, true);
   }
 
   // -- pointer gestures ---------------------------------------------------------------------
@@ -421,20 +451,28 @@
     if (ev.button !== 0 || ev.target.closest(".port.out")) return;
     ev.preventDefault();
     const [px, py] = svgPoint(ev);
-    const x0 = b.x, y0 = b.y;
+    const additive = ev.shiftKey || ev.ctrlKey || ev.metaKey;
+    // dragging a block of the group moves the group; any other block moves alone
+    const moving = (state.group.has(b.name) && !additive ? selection() : [b.name]).map((n) => {
+      const m = block(n);
+      return {b: m, x0: m.x, y0: m.y, g: canvas.querySelector(`g.block[data-testid="block-${n}"]`)};
+    });
+    const own = moving.find((m) => m.b === b);
     let moved = false;
     const move = (e) => {
       const [qx, qy] = svgPoint(e);
-      b.x = Math.max(0, Math.round(x0 + qx - px)); b.y = Math.max(0, Math.round(y0 + qy - py));
-      moved = moved || Math.abs(b.x - x0) + Math.abs(b.y - y0) > 3;
-      g.setAttribute("transform", `translate(${b.x},${b.y})`);
+      for (const m of moving) {
+        m.b.x = Math.max(0, Math.round(m.x0 + qx - px)); m.b.y = Math.max(0, Math.round(m.y0 + qy - py));
+        m.g.setAttribute("transform", `translate(${m.b.x},${m.b.y})`);
+      }
+      moved = moved || Math.abs(b.x - own.x0) + Math.abs(b.y - own.y0) > 3;
       drawWires(canvas.querySelector("g.wires"));
     };
     const up = () => {
       window.removeEventListener("pointermove", move);
       window.removeEventListener("pointerup", up);
-      if (moved) apply([{op: "move", name: prefix() + b.name, x: b.x, y: b.y}]);
-      else select(b.name);
+      if (moved) apply(moving.map((m) => ({op: "move", name: prefix() + m.b.name, x: m.b.x, y: m.b.y})));
+      else select(b.name, additive);
     };
     window.addEventListener("pointermove", move);
     window.addEventListener("pointerup", up);
@@ -676,9 +714,10 @@
   $("zoom-out").onclick = () => zoomTo(Math.max(0.2, state.zoom / 1.25));
   $("undo").onclick = () => call("api/undo", {});
   $("redo").onclick = () => call("api/redo", {});
-  canvas.addEventListener("pointerdown", (ev) => {  // the background: deselect, and drag to pan
+  canvas.addEventListener("pointerdown", (ev) => {  // the background: deselect, and drag to pan (Shift: select)
     if (ev.target !== canvas || ev.button !== 0) return;
     select(null);
+    if (ev.shiftKey) return startBand(ev);
     const wrap = $("canvas-wrap");
     const [x0, y0, left, top] = [ev.clientX, ev.clientY, wrap.scrollLeft, wrap.scrollTop];
     const move = (e) => { wrap.scrollLeft = left - (e.clientX - x0); wrap.scrollTop = top - (e.clientY - y0); };
@@ -686,6 +725,25 @@
     window.addEventListener("pointermove", move);
     window.addEventListener("pointerup", up);
   });
+  function startBand(ev) {
+    ev.preventDefault();
+    const [x1, y1] = svgPoint(ev);
+    const band = el("rect", {class: "band", x: x1, y: y1, width: 0, height: 0}, canvas);
+    const move = (e) => {
+      const [x2, y2] = svgPoint(e);
+      for (const [k, v] of [["x", Math.min(x1, x2)], ["y", Math.min(y1, y2)], ["width", Math.abs(x2 - x1)], ["height", Math.abs(y2 - y1)]]) band.setAttribute(k, v);
+    };
+    const up = (e) => {
+      window.removeEventListener("pointermove", move);
+      window.removeEventListener("pointerup", up);
+      band.remove();
+      const [x2, y2] = svgPoint(e);
+      selectInside(x1, y1, x2, y2);
+    };
+    window.addEventListener("pointermove", move);
+    window.addEventListener("pointerup", up);
+  }
+
   $("canvas-wrap").addEventListener("wheel", (ev) => {  // Ctrl + wheel zooms; the wheel alone scrolls
     if (!ev.ctrlKey) return;
     ev.preventDefault();
@@ -694,7 +752,7 @@
   window.addEventListener("keydown", (ev) => {
     if (ev.target.tagName === "INPUT" || ev.target.tagName === "TEXTAREA") return;  // a field's own undo
     const key = ev.key.toLowerCase();
-    if ((key === "delete" || key === "backspace") && state.selected) { ev.preventDefault(); return removeBlock(state.selected); }
+    if ((key === "delete" || key === "backspace") && selection().length) { ev.preventDefault(); return removeBlocks(selection()); }
     if (!(ev.ctrlKey || ev.metaKey)) return;
     if (key === "z" && !ev.shiftKey) { ev.preventDefault(); call("api/undo", {}); }
     else if (key === "y" || (key === "z" && ev.shiftKey)) { ev.preventDefault(); call("api/redo", {}); }
@@ -709,6 +767,7 @@
     idle: () => state.busy === 0 && state.model !== null,
     model: () => state.model,
     run: () => state.run,
+    selection: () => selection(),
     state: () => state.st,
   }};
   const t0 = performance.now();
