@@ -4,8 +4,9 @@ A reference to block B of level L is written at L (``B``, ``B.port``) or at a le
 it through the subsystem names between them (``sub.B`` for an Outport B, ``sub.B.port``):
 in ``inputs``, in ``record`` and, where ``record`` is a list (its columns are then the
 signals' names), in ``plots``. A subsystem's inputs written as a mapping name its Inports.
-Subsystem files opened through other parents than the edited path are not followed (their
-references, if any, are reported by the validation of the edited diagram).
+A subsystem file used by several subsystem blocks of the diagram is one level written once:
+a rename inside it follows the references above each of them. Other top diagrams that use
+the file are not opened, so not followed.
 """
 from __future__ import annotations
 
@@ -128,6 +129,14 @@ def rename_block(ws: Workspace, lvl: Level, old: str, new: Any) -> None:
 
     rekey(lvl.doc, lvl.mapping(), "blocks")
     rekey(lvl.doc, lvl.mapping(), "layout")
+    for twin in twins(ws, lvl):   # the same file used by other subsystem blocks: their parents follow too
+        _follow_up(twin, old, new, put, rekey)
+    for doc, edits in spans.values():
+        doc.text = yt.splice_all(doc.text, edits)
+
+
+def _follow_up(lvl: Level, old: str, new: str, put: Any, rekey: Any) -> None:
+    """The references to block `old` of level `lvl` renamed at that level and every level above."""
     for at, prefix in _levels_up(lvl):
         mapping, doc = at.mapping(), at.doc
         rec, indexed = _record_nodes(mapping)
@@ -149,8 +158,22 @@ def rename_block(ws: Workspace, lvl: Level, old: str, new: Any) -> None:
             found = yt.entry(sub, "inputs") if isinstance(sub, yaml.MappingNode) else None
             if found is not None and isinstance(found[1], yaml.MappingNode):
                 rekey(doc, sub, "inputs")
-    for doc, edits in spans.values():
-        doc.text = yt.splice_all(doc.text, edits)
+
+
+def twins(ws: Workspace, lvl: Level) -> list[Level]:
+    """`lvl` and every other level of the diagram written at the same place (the same subsystem
+    file, used by several subsystem blocks), each reached through its own chain."""
+    top = ws.level(())
+    out: list[Level] = []
+
+    def walk(at: Level) -> None:
+        if at.doc is lvl.doc and at.keys == lvl.keys:
+            out.append(at)
+        for name, spec in at.diagram.blocks.items():
+            if spec.type == "Subsystem" and spec.sub is not None:
+                walk(ws.level(at.chain + (name,), top.diagram))
+    walk(top)
+    return out
 
 
 def delete_block(ws: Workspace, chain: tuple[str, ...], name: str) -> None:
