@@ -3,8 +3,8 @@ against the real command in a subprocess, on a copy of the shipped diagrams (nev
 itself). Every wait is bounded; the page's load and validation times are printed (``-s``),
 never asserted.
 
-With BLOCKRUN_UPDATE_FIGURES=1 the screenshot is also written to docs/figures/editor.png (the
-picture of docs/editor.md).
+With BLOCKRUN_UPDATE_FIGURES=1 the screenshots are also written to docs/figures/editor.png and
+editor-run.png (the pictures of docs/editor.md).
 """
 from __future__ import annotations
 
@@ -281,6 +281,8 @@ def test_run_from_the_page_shows_the_plots_then_fly_opens_the_saved_diagram(edit
     assert page.get_by_test_id("run-status").inner_text().startswith("ok: 1000 steps to t = 1")
     assert page.get_by_test_id("figure-position").is_visible() and page.get_by_test_id("figure-trajectory").count() == 1
     assert page.evaluate("document.querySelector('[data-testid=figure-position]').naturalWidth") > 300
+    if os.environ.get("BLOCKRUN_UPDATE_FIGURES"):
+        page.screenshot(path=str(FIGURES / "editor-run.png"))
     page.get_by_test_id("results-close").click()
     assert not page.get_by_test_id("results").is_visible()
     page.get_by_test_id("fly").click()     # unsaved: the page says to save first, and the command

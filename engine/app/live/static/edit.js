@@ -24,6 +24,7 @@
 
   async function call(path, body) {
     state.busy++;
+    const started = performance.now();
     try {
       const opts = body === undefined ? {} : {method: "POST", headers: {"Content-Type": "application/json"},
                                               body: JSON.stringify(Object.assign({level: state.level}, body))};
@@ -31,6 +32,7 @@
       const data = await r.json();
       if (!r.ok) throw new Error(data.error || r.statusText);
       show(data);
+      state.callMs = performance.now() - started;
       return data;
     } catch (err) {
       notice(String(err.message || err));
@@ -134,6 +136,11 @@
   }
 
   function render() {
+    const started = performance.now();
+    try { draw(); } finally { state.renderMs = performance.now() - started; }
+  }
+
+  function draw() {
     const m = state.model, st = state.st;
     $("file").textContent = st ? st.file : "";
     $("undo").disabled = !(st && st.can_undo);
@@ -768,6 +775,8 @@
     model: () => state.model,
     run: () => state.run,
     selection: () => selection(),
+    renderMs: () => state.renderMs,   // the last redraw of the canvas and the form [ms]
+    callMs: () => state.callMs,       // the last request, from sent to its answer drawn [ms]
     state: () => state.st,
   }};
   const t0 = performance.now();
