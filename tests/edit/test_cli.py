@@ -71,3 +71,17 @@ def test_bad_json_is_located(mass_spring, tmp_path, capsys):
 def test_a_missing_edits_file_is_an_error(mass_spring, tmp_path, capsys):
     assert main(["edit", str(mass_spring), "--apply", str(tmp_path / "none.json")]) == 2
     assert "none.json: error: file not found" in capsys.readouterr().err
+
+
+def test_record_ops_from_the_command_line(mass_spring, tmp_path, capsys):
+    before = mass_spring.read_text()
+    edits = _edits(tmp_path, [{"op": "record_add", "signal": "acc", "as": "a", "unit": "m/s^2"},
+                              {"op": "record_move", "column": "a", "to": 0},
+                              {"op": "record_remove", "column": "x"}])
+    assert main(["edit", str(mass_spring), "--apply", edits]) == 0
+    assert mass_spring.read_text() == before.replace("record:\n  x: x\n  v: v.out\n",
+                                                     "record:\n  a: {signal: acc, unit: m/s^2}\n  v: v.out\n")
+    capsys.readouterr()
+    bad = _edits(tmp_path, [{"op": "record_remove", "column": "nope"}])
+    assert main(["edit", str(mass_spring), "--apply", bad]) == 2
+    assert "edits.json:2:2: error: op 1 (record_remove): no record column 'nope'" in capsys.readouterr().err
