@@ -5,7 +5,7 @@ it through the subsystem names between them (``sub.B`` for an Outport B, ``sub.B
 in ``inputs``, in ``record`` and, where ``record`` is a list (its columns are then the
 signals' names), in ``plots``. A subsystem's inputs written as a mapping name its Inports.
 A subsystem file used by several subsystem blocks of the diagram is one level written once:
-a rename inside it follows the references above each of them. Other top diagrams that use
+a rename or a delete inside it follows the references above each of them. Other top diagrams that use
 the file are not opened, so not followed.
 """
 from __future__ import annotations
@@ -180,16 +180,19 @@ def delete_block(ws: Workspace, chain: tuple[str, ...], name: str) -> None:
     """Delete a block: the wires it feeds are disconnected (the inputs it fed are then
     unconnected, as in Simulink, until connected again); the 'record' entries of its signals,
     what 'plots' draws of them and the 'metrics' that read them (see columns.py) and its 'layout'
-    entry go too; so does the wire
-    into a deleted Inport of a subsystem."""
+    entry go too; so does the wire into a deleted Inport of a subsystem. In a subsystem file
+    used by several subsystem blocks, this is done above each of them."""
     ws.level(chain).block(name)
-    while _disconnect_one(ws, chain, name):
-        pass
+    chains = [twin.chain for twin in twins(ws, ws.level(chain))]
+    for each in chains:
+        while _disconnect_one(ws, each, name):
+            pass
+    for each in chains:
+        for at, prefix in _levels_up(ws.level(each)):
+            removed = remove_record_entries(at.doc, at.mapping, lambda ref: _points_at(ref, prefix, name))
+            remove_plot_columns(at.doc, at.mapping, removed)
+            remove_metrics_of(at.doc, at.mapping, removed)
     lvl = ws.level(chain)
-    for at, prefix in _levels_up(lvl):
-        removed = remove_record_entries(at.doc, at.mapping, lambda ref: _points_at(ref, prefix, name))
-        remove_plot_columns(at.doc, at.mapping, removed)
-        remove_metrics_of(at.doc, at.mapping, removed)
     mapping = lvl.mapping()
     for section in ("layout", "blocks"):
         found = yt.entry(mapping, section)

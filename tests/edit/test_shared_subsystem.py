@@ -1,4 +1,4 @@
-"""A subsystem file used by two subsystem blocks: a rename inside it, made through either path,
+"""A subsystem file used by two subsystem blocks: a rename or a delete inside it, made through either path,
 renames the references above both (the result validates and runs)."""
 from __future__ import annotations
 
@@ -44,3 +44,16 @@ def test_a_rename_in_a_shared_subsystem_file_follows_every_parent(tmp_path):
                "  b:   {type: Subsystem, diagram: sub.yaml, inputs: {x: a.out}}",
                '  sum: {type: Sum, signs: "++", inputs: [a.out, b.out]}', "record: {a_out: a.out, b_out: b.out}"])}
     runs(top, tmp_path)
+
+
+def test_a_delete_in_a_shared_subsystem_file_disconnects_above_every_parent(tmp_path):
+    from blockrun.engine.app.edit import Workspace, apply
+    (tmp_path / "sub.yaml").write_text(SUB)
+    top = tmp_path / "top.yaml"
+    top.write_text(TOP)
+    ws = Workspace(top)
+    result = apply(ws, [{"op": "delete_block", "name": "a/y"}])
+    assert ws.top.text == TOP.replace(", inputs: {u: a.y}}", "}").replace(
+        ', inputs: [a.y, b.y]}', "}").replace("record: {a_out: a.y, b_out: b.y}\n", "")
+    assert "y:" not in ws.docs[str((tmp_path / "sub.yaml").resolve())].text
+    assert result.error is not None and "not connected" in result.error.message   # b and sum lost their inputs
