@@ -1,5 +1,5 @@
 """A subsystem file used by two subsystem blocks: a rename or a delete inside it, made through either path,
-renames the references above both (the result validates and runs)."""
+follows the references above both."""
 from __future__ import annotations
 
 from .conftest import edit_and_save, runs
