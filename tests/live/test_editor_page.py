@@ -3,8 +3,8 @@ against the real command in a subprocess, on a copy of the shipped diagrams (nev
 itself). Every wait is bounded; the page's load and validation times are printed (``-s``),
 never asserted.
 
-With BLOCKRUN_UPDATE_FIGURES=1 the screenshot is also written to docs/figures/editor.png (the
-picture of docs/editor.md).
+With BLOCKRUN_UPDATE_FIGURES=1 the screenshots are also written to docs/figures/editor.png and
+editor-run.png (the pictures of docs/editor.md).
 """
 from __future__ import annotations
 
@@ -224,3 +224,135 @@ def test_zoom_with_ctrl_wheel_and_pan_by_dragging_the_background(editor):
     wait_for(page, f"window.blockrun.editor.zoom() > {fit * 1.25 + 0.01}")
     drag(page, (900, 700), (600, 500))   # empty background, low on the canvas
     assert page.evaluate("document.getElementById('canvas-wrap').scrollLeft") > 100
+
+
+def test_edit_the_record_list_from_the_page(editor):
+    page, quad = editor
+    before = quad.read_text()
+    columns = lambda: page.evaluate("window.blockrun.editor.model().record.map(r => r.column)")  # noqa: E731
+    assert columns()[:3] == ["x", "y", "z"] and page.get_by_test_id("record-omega4").count() == 1
+    page.get_by_test_id("record-remove-omega4").click()
+    wait_for(page, f"!window.blockrun.editor.model().record.some(r => r.column === 'omega4') && {IDLE}")
+    page.get_by_test_id("record-up-y").click()
+    wait_for(page, f"window.blockrun.editor.model().record[0].column === 'y' && {IDLE}")
+    page.get_by_test_id("record-signal").fill("quad.nope")
+    page.get_by_test_id("record-add").click()      # refused with the engine's message: nothing changes
+    wait_for(page, f"window.blockrun.editor.notice().includes('nope') && {IDLE}")
+    page.get_by_test_id("record-signal").fill("quad.position")
+    page.get_by_test_id("record-as").fill("p")
+    page.get_by_test_id("record-add").click()
+    wait_for(page, f"window.blockrun.editor.model().record.some(r => r.column === 'p') && {IDLE}")
+    page.get_by_test_id("block-motor4").click()   # a block's output recorded from its form
+    page.get_by_test_id("record-port-omega").click()
+    wait_for(page, f"window.blockrun.editor.model().record.some(r => r.column === 'motor4') && {IDLE}")
+    assert page.evaluate("window.blockrun.editor.errors()") == []
+    save(page)
+    removed, added = _changed(before, quad.read_text())
+    moved = {"  x: pos.out1", "  y: pos.out2"}   # one of the two lines is the moved one, as difflib sees it
+    assert len(removed) == 3 and set(removed) - moved == {
+        "  omega4: motor4", "      - {signals: [omega1, omega2, omega3, omega4], label: rotor speed, unit: rad/s}"}
+    assert len(added) == 4 and set(added) - moved == {
+        "  p: quad.position", "  motor4: motor4",
+        "      - {signals: [omega1, omega2, omega3], label: rotor speed, unit: rad/s}"}
+    lines = quad.read_text().splitlines()
+    at = lines.index("record:")
+    assert lines[at + 1:at + 3] == ["  y: pos.out2", "  x: pos.out1"]
+    assert lines[at + 21:at + 23] == ["  p: quad.position", "  motor4: motor4"]
+    assert main(["validate", str(quad)]) == 0
+
+
+def _changed(before: str, after: str) -> tuple[list[str], list[str]]:
+    import difflib
+    diff = list(difflib.ndiff(before.splitlines(), after.splitlines()))
+    return [d[2:] for d in diff if d.startswith("- ")], [d[2:] for d in diff if d.startswith("+ ")]
+
+
+def test_run_from_the_page_shows_the_plots_then_fly_opens_the_saved_diagram(editor):
+    page, quad = editor
+    page.get_by_test_id("canvas").click(position={"x": 5, "y": 5})
+    t_end = page.get_by_test_id("sim-t_end")
+    t_end.fill("1.0")
+    t_end.press("Enter")
+    wait_for(page, f"window.blockrun.editor.state().unsaved.length === 1 && {IDLE}")
+    started = time.perf_counter()
+    page.get_by_test_id("run").click()
+    wait_for(page, f"window.blockrun.editor.run() !== null && {IDLE}", 120)
+    print(f"quad_fl run for 1 s from the page, plots shown: {(time.perf_counter() - started) * 1000:.0f} ms")
+    assert page.get_by_test_id("run-status").inner_text().startswith("ok: 1000 steps to t = 1")
+    assert page.get_by_test_id("figure-position").is_visible() and page.get_by_test_id("figure-trajectory").count() == 1
+    assert page.evaluate("document.querySelector('[data-testid=figure-position]').naturalWidth") > 300
+    if os.environ.get("BLOCKRUN_UPDATE_FIGURES"):
+        page.screenshot(path=str(FIGURES / "editor-run.png"))
+    page.get_by_test_id("results-close").click()
+    assert not page.get_by_test_id("results").is_visible()
+    page.get_by_test_id("fly").click()     # unsaved: the page says to save first, and the command
+    wait_for(page, f"window.blockrun.editor.notice().includes('save first') && {IDLE}")
+    assert page.get_by_test_id("notice-copy-the-command").count() == 1
+    save(page)
+    with page.context.expect_page(timeout=90000) as popup:
+        page.get_by_test_id("fly").click()
+    fly_page = popup.value
+    fly_page.wait_for_load_state(timeout=60000)
+    assert fly_page.url.startswith("http://127.0.0.1:") and fly_page.url != page.url
+    assert "blockrun fly" in page.get_by_test_id("notice").inner_text()
+    fly_page.close()
+
+
+def test_the_library_shows_each_blocks_reference_text(editor):
+    from blockrun.engine.app.docs import block_reference
+    from blockrun.engine.model import registry
+    page, _ = editor
+    page.get_by_test_id("palette-Integrator").hover()
+    wait_for(page, "document.querySelector('[data-testid=reference]').dataset.type === 'Integrator'")
+    assert page.get_by_test_id("reference").inner_text() == block_reference(registry.get("Integrator"))
+    page.get_by_test_id("block-quad").click()       # the selected block's type
+    wait_for(page, "document.querySelector('[data-testid=reference]').dataset.type === 'QuadcopterDynamics'")
+    assert "Parameters:" in page.get_by_test_id("reference").inner_text()
+
+
+def test_a_list_param_is_edited_a_row_a_line_and_saved_as_that_rows_change(editor):
+    page, quad = editor
+    before = quad.read_text()
+    page.get_by_test_id("block-joystick").click()
+    script = page.get_by_test_id("param-script")
+    rows = script.input_value().split("\n")
+    assert len(rows) == 7 and rows[1] == "[1.0, 0.0, 0.5, 0.0, 0.0]"   # the file keeps its own spacing
+    rows[1] = "[1.0, 0.0, 0.8, 0.0, 0.0]"
+    script.fill("\n".join(rows))
+    script.press("Control+Enter")
+    wait_for(page, f"window.blockrun.editor.state().unsaved.length === 1 && {IDLE}")
+    save(page)
+    assert _changed(before, quad.read_text()) == (
+        ["      - [1.0,  0.0, 0.5, 0.0, 0.0]     # climb at 0.5 m/s for 2 s: z_d = 1 m"],
+        ["      - [1.0,  0.0, 0.8, 0.0, 0.0]     # climb at 0.5 m/s for 2 s: z_d = 1 m"])
+
+
+def test_select_several_blocks_then_move_and_delete_them_as_one_edit(editor):
+    page, quad = editor
+    page.get_by_test_id("block-motor1").click()
+    page.get_by_test_id("block-motor2").click(modifiers=["Shift"])
+    page.get_by_test_id("block-motor3").click(modifiers=["Shift"])
+    assert page.evaluate("window.blockrun.editor.selection()") == ["motor1", "motor2", "motor3"]
+    assert page.get_by_test_id("form").inner_text().startswith("3 blocks selected")
+    xs = page.evaluate("window.blockrun.editor.model().blocks.filter(b => b.name.startsWith('motor')).map(b => b.x)")
+    box = page.get_by_test_id("block-motor2").locator("rect").bounding_box()
+    drag(page, (box["x"] + 30, box["y"] + 10), (box["x"] + 30, box["y"] + 210))
+    wait_for(page, f"window.blockrun.editor.model().blocks.filter(b => b.placed).length === 3 && {IDLE}")
+    placed = page.evaluate("window.blockrun.editor.model().blocks.filter(b => b.placed).map(b => [b.name, b.x])")
+    assert placed == [["motor1", xs[0]], ["motor2", xs[1]], ["motor3", xs[2]]]   # moved down together
+    page.get_by_test_id("undo").click()          # the move of three blocks is one step
+    wait_for(page, f"!window.blockrun.editor.model().blocks.some(b => b.placed) && {IDLE}")
+    wrap = page.get_by_test_id("canvas").bounding_box()      # Shift-drag a rectangle around motors 1 to 4
+    boxes = [page.get_by_test_id(f"block-motor{i}").locator("rect").bounding_box() for i in (1, 4)]
+    page.keyboard.down("Shift")
+    drag(page, (boxes[0]["x"] - 10, boxes[0]["y"] - 10),
+         (boxes[1]["x"] + boxes[1]["width"] + 10, boxes[1]["y"] + boxes[1]["height"] + 10))
+    page.keyboard.up("Shift")
+    assert wrap is not None and page.evaluate("window.blockrun.editor.selection()") == [
+        "motor1", "motor2", "motor3", "motor4"]
+    page.keyboard.press("Delete")
+    wait_for(page, f"!window.blockrun.editor.model().blocks.some(b => b.name.startsWith('motor')) && {IDLE}")
+    assert page.evaluate("window.blockrun.editor.state().can_undo")
+    page.get_by_test_id("undo").click()
+    wait_for(page, f"window.blockrun.editor.model().blocks.filter(b => b.name.startsWith('motor')).length === 4 && {IDLE}")
+    assert page.evaluate("window.blockrun.editor.errors()") == [] and quad.read_text() == (ROOT / "diagrams" / "quad_fl.yaml").read_text()

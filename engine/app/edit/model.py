@@ -139,9 +139,11 @@ def level_model(ws: Workspace, chain: tuple[str, ...], plan: Any = None,
     fed = {(w["to"], w["to_port"]): w["ref"] for w in wires}
     for name, spec in d.blocks.items():
         node = nodes[name]
-        params = {}
+        params, rows = {}, {}
         if isinstance(node, yaml.MappingNode):
             params = {k.value: _written(text, v) for k, v in node.value if k.value not in ("type", "inputs")}
+            rows = {k.value: [_flow(text, item) for item in v.value] for k, v in node.value  # a list over lines
+                    if isinstance(v, yaml.SequenceNode) and yt.is_block(v) and k.value not in ("type", "inputs")}
         pathname = prefix + name
         nd = types.nodes.get(pathname)
         inputs = []
@@ -161,7 +163,7 @@ def level_model(ws: Workspace, chain: tuple[str, ...], plan: Any = None,
                 info.update(types.named(f"{pathname}.{port}") or types.named(pathname))
             outputs.append(info)
         blocks.append({"name": name, "type": spec.type, "subsystem": spec.sub is not None,
-                       "params": params, "inputs": inputs, "outputs": outputs, "fields": _schema(spec.cls),
+                       "params": params, "rows": rows, "inputs": inputs, "outputs": outputs, "fields": _schema(spec.cls),
                        "line": spec.loc.line, "file": spec.loc.file,
                        "h": block_height(max(len(inputs), len(outputs))),
                        "w": block_width(spec.type, ins_of[name], outs_of[name])})
@@ -175,6 +177,8 @@ def level_model(ws: Workspace, chain: tuple[str, ...], plan: Any = None,
         b["placed"] = b["name"] in placed
     return {"chain": list(chain), "name": d.name, "file": lvl.doc.shown, "blocks": blocks, "wires": wires,
             "params": _section(lvl, "params"), "simulation": _section(lvl, "simulation"),
+            "record": [] if chain else [{"column": col, "signal": ref.text, "unit": d.record_units.get(col, "")}
+                                        for col, ref in d.record],
             "errors": level_errors(error, lvl, blocks)}
 
 
@@ -193,6 +197,18 @@ def palette() -> list[dict]:
     rows = [{"type": name, "family": getattr(cls, "family", "misc"), "summary": cls.summary()}
             for name, cls in types.items()]
     return sorted(rows, key=lambda r: (r["family"], r["type"]))
+
+
+def reference(type_name: str) -> dict:
+    """A block type's reference text, the text of its docs/blocks page and of `blockrun blocks TYPE`
+    (an unknown type: an error with the registry's suggestion)."""
+    from ...model import registry
+    from ..docs import block_reference
+    cls = registry.get(type_name)
+    if cls is None:
+        return {"type": type_name, "error": f"unknown block type {type_name!r}", "hint": registry.suggest(type_name)}
+    return {"type": type_name, "family": getattr(cls, "family", "misc"), "summary": cls.summary(),
+            "text": block_reference(cls)}
 
 
 def level_errors(error: DiagramError | None, lvl: Level, blocks: list[dict]) -> list[dict]:

@@ -15,10 +15,12 @@ import yaml
 
 from ...base import names
 from ...model import registry
-from ...format.diagram import BLOCK_KEYS, SIM_KEYS, TOP_KEYS, WHY_BLOCK, Diagram
+from ...format.diagram import BLOCK_KEYS, SIM_KEYS, WHY_BLOCK, Diagram
 from ...base.errors import DiagramError, Location
 from . import yamltext as yt
 from .connections import connect_text, disconnect_text, input_ports, output_ref
+from . import recording
+from .sections import next_top_key as _next_top_key, nested_flow as _nested_flow, section_text as _section_text
 from .references import delete_block, rename_block
 from .values import (block_param_text, expression_text, expression_value, position, reraise_load,
                      simulation_text)
@@ -33,6 +35,7 @@ OPS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "delete_block": (("name",), ()),
     "rename_block": (("name", "new"), ()),
     "move": (("name", "x", "y"), ()),
+    **recording.RECORD_OPS,
 }
 SET_SECTIONS = ("params", "simulation", "blocks")
 
@@ -185,8 +188,14 @@ def _write(lvl: Level, section: tuple[str, ...], keys: list[str], text: Callable
         if depth == len(path) - 1:
             style = vnode.style if getattr(vnode, "style", None) in ('"', "'") else ""
             new_text = text(style)
-            if not yt.same_value(doc.text[yt.start(vnode):yt.end(doc.text, vnode)], new_text):
-                doc.text = yt.replace_value(doc.text, knode, vnode, new_text)
+            if yt.same_value(doc.text[yt.start(vnode):yt.end(doc.text, vnode)], new_text):
+                return
+            if isinstance(vnode, yaml.SequenceNode) and vnode.value:  # a list: only the elements that changed
+                whole, new_node = yt.compose_value(new_text)
+                if isinstance(new_node, yaml.SequenceNode) and new_node.value:
+                    doc.text = yt.splice_all(doc.text, yt.sequence_edits(doc.text, vnode, whole, new_node))
+                    return
+            doc.text = yt.replace_value(doc.text, knode, vnode, new_text)
             return
         if isinstance(vnode, yaml.ScalarNode) and vnode.tag.endswith(":null"):  # 'key:' with nothing yet
             doc.text = yt.replace_value(doc.text, knode, vnode, _nested_flow(path[depth + 1:], text("")))
@@ -194,29 +203,6 @@ def _write(lvl: Level, section: tuple[str, ...], keys: list[str], text: Callable
         if not isinstance(vnode, yaml.MappingNode):
             raise OpError(f"'{'.'.join(path[:depth + 1])}' is not a mapping", hint="set it as a whole")
         node = vnode
-
-
-def _nested_flow(keys: tuple[str, ...], value_text: str) -> str:
-    for key in reversed(keys):
-        value_text = "{" + f"{key}: {value_text}" + "}"
-    return value_text
-
-
-def _section_text(text: str, mapping: Any, keys: tuple[str, ...], value_text: str, flow: bool) -> str:
-    """A new top-level section holding `keys` -> value: `{k: v}` if `flow` or the level is a flow
-    mapping, else the block lines below it."""
-    inner = _nested_flow(keys[1:], value_text)
-    if flow or mapping.flow_style:
-        return "{" + f"{keys[0]}: {inner}" + "}"
-    indent = yt.column(text, yt.start(mapping.value[0][0])) + 2
-    return yt.newline_of(text) + " " * indent + f"{keys[0]}: {inner}"
-
-
-def _next_top_key(mapping: Any, key: str) -> str | None:
-    """The first key after `key` in TOP_KEYS order that the mapping has (insert before it)."""
-    present = {k.value for k, _ in mapping.value}
-    later = TOP_KEYS[TOP_KEYS.index(key) + 1:] if key in TOP_KEYS else ()
-    return next((k for k in later if k in present), None)
 
 
 def _remove(lvl: Level, path: tuple[str, ...], what: str) -> None:
@@ -336,5 +322,5 @@ def _move(ws: Workspace, diagram: Diagram, op: dict) -> None:
 
 HANDLERS: dict[str, Callable[[Workspace, Diagram, dict], None]] = {
     "set": _set, "add_block": _add_block, "connect": _connect, "disconnect": _disconnect,
-    "delete_block": _delete, "rename_block": _rename, "move": _move,
+    "delete_block": _delete, "rename_block": _rename, "move": _move, **recording.HANDLERS,
 }
