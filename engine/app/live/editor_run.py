@@ -14,7 +14,6 @@ later request at the same server while it runs the same file; it stops it with t
 """
 from __future__ import annotations
 
-import argparse
 import base64
 import shlex
 import signal
@@ -27,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from ...base.errors import DiagramError, OutputError
+from ..runoptions import RunOptions
 
 #: The longest a run from the page may take [s] (then it stops, as Ctrl-C stops `blockrun run`).
 RUN_LIMIT_S = 120.0
@@ -37,10 +37,9 @@ FLY_START_S = 60.0
 FLY_STOP_S = 30.0
 
 
-def run_args(shown: str) -> argparse.Namespace:
-    """The options of ``blockrun run DIAGRAM --plot --quiet`` that the runner reads (their defaults)."""
-    return argparse.Namespace(diagram=shown, backend="fused", quiet=True, format="csv", record_every=1,
-                              on_fault="stop", plot=True, plot_format="png", force=False)
+def run_args(shown: str) -> RunOptions:
+    """The runner's options of ``blockrun run DIAGRAM --plot --quiet`` (the rest their defaults)."""
+    return RunOptions(diagram=shown, quiet=True, plot=True, plot_format="png")
 
 
 def run_diagram(d: Any, plan: Any, shown: str, requested: list[str], out: Path | None = None,
