@@ -67,7 +67,7 @@ def run_chunk(d: Any, params: dict, options: dict, overrides: list[dict], start:
     from ..output.recording import Recording
     from ..plan.compiler import compile
     plan = compile(d, params=params, batch=overrides, **options)
-    sim = _batch_simulation(plan, backend)
+    sim = _batch_simulation(plan, backend)   # the client refused numba for a batch already
     rec = Recording(plan, keep=keep)
     if d.metrics:
         rec.metrics = MetricsAccumulator(d.metrics, plan)
@@ -86,7 +86,7 @@ def run_chunk(d: Any, params: dict, options: dict, overrides: list[dict], start:
 def _batch_simulation(plan: Any, backend: str) -> Any:
     """`plan` on the batch code of `backend`, also for a chunk of one instance: batch code (numpy
     arithmetic) rounds as the whole batch does, where scalar code (the math module) may differ
-    in an ulp (docs/semantics.md#backends). Numba runs one instance, so its chunks run fused."""
+    in an ulp (docs/semantics.md#backends)."""
     if backend == "interpreted":
         from ..backends.simulation import Simulation
         return Simulation(plan)
