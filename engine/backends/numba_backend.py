@@ -35,7 +35,7 @@ from ..plan.layout import State, initial_state
 from . import driver
 from .numbacache import exec_module, place
 from .numbagen import NumbaGenerator
-from .simulation import Simulation
+from .simulation import Simulation, signal_id
 
 _DTYPES = NUMPY_DTYPES
 
@@ -134,6 +134,7 @@ class NumbaSimulation:
             a = self.code.sig_offsets[sid]
             idx += range(a, a + plan.signals[sid].size)
         self._record_index = np.array(idx, dtype=np.intp)
+        self._bulk: dict[tuple, np.ndarray] = {}   # signals(names): their cells in the signal array
         self.reset()
 
     # -- state ----------------------------------------------------------------------------------------
@@ -197,7 +198,19 @@ class NumbaSimulation:
         return self._value(self.plan.outport_id(name))
 
     def signal(self, name: str) -> Any:
+        """Value of any signal ('block.port' or 'block') at the current time."""
         return self._value(self.plan.signal_id(name))
+
+    def signals(self, names: Sequence[str]) -> np.ndarray:
+        """Several signals ('block.port', or Outport / record names) at once, each flattened,
+        side by side as floats: shape (width,)."""
+        key = tuple(names)
+        index = self._bulk.get(key)
+        if index is None:
+            spans = [(self.code.sig_offsets[sid], self.plan.signals[sid].size)
+                     for sid in (signal_id(self.plan, name) for name in key)]
+            index = self._bulk[key] = np.array([a + j for a, size in spans for j in range(size)], dtype=np.intp)
+        return self._signals()[index].astype(float)
 
     # -- stepping ---------------------------------------------------------------------------------------
 

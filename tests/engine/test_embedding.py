@@ -53,7 +53,7 @@ def test_a_read_sees_the_step_the_input_and_the_restore_it_follows(cart_plan, ba
     assert sim.output("position") == ref.output("position")           # a state set is seen
 
 
-@pytest.mark.parametrize("backend", ["fused", "interpreted"])
+@pytest.mark.parametrize("backend", ["fused", "interpreted", "numba"])
 def test_signals_reads_several_at_once_as_one_by_one(quad_plan, backend):
     sim = start(quad_plan, backend=backend)
     sim.step(200)
