@@ -1,0 +1,147 @@
+"""`CSimulation` (``--backend c``): the fused step code as C, compiled by the system compiler.
+
+The C (`blockrun.engine.plan.ccode`) is the fused backend's scalar code translated operation
+by operation, compiled with ``cc -O2`` and no fast-math (`blockrun.engine.backends.ccompile`),
+so its results are the fused backend's, bit for bit where the C library's math functions are
+those Python calls (they are the same functions). The state lives in float64 arrays as the
+numba backend keeps it, and the library is called through ctypes: one call per chunk of
+steps (`run_chunk`), so a run does no Python work per step. Runs, faults and ``on_fault`` are
+the run driver's, as for numba: a chunk with a NaN or Inf is replayed and the faulty step
+done by the reference interpreter.
+
+The library is built once per generated source and compiler, into
+``$XDG_CACHE_HOME/blockrun/c/br_<sha256>.so`` (default ``~/.cache/blockrun/c``), keyed by the
+SHA-256 of the C source and the compiler's identity; the folder is used only if private
+(`blockrun.engine.backends.cachedir`: yours, mode 0700, no symlink), and a library file is
+loaded only if it is a regular file of yours not writable by others. Otherwise the library
+is built in a fresh private temporary folder, removed after loading, and a `CacheWarning`
+says once why.
+
+Only diagrams whose every block has C code can run (`CUnavailable` names the others), one
+instance (N = 1).
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .cachedir import NotPrivate, cache_home, private_cache_dir, untrusted_file, warn_not_used
+from .ccompile import build_shared, identity
+from .numba_backend import BackendUnavailable, NumbaSimulation
+from ..plan.ccode import CCode, CUnavailable, generate_c
+from ..plan.compiler import Plan
+
+_WITHOUT = "the C library is built in a temporary folder instead (each process builds it again)"
+_LIBS: dict[str, ctypes.CDLL] = {}
+_ARRAY = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
+
+
+def default_cache_dir() -> Path:
+    """$XDG_CACHE_HOME/blockrun/c (default ~/.cache/blockrun/c; used only if private)."""
+    return cache_home() / "blockrun" / "c"
+
+
+def _build_into(folder: Path, name: str, source: str) -> Path:
+    """Build ``<folder>/<name>.so`` from `source` (written beside it), atomically."""
+    c_file = folder / f"{name}.c"
+    c_file.write_text(source)
+    fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".so", dir=folder)
+    os.close(fd)
+    try:
+        build_shared([c_file], Path(tmp))
+        os.chmod(tmp, 0o700)
+        os.replace(tmp, folder / f"{name}.so")
+    except BaseException:
+        if os.path.lexists(tmp):
+            os.unlink(tmp)
+        raise
+    return folder / f"{name}.so"
+
+
+def _load(source: str, key: str, directory: Path | None) -> ctypes.CDLL:
+    """The library built from `source`, from the private cache folder if it holds it."""
+    lib = _LIBS.get(key)
+    if lib is not None:
+        return lib
+    name = f"br_{key}"
+    folder = private_cache_dir("c", directory, without=_WITHOUT)
+    if folder is not None:
+        path = folder / f"{name}.so"
+        why = untrusted_file(path)
+        if why is None:
+            if not path.exists():
+                path = _build_into(folder, name, source)
+            lib = ctypes.CDLL(str(path))
+        else:
+            warn_not_used(folder, f"{why} (it would be loaded as machine code)", _WITHOUT,
+                          fix=f"delete the folder {folder} (blockrun makes it again)")
+    if lib is None:
+        tmp = Path(tempfile.mkdtemp(prefix="blockrun-c-"))  # mode 0700
+        try:
+            lib = ctypes.CDLL(str(_build_into(tmp, name, source)))
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+    _LIBS[key] = lib
+    return lib
+
+
+@dataclass(frozen=True)
+class CLibrary:
+    """A plan's compiled C, with numba's call shapes (`NumbaSimulation` steps either)."""
+
+    code: CCode
+    lib: ctypes.CDLL
+    step: Callable
+    observe: Callable
+    run_chunk: Callable
+
+    def __getattr__(self, name: str):  # the layout: n_xd, host_slices, sig_offsets, width, ...
+        return getattr(object.__getattribute__(self, "code"), name)
+
+
+def compile_c(plan: Plan, directory: Path | None = None) -> CLibrary:
+    """Generate and build (or load from the cache) the C library of `plan`; raises
+    `BackendUnavailable` (no C code for a block, no compiler, a batch)."""
+    from .ccompile import CompilerUnavailable
+    try:
+        code = generate_c(plan)
+        key = hashlib.sha256((code.source + "\0" + identity()).encode()).hexdigest()
+        lib = _load(code.source, key, directory)
+    except (CUnavailable, CompilerUnavailable) as exc:
+        raise BackendUnavailable(f"the C backend cannot run diagram {plan.name!r}: {exc}",
+                                 blocks=getattr(exc, "blocks", ())) from None
+    p = code.prefix
+    step = getattr(lib, f"{p}step")
+    step.argtypes = [ctypes.c_double, ctypes.c_int64] + [_ARRAY] * 5
+    step.restype = None
+    observe = getattr(lib, f"{p}observe")
+    observe.argtypes = [ctypes.c_double, ctypes.c_int64] + [_ARRAY] * 5
+    observe.restype = None
+    chunk = getattr(lib, f"{p}run_chunk")
+    chunk.argtypes = [ctypes.c_int64, ctypes.c_int64, ctypes.c_double] + [_ARRAY] * 5 + [ctypes.c_int64] * 2
+    chunk.restype = ctypes.c_int64
+
+    def run_chunk(k0: int, k1: int, dt: float, X, XD, H, HOST, rows: np.ndarray, every: int) -> int:
+        return chunk(k0, k1, dt, X, XD, H, HOST, rows, rows.shape[0], every)
+    return CLibrary(code, lib, step, observe, run_chunk)
+
+
+class CSimulation(NumbaSimulation):
+    """Steps a `Plan` with its compiled C. API as `Simulation` (N = 1 only); the arrays,
+    chunks and protocol are the numba backend's."""
+
+    backend = "c"
+
+    def __init__(self, plan: Plan, code: CLibrary | None = None, *, cache_dir: Path | None = None) -> None:
+        super().__init__(plan, code or compile_c(plan, cache_dir))
+
+
+__all__ = ["CSimulation", "CLibrary", "compile_c", "default_cache_dir", "NotPrivate"]

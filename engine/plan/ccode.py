@@ -1,0 +1,218 @@
+"""C99 step code of a plan (one instance, N = 1): what the C backend and FMU export compile.
+
+The generator writes the same straight-line scalar code as the fused backend
+(engine/plan/codegen.py: the blocks' traced numpy methods, engine/plan/tracegen.py, and the
+two hand-written emitters of Timeline and a scripted Joystick) with the state in double
+arrays, as the numba backend keeps it, and translates it line by line to C
+(engine/plan/cexpr.py). The C source defines, with a prefix (default ``br_``):
+
+    void    step(double t, int64_t k, double *X, double *XD, double *H, const double *HOST, double *R)
+    void    observe(double t, int64_t k, const double *X, const double *XD, const double *H,
+                    const double *HOST, double *S)
+    int64_t run_chunk(int64_t k0, int64_t k1, double dt, double *X, double *XD, double *H,
+                      const double *HOST, double *rows, int64_t n_rows, int64_t every)
+
+X is the continuous state, XD the discrete states, H the held outputs of sampled blocks,
+HOST the host inputs, all in the plan's `StateLayout` order with bools as 0.0/1.0 and ints as
+doubles; R gets the recorded row of the step at t_k (before the update), S every signal at
+t_k. `step` advances one step; `run_chunk` steps k0 .. k1-1 and writes the row of each step
+with k % every == 0 into `rows` (n_rows x width; every <= 0: none), returning the rows written.
+
+A block with no generated code (declared `not_traced` and called through numpy by fused code)
+or whose code has no C form is refused: `CUnavailable` names the blocks.
+"""
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from typing import Sequence
+
+from . import cexpr
+from .codegen import _Generator, check_size
+from .compiler import Node, Plan
+from ..model.structural import Inport
+
+
+class CUnavailable(RuntimeError):
+    """The plan has blocks without C code (named in the message and in `blocks`)."""
+
+    def __init__(self, message: str, blocks: Sequence[str] = ()) -> None:
+        super().__init__(message)
+        self.blocks = tuple(blocks)
+
+
+def _typed(cell: str, dtype: str) -> str:
+    """A double array element read back as a cell of the signal's dtype."""
+    if dtype == "bool":
+        return f"({cell} != 0.0)"
+    if dtype == "int":
+        return f"int({cell})"
+    return cell
+
+
+class _CGenerator(_Generator):
+    """The scalar generator with array-held state; remembers which block wrote each line."""
+
+    def __init__(self, plan: Plan) -> None:
+        super().__init__(plan, batch=False)
+        self.unsupported: dict[str, str] = {}   # block path -> why
+        self.owner = ""
+        self.owners: list[str] = []
+        self.sig_offsets: dict[int, int] = {}
+        pos = 0
+        for s in plan.signals:
+            self.sig_offsets[s.id] = pos
+            pos += s.size
+        self.n_sig = pos
+
+    def emit(self, code: str) -> None:
+        super().emit(code)
+        self.owners.append(self.owner)
+
+    def emit_call(self, nd: Node, what: str, x_names: Sequence[str], t: str) -> dict[str, list[str]]:
+        self.owner = f"{nd.path} ({nd.type}.{what})"
+        if nd.kind == "host" and what == "output" and isinstance(nd.block, Inport):
+            h = self.plan.inports[nd.path]
+            a, b = self.host_slices[nd.path]
+            return {"out0": [_typed(f"HOST[{j}]", h.dtype) for j in range(a, b)]}
+        derived = self.block_code(nd, what, x_names, t)
+        if derived is not None:
+            return derived
+        why = nd.block.untraced_reason(nd.p) or "its code is a call into numpy"
+        self.unsupported.setdefault(nd.path, f"{nd.type}: {why}")
+        if what == "output":
+            return {f"out{j}": ["_nan"] * self.plan.signals[sid].size for j, sid in enumerate(nd.outs)}
+        if what == "project":
+            return {"project": list(x_names)}
+        return {"dx" if what == "derivative" else "xd": ["_nan"]}
+
+    def held_read(self, sid: int, j: int) -> str:
+        return _typed(f"H[{self.held[sid] + j}]", self.plan.signals[sid].dtype)
+
+    def _start(self, xs: Sequence[str]) -> None:
+        self.lines, self.owners, self.indent, self.owner = [], [], 1, ""
+        for i, name in enumerate(xs):
+            self.emit(f"{name} = X[{i}]")
+
+    def _function(self, signature: str, fixed: dict[str, str]) -> str:
+        try:
+            return cexpr.function(signature, self.lines, fixed, self.owners)
+        except cexpr.CTranslateError as exc:
+            path = str(exc).split(" (", 1)[0]
+            raise CUnavailable(f"no C code for {exc}", blocks=[path]) from None
+
+    def sources(self, prefix: str) -> tuple[str, str]:
+        """(C of step, C of observe)."""
+        plan = self.plan
+        xs = [f"x{i}" for i in range(plan.nx)]
+        record_sids = {sid for _, sid in plan.record}
+        held = {sid for nd in plan.major if nd.period > 1 for sid in nd.outs}
+        live_step = self.live(record_sids | held | self.state_sinks() | self.update_sinks())
+        live_minor = self.live(self.state_sinks(), continuous_only=True)
+        arrays = {name: "f" for name in ("t",)}
+        arrays["k"] = "i"
+
+        self._start(xs)
+        self.major_pass(xs, live_step)
+        self.owner = ""
+        for j, cell in enumerate(self.record_cells()):
+            self.emit(f"R[{j}] = {cell}")
+        new = self.emit_updates_and_stages(xs, live_minor)
+        self.owner = ""
+        for i, name in enumerate(new or ()):
+            self.emit(f"X[{i}] = {name}")
+        state = "double *restrict X, double *restrict XD, double *restrict H, const double *restrict HOST"
+        step = self._function(f"void {prefix}step(double t, int64_t k, {state}, double *restrict R)", arrays)
+
+        self._start(xs)
+        self.major_pass(xs)
+        self.owner = ""
+        for s in plan.signals:
+            for j, name in enumerate(self.sig_names[s.id]):
+                self.emit(f"S[{self.sig_offsets[s.id] + j}] = {name}")
+        # observe changes nothing: its held-output writes go to a copy (see run_chunk's H)
+        observe = self._function(f"static void {prefix}observe_into(double t, int64_t k, {state}, "
+                                 f"double *restrict S)", arrays)
+        return step, observe
+
+
+@dataclass(frozen=True)
+class CCode:
+    """The C source of a plan and the layout of its arrays."""
+
+    source: str
+    sha256: str
+    prefix: str
+    nx: int
+    n_xd: int
+    n_held: int
+    n_host: int
+    n_sig: int
+    width: int              # recorded cells per row
+    host_slices: dict
+    xd_slices: dict
+    held: dict              # signal id -> offset of its cells in H
+    sig_offsets: dict       # signal id -> offset of its cells in observe's S
+
+
+def generate_c(plan: Plan, prefix: str = "br_") -> CCode:
+    """The C source of `plan` (N = 1); raises `CUnavailable` naming the blocks without C code,
+    or `CodeTooLarge` for signals wider than the fused generator takes."""
+    check_size(plan)
+    if plan.n != 1:
+        raise CUnavailable(f"the C code runs one instance (N = 1); this plan is a batch of {plan.n}: "
+                           f"use the fused backend for batches")
+    gen = _CGenerator(plan)
+    step, observe = gen.sources(prefix)
+    if gen.unsupported:
+        listed = "; ".join(f"{path} ({why})" for path, why in gen.unsupported.items())
+        raise CUnavailable(f"no C code for the blocks of diagram {plan.name!r} that fused code calls "
+                           f"through numpy: {listed}", blocks=list(gen.unsupported))
+    width = len(gen.record_cells())
+    lay = plan.layout
+    state = "double *X, double *XD, double *H, const double *HOST"
+    source = f"""/* generated by blockrun for diagram {cexpr.comment(plan.name)[3:-3]}: one instance, C99.
+   The same operations, in the same order, as the fused backend's scalar code. */
+#include <math.h>
+#include <stdint.h>
+#include <stdbool.h>
+#include <string.h>
+{cexpr.PRELUDE}
+#define {prefix.upper()}NX {plan.nx}
+#define {prefix.upper()}NXD {lay.n_xd}
+#define {prefix.upper()}NHELD {lay.n_held}
+#define {prefix.upper()}NHOST {lay.n_host}
+#define {prefix.upper()}NSIG {gen.n_sig}
+#define {prefix.upper()}WIDTH {width}
+
+{step}
+
+{observe}
+
+void {prefix}observe(double t, int64_t k, {state}, double *S) {{
+    double X1[{max(plan.nx, 1)}], XD1[{max(lay.n_xd, 1)}], H1[{max(lay.n_held, 1)}];
+    memcpy(X1, X, sizeof(double) * {plan.nx});
+    memcpy(XD1, XD, sizeof(double) * {lay.n_xd});
+    memcpy(H1, H, sizeof(double) * {lay.n_held});
+    {prefix}observe_into(t, k, X1, XD1, H1, HOST, S);
+}}
+
+int64_t {prefix}run_chunk(int64_t k0, int64_t k1, double dt, {state}, double *rows, int64_t n_rows,
+                          int64_t every) {{
+    double scratch[{max(width, 1)}];
+    int64_t r = 0, k;
+    for (k = k0; k < k1; k++) {{
+        double t = (double)k * dt;
+        if (every > 0 && k % every == 0 && r < n_rows) {{
+            {prefix}step(t, k, X, XD, H, HOST, rows + r * {width});
+            r++;
+        }} else {{
+            {prefix}step(t, k, X, XD, H, HOST, scratch);
+        }}
+    }}
+    return r;
+}}
+"""
+    return CCode(source, hashlib.sha256(source.encode()).hexdigest(), prefix, plan.nx, lay.n_xd, lay.n_held,
+                 lay.n_host, gen.n_sig, width, dict(gen.host_slices), dict(gen.xd_slices), dict(gen.held),
+                 dict(gen.sig_offsets))
