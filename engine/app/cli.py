@@ -88,10 +88,11 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", "-q", action="store_true",
                      help="print nothing but errors (no summary, no progress bar) and the warning that "
                           "a cache folder is not used")
-    run.add_argument("--backend", choices=("fused", "interpreted", "numba"), default="fused",
+    run.add_argument("--backend", choices=("fused", "interpreted", "numba", "c"), default="fused",
                      help="fused: generated straight-line code (default); interpreted: the reference "
                           "interpreter, block by block; numba: the fused code compiled to machine code "
-                          "(pip install 'blockrun[fast]'; cached on disk in a private folder: docs/semantics.md)")
+                          "(pip install 'blockrun[fast]'; cached on disk in a private folder: docs/semantics.md); "
+                          "c: the fused code as C, built by the system compiler (cc) and cached likewise (docs/fmi.md)")
     run.add_argument("--on-fault", dest="on_fault", choices=("stop", "warn"), default="stop",
                      help="stop (default): a NaN/Inf stops the run with exit 1; warn: keep going, "
                           "count the faulty steps in run.json (on every backend: the faulty steps are done "

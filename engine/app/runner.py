@@ -102,14 +102,15 @@ def check_output_size(d: Any, plans: list[Any], args: argparse.Namespace) -> Non
 
 
 def simulation_for(plan: Any, backend: str) -> Any:
-    if backend == "numba":
+    if backend in ("numba", "c"):
         from ..plan.codegen import CodeTooLarge
         from ..backends.numba_backend import BackendUnavailable, NumbaSimulation
+        from ..backends.c_backend import CSimulation
         try:
             with _cache_warnings_to_stderr():
-                return NumbaSimulation(plan)
+                return (CSimulation if backend == "c" else NumbaSimulation)(plan)
         except (BackendUnavailable, CodeTooLarge) as exc:
-            raise DiagramError(f"--backend numba: {exc}", Location("<command line>"),
+            raise DiagramError(f"--backend {backend}: {exc}", Location("<command line>"),
                                hint="use --backend fused (the default)") from None
     if backend == "fused":
         from ..plan.codegen import CodeTooLarge

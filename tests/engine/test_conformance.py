@@ -3,7 +3,7 @@
 Driven by the registry (third-party entry-point blocks included): each block type gets
 generated inputs of its ports' shapes and dtypes (smooth signals in (0.1, 0.9)) and all of
 them run together in one diagram, on the interpreter, fused scalar code (N = 1), fused batch
-code (N = 3, per-instance inputs) and numba. Every output must agree bit for bit, or within
+code (N = 3, per-instance inputs), numba and C. Every output must agree bit for bit, or within
 the block's declared ``max_ulps`` (with its ``ulps_reason``). A block declared `not_traced`
 without hand-written emitters is called through numpy by fused code and refused by numba,
 which is checked too. Short runs: 20 RK4 steps.
@@ -20,6 +20,7 @@ from blockrun.engine.model import registry
 from blockrun.engine.plan.codegen import generate
 from blockrun.engine.backends.fused import FusedSimulation
 from blockrun.engine.backends.numba_backend import BackendUnavailable, NumbaSimulation
+from blockrun.engine.backends.c_backend import CSimulation
 
 TYPES = {n: c for n, c in registry.all_types().items() if not c.structural}
 EMITS = ("emit_output", "emit_derivative", "emit_update", "emit_project")
@@ -130,6 +131,8 @@ def runs(tmp_path_factory):
         "fused batch": (ref3, FusedSimulation(batch, generate(batch, batch=True)).run(), CASES),
         "numba": (Simulation(numba_plan).run(),
                   NumbaSimulation(numba_plan, cache_dir=tmp_path_factory.mktemp("numba")).run(), numba_cases),
+        "c": (Simulation(numba_plan).run(), CSimulation(numba_plan, cache_dir=tmp_path_factory.mktemp("c")).run(),
+              numba_cases),
     }
 
 
@@ -140,7 +143,7 @@ def test_every_registered_block_is_exercised():
                          "class's `example` params: give the class an `example` that does")
 
 
-@pytest.mark.parametrize("backend", ["fused scalar", "fused batch", "numba"])
+@pytest.mark.parametrize("backend", ["fused scalar", "fused batch", "numba", "c"])
 def test_backends_agree_with_the_interpreter(runs, backend):
     ref, out, cases = runs[backend]
     found = _disagreements(ref, out, cases, backend)
@@ -152,6 +155,8 @@ def test_numba_refuses_a_block_that_is_called_through_numpy(type_name):
     (case,) = [c for c in CASES if c["type"] == type_name][:1]
     with pytest.raises(BackendUnavailable, match=type_name):
         NumbaSimulation(_plan([case]))
+    with pytest.raises(BackendUnavailable, match=type_name):
+        CSimulation(_plan([case]))
 
 
 def test_generated_code_calls_numpy_only_for_declared_blocks():

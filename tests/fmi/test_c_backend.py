@@ -1,0 +1,190 @@
+"""The C backend (the fused scalar code translated to C, built by the system compiler) against
+the fused backend: the same rows bit for bit on every shipped diagram it can run, the same
+embedding API, a private cache keyed by content, and blocks without C code named."""
+from __future__ import annotations
+
+import ctypes
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from blockrun.engine import compile, load
+from blockrun.engine.backends.c_backend import CSimulation, compile_c
+from blockrun.engine.backends.cachedir import CacheWarning
+from blockrun.engine.backends.ccompile import build_shared
+from blockrun.engine.backends.fused import FusedSimulation
+from blockrun.engine.backends.numba_backend import BackendUnavailable
+from blockrun.engine.plan import cexpr
+from blockrun.engine.plan.ccode import generate_c
+
+ROOT = Path(__file__).resolve().parents[2]
+DIAGRAMS = ROOT / "diagrams"
+#: shipped diagrams with a block that fused code calls through numpy (no C code for it)
+WITHOUT_C = {"quad_fl_sensors.yaml": {"imu", "gps", "baro", "mag", "altitude"}}
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("c-cache")
+
+
+def _same(a, b) -> None:
+    assert np.array_equal(a.time, b.time)
+    assert np.array_equal(a.table(), b.table(), equal_nan=True)
+
+
+@pytest.mark.parametrize("path", sorted(DIAGRAMS.glob("*.yaml")), ids=lambda p: p.name)
+def test_every_shipped_diagram_gives_the_fused_rows_bit_for_bit(path, cache):
+    plan = compile(load(path))
+    if path.name in WITHOUT_C:
+        with pytest.raises(BackendUnavailable) as info:
+            CSimulation(plan, cache_dir=cache)
+        assert set(info.value.blocks) == WITHOUT_C[path.name]
+        assert "IMU: its noise is" in str(info.value)
+        return
+    fused, c = FusedSimulation(plan), CSimulation(plan, cache_dir=cache)
+    _same(fused.run(), c.run())
+    assert c.k == fused.k and np.array_equal(c.x, fused.x)
+
+
+def test_chunk_boundaries_record_every_and_snapshots(cache):
+    plan = compile(load(DIAGRAMS / "sampled_pi.yaml"))
+    fused, c = FusedSimulation(plan), CSimulation(plan, cache_dir=cache)
+    c.CHUNK = 37
+    for sim in (fused, c):
+        sim.step(5)
+    snap = c.snapshot()
+    _same(fused.run(1.3, record_every=7), c.run(1.3, record_every=7))
+    c.restore(snap)
+    assert c.k == 5
+    again = c.run(1.3, record_every=7)
+    c.restore(snap)
+    _same(again, c.run(1.3, record_every=7))
+    state = c.get_state()
+    other = CSimulation(plan, cache_dir=cache)
+    other.set_state(state)
+    _same(c.run(), other.run())
+
+
+def test_host_inputs_bools_and_outputs(diagram_text, cache):
+    plan = compile(diagram_text("""
+    blockrun: 1
+    simulation: {t_end: 1.0, dt: 0.01}
+    blocks:
+      gate: {type: Inport, value: 1.0, dtype: bool}
+      u:    {type: Inport, value: 0.5}
+      s:    {type: Sine, frequency: 1.3}
+      zoh:  {type: ZeroOrderHold, sample_time: 0.05, inputs: [s]}
+      c:    {type: Compare, op: ">", constant: 0.2, inputs: [zoh]}
+      both: {type: Logic, op: and, inputs: [c, gate]}
+      sw:   {type: Switch, inputs: [u, both, low]}
+      low:  {type: Constant, value: -1.0}
+      x:    {type: Integrator, inputs: [sw]}
+      flag: {type: Outport, inputs: [both]}
+      y:    {type: Outport, inputs: [x]}
+    record: {x: x, sw: sw, both: both}
+    """))
+    fused, c = FusedSimulation(plan), CSimulation(plan, cache_dir=cache)
+    _same(fused.run(0.5), c.run(0.5))
+    for sim in (fused, c):
+        sim.set_input("gate", False)
+        sim.set_input("u", 2.0)
+    _same(fused.run(), c.run())
+    assert c.output("flag").dtype == np.bool_ and c.output("flag") == fused.output("flag")
+    assert c.output("y") == fused.output("y")
+
+
+def test_the_library_is_cached_by_content_in_a_private_folder(cache, diagram_text):
+    plan = compile(load(DIAGRAMS / "mass_spring.yaml"))
+    lib = compile_c(plan, cache)
+    files = sorted(p.name for p in cache.iterdir() if p.name.startswith("br_"))
+    so = [cache / f for f in files if f.endswith(".so")]
+    assert so and all(f"{f[:-3]}.c" in files for f in map(lambda p: p.name, so))
+    assert (os.stat(cache).st_mode & 0o777) == 0o700
+    before = {p: p.stat().st_mtime_ns for p in so}
+    assert compile_c(plan, cache).lib is lib.lib  # built once per process
+    assert {p: p.stat().st_mtime_ns for p in so} == before
+
+
+def test_a_library_file_others_can_write_is_not_loaded(tmp_path, diagram_text):
+    folder = tmp_path / "c"
+    plan = compile(diagram_text("""
+    blockrun: 1
+    simulation: {t_end: 0.1, dt: 0.01}
+    blocks:
+      s: {type: Sine, frequency: 2.7}
+      x: {type: Integrator, inputs: [s]}
+    record: {x: x}
+    """))
+    CSimulation(plan, cache_dir=folder)
+    (so,) = folder.glob("*.so")
+    so.write_bytes(b"not a library")
+    os.chmod(so, 0o666)
+    from blockrun.engine.backends import c_backend
+    c_backend._LIBS.clear()
+    with pytest.warns(CacheWarning, match="writable by other users"):
+        sim = CSimulation(plan, cache_dir=folder)
+    _same(FusedSimulation(plan).run(), sim.run())
+
+
+def test_a_fault_is_located_by_the_interpreter(diagram_text, cache):
+    from blockrun.engine import SimulationFault
+    plan = compile(diagram_text("""
+    blockrun: 1
+    simulation: {t_end: 1.0, dt: 0.01}
+    blocks:
+      r: {type: Ramp, slope: -1.0, start: 0.5}
+      q: {type: Sqrt, inputs: [r]}
+      x: {type: Integrator, inputs: [q]}
+    record: {q: q}
+    """))
+    errors = []
+    for sim in (FusedSimulation(plan), CSimulation(plan, cache_dir=cache)):
+        with pytest.raises(SimulationFault) as info:
+            sim.run()
+        errors.append((str(info.value), sim.k))
+    assert errors[0] == errors[1]
+
+
+def test_a_batch_is_refused():
+    d = load(DIAGRAMS / "pid_first_order.yaml")
+    plan = compile(d, batch=[{}, {}])
+    with pytest.raises(BackendUnavailable, match="one instance"):
+        CSimulation(plan)
+
+
+def test_the_c_source_names_each_block():
+    code = generate_c(compile(load(DIAGRAMS / "quad_fl.yaml")))
+    assert "/* quad (QuadcopterDynamics) */" in code.source and "br_run_chunk" in code.source
+
+
+# -- Python's arithmetic in C (cexpr) -----------------------------------------------------------------
+
+EXPRESSIONS = ["a // b", "a % b", "int(a) // int(b)", "int(a) % int(b)", "float(int(a * 3.7))",
+               "(a if a < b else b) ** 3", "abs(a) ** 0.5", "(a < b < 2.0) and (b != a)",
+               "(1.5, 2.5, a, b,)[(0 if a < 0.0 else (1 if a < 1.0 else 2))]", "math.atan2(a, b) - math.fmod(a, b)",
+               "abs(int(a) - int(b) * 2)", "(a != a) or math.isfinite(b)"]
+VALUES = [(-7.5, 2.0), (7.5, -2.0), (-6.0, 3.0), (5.25, -1.75), (-9.0, 4.25), (-0.0, 1.5), (3.0, -1.0), (1e15, 3.0), (2.5e-310, -3.0)]
+
+
+def test_python_arithmetic_is_kept_in_c(tmp_path):
+    functions = []
+    for i, text in enumerate(EXPRESSIONS):
+        types = cexpr.Types({"a": "f", "b": "f"})
+        c, kind = cexpr.expression(text, types)
+        functions.append(f"double f{i}(double a, double b) {{ return (double)({c}); }}")
+    src = tmp_path / "e.c"
+    src.write_text("#include <math.h>\n#include <stdint.h>\n#include <stdbool.h>\n" + cexpr.PRELUDE
+                   + "\n".join(functions) + "\n")
+    build_shared([src], tmp_path / "e.so")
+    lib = ctypes.CDLL(str(tmp_path / "e.so"))
+    import math  # noqa: F401  (the expressions' math)
+    for i, text in enumerate(EXPRESSIONS):
+        f = getattr(lib, f"f{i}")
+        f.argtypes, f.restype = [ctypes.c_double] * 2, ctypes.c_double
+        for a, b in VALUES:
+            want = float(eval(text, {"math": math, "a": a, "b": b}))  # our own test expressions
+            got = f(a, b)
+            assert got == want and math.copysign(1, got) == math.copysign(1, want), (text, a, b, got, want)
