@@ -38,6 +38,9 @@ def _blockrun(backend: str, stepping: bool = False) -> Maker:
     if backend == "numba":
         from blockrun.engine.backends.numba_backend import NumbaSimulation
         sim = NumbaSimulation(plan)  # compiles (or loads the disk cache) now: not timed
+    elif backend == "c":
+        from blockrun.engine.backends.c_backend import CSimulation
+        sim = CSimulation(plan)  # builds (or loads the cached library) now: not timed
     else:
         sim = (FusedSimulation if backend == "fused" else Simulation)(plan)
 
@@ -217,6 +220,7 @@ def run(quick: bool) -> list[Row]:
         ("blockrun fused", lambda: _blockrun("fused"), fast, "FusedSimulation.run (records x)"),
         ("blockrun fused, step()", lambda: _blockrun("fused", stepping=True), fast, "no recording"),
         ("blockrun numba", lambda: _blockrun("numba"), fast, "NumbaSimulation.run; compile time excluded"),
+        ("blockrun c", lambda: _blockrun("c"), fast, "CSimulation.run; C build time excluded"),
         ("straight-line Python", _straight_line, fast, "chain.straight_line_source()"),
         ("numba (hand-written)", _numba, fast, "@njit RK4 loop; compile time excluded"),
         ("bdsim", _bdsim, slow, f"bdsim {version('bdsim')}: GAIN/SUM/INTEGRATOR, a fixed-step RK4 OdeSolver"),

@@ -35,6 +35,9 @@ def _blockrun(backend: str):
     if backend == "numba":
         from blockrun.engine.backends.numba_backend import NumbaSimulation
         return NumbaSimulation(plan)  # compiles (or loads the disk cache) now: not timed
+    if backend == "c":
+        from blockrun.engine.backends.c_backend import CSimulation
+        return CSimulation(plan)  # builds (or loads the cached library) now: not timed
     return (FusedSimulation if backend == "fused" else Simulation)(plan)
 
 
@@ -86,6 +89,17 @@ def run(quick: bool) -> list[Row]:
         rows.append(Row(WORKLOAD, "blockrun numba", steps=steps, cpu_s_per_step=cpu / steps,
                         error=_error(z, psi, ref, check), error_what=what,
                         note="NumbaSimulation.run (records 21 signals); compile time excluded"))
+
+    c_sim = _blockrun("c")
+
+    def run_c():
+        c_sim.reset()
+        return c_sim.run(steps * DT)
+    cpu, rec_c = cpu_time(run_c)
+    z, psi = _trace(rec_c)
+    rows.append(Row(WORKLOAD, "blockrun c", steps=steps, cpu_s_per_step=cpu / steps,
+                    error=_error(z, psi, ref, check), error_what=what,
+                    note="CSimulation.run (records 21 signals); C build time excluded"))
 
     interp = _blockrun("interpreted")
 
