@@ -39,7 +39,7 @@ from .cmdline import number, parse_sets, split_values
 from .runner import EXIT_OK, EXIT_RUNTIME, EXIT_USAGE, version
 from ..model.solvers import SOLVER_NAMES
 
-COMMANDS = ("run", "validate", "blocks", "schema", "compile", "plot", "graph", "fly", "view", "edit")
+COMMANDS = ("run", "validate", "blocks", "schema", "compile", "plot", "graph", "fly", "view", "edit", "export")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -193,6 +193,9 @@ def _parser() -> argparse.ArgumentParser:
     graph.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
     limit_option(graph)
 
+    from .export import add_parser as add_export
+    add_export(sub, overrides)
+
     edit = sub.add_parser("edit", help="edit a diagram file in place: in a browser page, or apply a JSON list "
                                        "of operations (docs/editor.md), validate, save")
     edit.add_argument("diagram", help="diagram file (.yaml)")
@@ -273,6 +276,11 @@ def _print_warnings(d: Any, args: argparse.Namespace) -> None:
     if not getattr(args, "quiet", False):
         for w in d.warnings:
             print(w.format(), file=sys.stderr)
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from .export import cmd_export as export
+    return export(args)
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -560,7 +568,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     handler = {"run": cmd_run, "validate": cmd_validate, "blocks": cmd_blocks, "schema": cmd_schema,
                "compile": cmd_compile, "plot": cmd_plot, "graph": cmd_graph, "fly": cmd_fly,
-               "view": cmd_view, "edit": cmd_edit}
+               "view": cmd_view, "edit": cmd_edit, "export": cmd_export}
     real_stdout = sys.stdout
     sys.stdout = _Stdout(real_stdout)  # type: ignore[assignment]
     try:

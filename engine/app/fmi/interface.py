@@ -1,0 +1,104 @@
+"""The FMI variables of a plan: what an exported FMU reads, writes and shows.
+
+- **inputs**: each element of a host input, in the plan's layout order: a top-level
+  ``Inport`` ``u`` (``u`` or ``u[1]`` .. ``u[n]``: FMI's 1-based element names) and the axes of
+  a Joystick with ``source: input`` (``joystick.left_x`` ...);
+- **outputs**: each element of the ``record`` columns, then of the top-level ``Outport`` blocks
+  that are not recorded under the same name, with their units;
+- **parameters**: the diagram's top-level ``params`` (elements of a list param as
+  ``name[1]`` ...), with the values they have in the exported code.
+
+Each variable says where the FMU finds it: ``("host", j)`` is ``HOST[j]``, ``("signal", j)``
+is ``S[j]`` of the observed signals, ``("param", j)`` is the j-th parameter value.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ...base.units import record_units, signal_units
+
+#: blockrun dtype -> FMI 2 type element
+FMI_TYPE = {"float": "Real", "bool": "Boolean", "int": "Integer"}
+
+
+@dataclass(frozen=True)
+class Variable:
+    name: str
+    vr: int                     # value reference
+    fmi_type: str               # Real, Integer, Boolean
+    causality: str              # input, output, parameter
+    variability: str            # continuous, discrete, fixed
+    where: tuple                # ("host" | "signal" | "param", index)
+    start: float | None = None
+    unit: str = ""
+    description: str = ""
+
+
+def _element_names(name: str, shape: tuple) -> list[str]:
+    if not shape:
+        return [name]
+    return [f"{name}[{i + 1}]" for i in range(int(np.prod(shape)))]
+
+
+def _variability(fmi_type: str, causality: str) -> str:
+    if causality == "parameter":
+        return "fixed"
+    return "continuous" if fmi_type == "Real" else "discrete"
+
+
+def variables(plan: Any, host_slices: dict, sig_offsets: dict) -> list[Variable]:
+    """The FMU's variables, value references 1, 2, ... in this order: inputs, outputs, parameters."""
+    out: list[Variable] = []
+    taken: set[str] = set()
+
+    def add(name: str, fmi_type: str, causality: str, where: tuple, start: Any = None, unit: str = "",
+            description: str = "") -> None:
+        taken.add(name)
+        out.append(Variable(name, len(out) + 1, fmi_type, causality, _variability(fmi_type, causality), where,
+                            start, unit, description))
+
+    nodes = {nd.path: nd for nd in plan.nodes}
+    for name, h in plan.inports.items():
+        a, _ = host_slices[name]
+        nd = nodes[name]
+        fmi_type = FMI_TYPE[h.dtype]
+        default = np.asarray(h.default).reshape(-1)
+        if nd.type == "Joystick":
+            from_block = [pt.name for pt in nd.block.output_ports()]
+            names = [f"{name}.{axis}" for axis in from_block]
+            what = f"axis of the Joystick {name} (host input), -1 .. 1"
+        else:
+            names = _element_names(name, h.shape)
+            what = f"top-level Inport {name}"
+        for j, elem in enumerate(names):
+            add(elem, fmi_type, "input", ("host", a + j), default[j].item(), description=what)
+    units = record_units(plan)
+    by_signal = signal_units(plan.nodes, plan.signals)
+    for col, sid in plan.record:
+        s = plan.signals[sid]
+        a = sig_offsets[sid]
+        for j, elem in enumerate(_element_names(col, s.shape)):
+            add(elem, FMI_TYPE[s.dtype], "output", ("signal", a + j), unit=units.get(col, ""),
+                description=f"recorded signal {s.name}")
+    recorded = dict(plan.record)
+    for name, sid in plan.outports.items():
+        if recorded.get(name) == sid:
+            continue
+        s = plan.signals[sid]
+        a = sig_offsets[sid]
+        label = name if name not in taken else f"outport.{name}"
+        for j, elem in enumerate(_element_names(label, s.shape)):
+            add(elem, FMI_TYPE[s.dtype], "output", ("signal", a + j), unit=by_signal.get(sid, ""),
+                description=f"top-level Outport {name}")
+    pos = 0
+    for name, value in plan.params[0].items():
+        arr = np.asarray(value, dtype=np.float64).reshape(-1)
+        shape = np.shape(value)
+        for j, elem in enumerate(_element_names(name, shape)):
+            add(elem, "Real", "parameter", ("param", pos), float(arr[j]),
+                description=f"diagram param {name} (compiled into the FMU's code)")
+            pos += 1
+    return out
