@@ -4,7 +4,8 @@
   ``Inport`` ``u`` (``u`` or ``u[1]`` .. ``u[n]``: FMI's 1-based element names) and the axes of
   a Joystick with ``source: input`` (``joystick.left_x`` ...);
 - **outputs**: each element of the ``record`` columns, then of the top-level ``Outport`` blocks
-  that are not recorded under the same name, with their units;
+  that are not recorded under the same name, with their units (a recorded Inport under its
+  own name is its input variable; a name taken already gets ``record.`` or ``outport.`` before it);
 - **parameters**: the diagram's top-level ``params`` (elements of a list param as
   ``name[1]`` ...), with the values they have in the exported code.
 
@@ -77,10 +78,14 @@ def variables(plan: Any, host_slices: dict, sig_offsets: dict) -> list[Variable]
             add(elem, fmi_type, "input", ("host", a + j), default[j].item(), description=what)
     units = record_units(plan)
     by_signal = signal_units(plan.nodes, plan.signals)
+    inport_signals = {nd.outs[0]: nd.path for nd in plan.nodes if nd.path in plan.inports and nd.type == "Inport"}
     for col, sid in plan.record:
+        if inport_signals.get(sid) == col:
+            continue  # a recorded top-level Inport under its own name: the input variable is its value
         s = plan.signals[sid]
         a = sig_offsets[sid]
-        for j, elem in enumerate(_element_names(col, s.shape)):
+        label = col if col not in taken else f"record.{col}"
+        for j, elem in enumerate(_element_names(label, s.shape)):
             add(elem, FMI_TYPE[s.dtype], "output", ("signal", a + j), unit=units.get(col, ""),
                 description=f"recorded signal {s.name}")
     recorded = dict(plan.record)

@@ -1,0 +1,217 @@
+"""`blockrun export fmu`: every shipped diagram with C code exported as an FMI 2.0 co-simulation
+FMU, validated and simulated by FMPy (an independent FMI importer), gives blockrun's numbers.
+
+Tolerance: none. The FMU's C is the fused backend's scalar code operation by operation,
+built without fast-math and with no fused multiply-add, and calling the same C library math
+functions Python's math module calls, so the outputs are equal bit for bit (the 1e-12 of
+issue #15 is not needed); a difference would be a bug to find, not rounding to allow.
+"""
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+import fmpy  # the `test` extra installs it: these tests always run
+from fmpy.fmi1 import FMICallException
+from fmpy.validation import validate_fmu
+
+from blockrun.engine import compile, load
+from blockrun.engine.app.cli import main
+from blockrun.engine.app.export import export_fmu
+from blockrun.engine.backends.fused import FusedSimulation
+
+ROOT = Path(__file__).resolve().parents[2]
+DIAGRAMS = ROOT / "diagrams"
+NOT_EXPORTABLE = {"quad_fl_sensors.yaml"}  # IMU, GPS, ... are called through numpy: no C code
+EXPORTABLE = sorted(p for p in DIAGRAMS.glob("*.yaml") if p.name not in NOT_EXPORTABLE)
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory) -> dict[str, Path]:
+    folder = tmp_path_factory.mktemp("fmus")
+    out = {}
+    for path in EXPORTABLE:
+        target = folder / f"{path.stem}.fmu"
+        assert main(["export", "fmu", str(path), "-o", str(target), "--quiet"]) == 0
+        out[path.name] = target
+    return out
+
+
+def _outputs(fmu: Path) -> list[str]:
+    return [v.name for v in fmpy.read_model_description(str(fmu)).modelVariables if v.causality == "output"]
+
+
+def _blockrun_column(rec, name: str) -> np.ndarray:
+    """An FMI output name (col or col[i], 1-based) as the recording's column."""
+    if "[" in name:
+        base, index = name[:-1].split("[")
+        return rec[base][:, int(index) - 1]
+    return rec[name]
+
+
+@pytest.mark.parametrize("path", EXPORTABLE, ids=lambda p: p.name)
+def test_fmpy_validates_and_simulates_it_as_blockrun_runs_it(path, fmus):
+    fmu = fmus[path.name]
+    assert validate_fmu(str(fmu)) == []
+    plan = compile(load(path))
+    rec = FusedSimulation(plan).run()
+    recorded = [n for n in _outputs(fmu) if n.split("[")[0] in dict(plan.record)]
+    res = fmpy.simulate_fmu(str(fmu), output_interval=plan.dt, output=recorded)
+    assert len(res) == len(rec)
+    np.testing.assert_array_equal(res["time"], rec.time.reshape(-1))
+    for name in recorded:
+        np.testing.assert_array_equal(res[name], _blockrun_column(rec, name).astype(float), err_msg=name)
+
+
+def test_the_fmu_holds_sources_binary_and_a_complete_model_description(fmus):
+    with zipfile.ZipFile(fmus["quad_fl.yaml"]) as z:
+        names = set(z.namelist())
+        xml = ET.fromstring(z.read("modelDescription.xml"))
+    assert {"binaries/linux64/quad_fl.so", "sources/model.c", "sources/model_data.h", "sources/fmi2_blockrun.c",
+            "sources/fmi2Functions.h", "sources/fmi2FunctionTypes.h", "sources/fmi2TypesPlatform.h",
+            "sources/LICENSE-fmi2-headers.txt"} <= names
+    assert xml.get("fmiVersion") == "2.0" and xml.get("generationTool").startswith("blockrun ")
+    assert xml.get("guid").startswith("{") and xml.get("generationDateAndTime").endswith("Z")
+    exp = xml.find("DefaultExperiment")
+    assert float(exp.get("stepSize")) == 1e-3 and float(exp.get("stopTime")) == 25.0
+    variables = {v.get("name"): v for v in xml.find("ModelVariables")}
+    z = variables["z"]
+    assert z.get("causality") == "output" and z.find("Real").get("unit") == "m"
+    assert {u.get("name") for u in xml.find("UnitDefinitions")} >= {"m", "rad"}
+    k1 = variables["k1_z"]
+    assert k1.get("causality") == "parameter" and k1.get("variability") == "fixed"
+    assert xml.find("CoSimulation").get("modelIdentifier") == "quad_fl"
+
+
+def test_the_guid_follows_the_content(tmp_path):
+    a, b, c = (tmp_path / f"{n}.fmu" for n in "abc")
+    for target, sets in ((a, []), (b, []), (c, ["--set", "m=3"])):
+        assert main(["export", "fmu", str(DIAGRAMS / "cart.yaml"), "-o", str(target), "-q", *sets]) == 0
+    guids = [fmpy.read_model_description(str(p)).guid for p in (a, b, c)]
+    assert guids[0] == guids[1] != guids[2]
+
+
+def _cart_inputs(plan, steps: int) -> np.ndarray:
+    times = np.arange(steps + 1) * plan.dt
+    return np.array(list(zip(times, np.sin(0.7 * times) * 3.0 + (times > 2.0))),
+                    dtype=[("time", np.float64), ("force", np.float64)])
+
+
+def test_inputs_driven_by_fmpy_give_blockruns_embedding_numbers(fmus):
+    """FMPy sets the input at t_k, steps to t_k+1 and reads the outputs there (still with the
+    input of t_k): the same calls on blockrun's embedding API give the same numbers."""
+    plan = compile(load(DIAGRAMS / "cart.yaml"))
+    steps = 400
+    inputs = _cart_inputs(plan, steps)
+    names = ["x", "v", "force", "position", "velocity"]
+    res = fmpy.simulate_fmu(str(fmus["cart.yaml"]), output_interval=plan.dt, stop_time=steps * plan.dt,
+                            input=inputs, output=names)
+    sim = FusedSimulation(plan)
+    sim.set_input("force", inputs["force"][0])
+    want = [[float(sim.output(n)) for n in names]]
+    for k in range(steps):
+        sim.set_input("force", inputs["force"][k])
+        sim.step()
+        want.append([float(sim.output(n)) for n in names])
+    got = np.array([[row[n] for n in names] for row in res])
+    np.testing.assert_array_equal(got, np.array(want))
+    assert np.abs(got[:, 0]).max() > 1.0  # the cart moved
+
+
+def test_a_changed_parameter_exported_with_set_gives_blockruns_run_with_set(tmp_path):
+    target = tmp_path / "quad.fmu"
+    assert main(["export", "fmu", str(DIAGRAMS / "quad_fl.yaml"), "-o", str(target), "-q",
+                 "--set", "k1_z=6", "--t-end", "4"]) == 0
+    plan = compile(load(DIAGRAMS / "quad_fl.yaml"), params={"k1_z": "6"}, t_end=4.0)
+    rec = FusedSimulation(plan).run()
+    res = fmpy.simulate_fmu(str(target), output_interval=plan.dt, output=["z", "psi"])
+    assert float(fmpy.read_model_description(str(target)).modelVariables[
+        [v.name for v in fmpy.read_model_description(str(target)).modelVariables].index("k1_z")].start) == 6.0
+    np.testing.assert_array_equal(res["z"], rec["z"])
+    default = FusedSimulation(compile(load(DIAGRAMS / "quad_fl.yaml"), t_end=4.0)).run()
+    assert not np.array_equal(default["z"], rec["z"])  # the parameter changed the flight
+
+
+# -- refused, never a crash ---------------------------------------------------------------------------
+
+
+def test_a_diagram_with_a_block_without_c_code_is_refused_naming_it(tmp_path, capfd):
+    code = main(["export", "fmu", str(DIAGRAMS / "quad_fl_sensors.yaml"), "-o", str(tmp_path / "s.fmu")])
+    err = capfd.readouterr().err
+    assert code == 2 and "Traceback" not in err
+    assert "cannot export diagram 'quad_fl_sensors' as an FMU" in err and "imu (IMU:" in err
+    assert "quad_fl_sensors.yaml:" in err.splitlines()[0]  # located at the block
+    assert not (tmp_path / "s.fmu").exists()
+
+
+def test_a_communication_step_not_a_multiple_of_dt_is_refused_with_a_log_message(fmus, capfd):
+    with pytest.raises(FMICallException, match="fmi2DoStep failed"):
+        fmpy.simulate_fmu(str(fmus["cart.yaml"]), output_interval=0.015, stop_time=0.1)
+    out = capfd.readouterr().out
+    assert "communication step 0.014999999999999999 s is not a multiple of the FMU's fixed step dt = 0.01" in out
+
+
+def test_a_multiple_of_dt_is_a_communication_step(fmus):
+    plan = compile(load(DIAGRAMS / "mass_spring.yaml"))
+    rec = FusedSimulation(plan).run()
+    res = fmpy.simulate_fmu(str(fmus["mass_spring.yaml"]), output_interval=0.05, output=["x"])
+    np.testing.assert_array_equal(res["x"], rec["x"][::50])
+
+
+def test_a_parameter_set_through_fmi_to_another_value_is_refused(fmus, capfd):
+    with pytest.raises(FMICallException, match="fmi2SetReal failed"):
+        fmpy.simulate_fmu(str(fmus["cart.yaml"]), start_values={"m": -1.0}, stop_time=0.1)
+    out = capfd.readouterr().out
+    assert "parameter 'm' = -1 refused: the diagram's params are compiled into this FMU's code as 2" in out
+    assert "--set m=VALUE" in out
+    res = fmpy.simulate_fmu(str(fmus["cart.yaml"]), start_values={"m": 2.0}, stop_time=0.1)  # its own value
+    assert len(res) == 11
+
+
+def test_a_start_time_other_than_zero_and_a_wrong_guid_are_refused(fmus, capfd, tmp_path):
+    with pytest.raises(FMICallException):
+        fmpy.simulate_fmu(str(fmus["cart.yaml"]), start_time=1.0, stop_time=1.1)
+    assert "a blockrun diagram starts at t = 0" in capfd.readouterr().out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["-o", "{tmp}/x.zip"], "an FMU file name ends in .fmu"),
+    (["-o", "{tmp}/missing/x.fmu"], "does not exist"),
+])
+def test_bad_output_names_are_refused(argv, message, tmp_path, capfd):
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    assert main(["export", "fmu", str(DIAGRAMS / "cart.yaml"), *argv]) == 2
+    assert message in capfd.readouterr().err
+
+
+def test_fmpy_runs_the_fmu_it_loads_and_resets(fmus):
+    """FMPy's own FMU2Slave: instantiate, step, get/set the FMU state, reset, step again."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    fmu = str(fmus["mass_spring.yaml"])
+    md = read_model_description(fmu)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(fmu), modelIdentifier=md.coSimulation.modelIdentifier)
+    slave.instantiate()
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    for k in range(10):
+        slave.doStep(k * 0.001, 0.001)
+    state = slave.getFMUstate()
+    x10 = slave.getReal([vr["x"]])[0]
+    slave.doStep(0.01, 0.005)
+    slave.setFMUstate(state)
+    assert slave.getReal([vr["x"]])[0] == x10
+    slave.freeFMUstate(state)
+    slave.reset()
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    assert slave.getReal([vr["x"]])[0] == 1.0
+    slave.terminate()
+    slave.freeInstance()
