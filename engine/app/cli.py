@@ -17,6 +17,7 @@
     blockrun view OUTDIR [--html FILE] [--port N] [--host H] [--open]   play a recorded run in the 3D page
     blockrun edit DIAGRAM.yaml [--port N] [--host H] [--open]   edit it as a block diagram in a browser page
     blockrun edit DIAGRAM.yaml --apply EDITS.json [--allow-invalid]   scripted edits, saved into the file
+    blockrun export fmu DIAGRAM.yaml -o NAME.fmu [--fmi 2.0] [--set ...]   an FMI co-simulation FMU (C)
 
 Exit codes: 0 ok, 1 runtime failure, 2 invalid diagram or usage, 130 interrupted (SIGINT/SIGTERM).
 """

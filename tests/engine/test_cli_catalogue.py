@@ -121,6 +121,20 @@ CASES: list[tuple[str, str, list[str], str]] = [
     ("graph", "--expand", [MASS, "-o", "{tmp}/g.svg", "--expand=all"], "ignored explicit argument 'all'"),
     ("graph", "--quiet", [MASS, "-o", "{tmp}/g.svg", "--quiet=no"], "ignored explicit argument 'no'"),
     ("graph", "--limit", [MASS, "-o", "{tmp}/g.svg", "--limit", "blocks=2"], "more than 2 blocks"),
+    ("run", "--backend", [str(ROOT / "diagrams" / "quad_fl_sensors.yaml"), "--backend", "c", "--out", "{tmp}/o"],
+     "--backend c: the C backend cannot run diagram 'quad_fl_sensors'"),
+    ("export", "<kind>", ["ssp", MASS, "-o", "{tmp}/m.fmu"], "argument kind: invalid choice: 'ssp'"),
+    ("export", "<diagram>", ["fmu", "{tmp}/missing.yaml", "-o", "{tmp}/m.fmu"], "file not found"),
+    ("export", "--output", ["fmu", MASS], "the following arguments are required: -o/--output"),
+    ("export", "--output", ["fmu", MASS, "-o", "{tmp}/m.zip"], "an FMU file name ends in .fmu"),
+    ("export", "--output", ["fmu", MASS, "-o", "{file}/m.fmu"], "does not exist"),
+    ("export", "--fmi", ["fmu", MASS, "-o", "{tmp}/m.fmu", "--fmi", "3.0"], "argument --fmi: invalid choice: '3.0'"),
+    ("export", "--set", ["fmu", MASS, "-o", "{tmp}/m.fmu", "--set", "nosuch=1"], "the diagram has no param 'nosuch'"),
+    ("export", "--t-end", ["fmu", MASS, "-o", "{tmp}/m.fmu", "--t-end", "ten"], "--t-end 'ten' is not a number"),
+    ("export", "--dt", ["fmu", MASS, "-o", "{tmp}/m.fmu", "--dt", "0"], "dt must be positive"),
+    ("export", "--solver", ["fmu", MASS, "-o", "{tmp}/m.fmu", "--solver", "rk5"], "invalid choice: 'rk5'"),
+    ("export", "--limit", ["fmu", MASS, "-o", "{tmp}/m.fmu", "--limit", "blcks=1"], "unknown limit 'blcks'"),
+    ("export", "--quiet", ["fmu", MASS, "-o", "{tmp}/m.fmu", "--quiet=yes"], "ignored explicit argument 'yes'"),
 ]
 
 
