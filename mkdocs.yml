@@ -22,6 +22,7 @@ nav:
   - Architecture: architecture.md
   - Flying it live: live.md
   - Editing diagrams: editor.md
+  - FMI export and the C backend: fmi.md
   - Block reference:
       - blocks/index.md
       - Arithmetic: blocks/arithmetic.md

@@ -152,7 +152,7 @@ def test_a_communication_step_not_a_multiple_of_dt_is_refused_with_a_log_message
     with pytest.raises(FMICallException, match="fmi2DoStep failed"):
         fmpy.simulate_fmu(str(fmus["cart.yaml"]), output_interval=0.015, stop_time=0.1)
     out = capfd.readouterr().out
-    assert "communication step 0.014999999999999999 s is not a multiple of the FMU's fixed step dt = 0.01" in out
+    assert "communication step 0.015 s is not a multiple of the FMU's fixed step dt = 0.01 s (simulation.dt" in out
 
 
 def test_a_multiple_of_dt_is_a_communication_step(fmus):

@@ -149,7 +149,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     if (in == NULL) return fmi2Error;
     if (in->mode != MODE_INSTANTIATED) return refuse(in, "%s: fmi2SetupExperiment is allowed only after fmi2Instantiate", "state");
     if (startTime != 0.0) {
-        say(in, fmi2Error, "logStatusError", "start time %.17g s: a blockrun diagram starts at t = 0 "
+        say(in, fmi2Error, "logStatusError", "start time %.15g s: a blockrun diagram starts at t = 0 "
             "(its sources and initial states are those of t = 0)", startTime);
         return fmi2Error;
     }
@@ -402,15 +402,15 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
                       "state");
     now = (double)in->s.k * BR_DT;
     if (fabs(currentCommunicationPoint - now) > 1e-9 * fmax(BR_DT, fabs(now))) {
-        say(in, fmi2Error, "logStatusError", "communication point %.17g s is not the FMU's time %.17g s "
-            "(step %lld of dt = %.17g s)", currentCommunicationPoint, now, (long long)in->s.k, BR_DT);
+        say(in, fmi2Error, "logStatusError", "communication point %.15g s is not the FMU's time %.15g s "
+            "(step %lld of dt = %.15g s)", currentCommunicationPoint, now, (long long)in->s.k, BR_DT);
         return fmi2Error;
     }
     steps = communicationStepSize / BR_DT;
     n = (int64_t)llround(steps);
     if (!(communicationStepSize > 0.0) || n < 1 || fabs(steps - (double)n) > 1e-9 * fmax(1.0, (double)n)) {
-        say(in, fmi2Error, "logStatusError", "communication step %.17g s is not a multiple of the FMU's fixed "
-            "step dt = %.17g s (simulation.dt of the diagram): use a step of n * %.17g s", communicationStepSize,
+        say(in, fmi2Error, "logStatusError", "communication step %.15g s is not a multiple of the FMU's fixed "
+            "step dt = %.15g s (simulation.dt of the diagram): use a step of n * %.15g s", communicationStepSize,
             BR_DT, BR_DT);
         return fmi2Error;
     }
@@ -420,7 +420,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     for (i = 0; i < BR_NX; i++) {
         if (!isfinite(in->s.X[i])) {
             in->mode = MODE_ERROR;
-            say(in, fmi2Error, "logStatusError", "the continuous state became NaN or Inf by t = %.17g s "
+            say(in, fmi2Error, "logStatusError", "the continuous state became NaN or Inf by t = %.15g s "
                 "(state element %lld); run the diagram with blockrun to find the block and port",
                 (double)in->s.k * BR_DT, (long long)i);
             return fmi2Error;
