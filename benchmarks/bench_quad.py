@@ -76,30 +76,23 @@ def run(quick: bool) -> list[Row]:
     rows.append(Row(WORKLOAD, "blockrun fused, step()", steps=steps, cpu_s_per_step=cpu / steps,
                     note="no recording"))
 
+    def compiled(backend: str, system: str, note: str) -> Row:
+        sim = _blockrun(backend)
+
+        def go():
+            sim.reset()
+            return sim.run(steps * DT)
+        cpu, rec_b = cpu_time(go)
+        z, psi = _trace(rec_b)
+        return Row(WORKLOAD, system, steps=steps, cpu_s_per_step=cpu / steps, error=_error(z, psi, ref, check),
+                   error_what=what, note=note)
+
     try:
-        nb = _blockrun("numba")
+        rows.append(compiled("numba", "blockrun numba",
+                             "NumbaSimulation.run (records 21 signals); compile time excluded"))
     except ImportError as exc:
         rows.append(missing(WORKLOAD, "blockrun numba", f"{exc.name} is not installed"))
-    else:
-        def run_nb():
-            nb.reset()
-            return nb.run(steps * DT)
-        cpu, rec_n = cpu_time(run_nb)
-        z, psi = _trace(rec_n)
-        rows.append(Row(WORKLOAD, "blockrun numba", steps=steps, cpu_s_per_step=cpu / steps,
-                        error=_error(z, psi, ref, check), error_what=what,
-                        note="NumbaSimulation.run (records 21 signals); compile time excluded"))
-
-    c_sim = _blockrun("c")
-
-    def run_c():
-        c_sim.reset()
-        return c_sim.run(steps * DT)
-    cpu, rec_c = cpu_time(run_c)
-    z, psi = _trace(rec_c)
-    rows.append(Row(WORKLOAD, "blockrun c", steps=steps, cpu_s_per_step=cpu / steps,
-                    error=_error(z, psi, ref, check), error_what=what,
-                    note="CSimulation.run (records 21 signals); C build time excluded"))
+    rows.append(compiled("c", "blockrun c", "CSimulation.run (records 21 signals); C build time excluded"))
 
     interp = _blockrun("interpreted")
 

@@ -49,6 +49,7 @@ from .cachedir import NotPrivate, cache_home, private_cache_dir, private_dir, un
 from . import driver
 from .simulation import Simulation
 from ..plan.codegen import _Generator, check_size
+from ..plan.ccode import typed_cell
 from ..plan.compiler import Node, Plan
 from ..plan.layout import State, initial_state
 from ..output.recording import Recording
@@ -93,14 +94,7 @@ class _NumbaGenerator(_Generator):
             pos += s.size
         self.n_sig = pos
 
-    @staticmethod
-    def _typed(cell: str, dtype: str) -> str:
-        """A float64 array element read back as a cell of the signal's dtype."""
-        if dtype == "bool":
-            return f"({cell} != 0.0)"
-        if dtype == "int":
-            return f"int({cell})"
-        return cell
+    _typed = staticmethod(typed_cell)  # a float64 array element read back in the signal's dtype
 
     def emit(self, code: str) -> None:
         """Write a line, made compilable by numba (see `_numba_line`)."""

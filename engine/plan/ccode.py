@@ -41,7 +41,7 @@ class CUnavailable(RuntimeError):
         self.blocks = tuple(blocks)
 
 
-def _typed(cell: str, dtype: str) -> str:
+def typed_cell(cell: str, dtype: str) -> str:
     """A double array element read back as a cell of the signal's dtype."""
     if dtype == "bool":
         return f"({cell} != 0.0)"
@@ -74,7 +74,7 @@ class _CGenerator(_Generator):
         if nd.kind == "host" and what == "output" and isinstance(nd.block, Inport):
             h = self.plan.inports[nd.path]
             a, b = self.host_slices[nd.path]
-            return {"out0": [_typed(f"HOST[{j}]", h.dtype) for j in range(a, b)]}
+            return {"out0": [typed_cell(f"HOST[{j}]", h.dtype) for j in range(a, b)]}
         derived = self.block_code(nd, what, x_names, t)
         if derived is not None:
             return derived
@@ -87,7 +87,7 @@ class _CGenerator(_Generator):
         return {"dx" if what == "derivative" else "xd": ["_nan"]}
 
     def held_read(self, sid: int, j: int) -> str:
-        return _typed(f"H[{self.held[sid] + j}]", self.plan.signals[sid].dtype)
+        return typed_cell(f"H[{self.held[sid] + j}]", self.plan.signals[sid].dtype)
 
     def _start(self, xs: Sequence[str]) -> None:
         self.lines, self.owners, self.indent, self.owner = [], [], 1, ""
