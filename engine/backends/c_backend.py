@@ -120,17 +120,21 @@ def compile_c(plan: Plan, directory: Path | None = None) -> CLibrary:
                                  blocks=getattr(exc, "blocks", ())) from None
     p = code.prefix
     step = getattr(lib, f"{p}step")
-    step.argtypes = [ctypes.c_double, ctypes.c_int64] + [_ARRAY] * 5
+    step.argtypes = [ctypes.c_double, ctypes.c_int64] + [_ARRAY] * 6
     step.restype = None
-    observe = getattr(lib, f"{p}observe")
-    observe.argtypes = [ctypes.c_double, ctypes.c_int64] + [_ARRAY] * 5
-    observe.restype = None
+    c_observe = getattr(lib, f"{p}observe")
+    c_observe.argtypes = [ctypes.c_double, ctypes.c_int64] + [_ARRAY] * 6
+    c_observe.restype = None
+    no_params = np.zeros(1)  # P: every param is a literal of the code
     chunk = getattr(lib, f"{p}run_chunk")
-    chunk.argtypes = [ctypes.c_int64, ctypes.c_int64, ctypes.c_double] + [_ARRAY] * 5 + [ctypes.c_int64] * 2
+    chunk.argtypes = [ctypes.c_int64, ctypes.c_int64, ctypes.c_double] + [_ARRAY] * 6 + [ctypes.c_int64] * 2
     chunk.restype = ctypes.c_int64
 
     def run_chunk(k0: int, k1: int, dt: float, X, XD, H, HOST, rows: np.ndarray, every: int) -> int:
-        return chunk(k0, k1, dt, X, XD, H, HOST, rows, rows.shape[0], every)
+        return chunk(k0, k1, dt, X, XD, H, HOST, no_params, rows, rows.shape[0], every)
+
+    def observe(t: float, k: int, X, XD, H, HOST, S) -> None:
+        c_observe(t, k, X, XD, H, HOST, no_params, S)
     return CLibrary(code, lib, step, observe, run_chunk)
 
 

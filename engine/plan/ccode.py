@@ -6,15 +6,16 @@ two hand-written emitters of Timeline and a scripted Joystick) with the state in
 arrays, as the numba backend keeps it, and translates it line by line to C
 (engine/plan/cexpr.py). The C source defines, with a prefix (default ``br_``):
 
-    void    step(double t, int64_t k, double *X, double *XD, double *H, const double *HOST, double *R)
+    void    step(double t, int64_t k, double *X, double *XD, double *H, const double *HOST,
+                 const double *P, double *R)
     void    observe(double t, int64_t k, const double *X, const double *XD, const double *H,
-                    const double *HOST, double *S)
+                    const double *HOST, const double *P, double *S)
     int64_t run_chunk(int64_t k0, int64_t k1, double dt, double *X, double *XD, double *H,
-                      const double *HOST, double *rows, int64_t n_rows, int64_t every)
+                      const double *HOST, const double *P, double *rows, int64_t n_rows, int64_t every)
 
 X is the continuous state, XD the discrete states, H the held outputs of sampled blocks,
 HOST the host inputs, all in the plan's `StateLayout` order with bools as 0.0/1.0 and ints as
-doubles; R gets the recorded row of the step at t_k (before the update), S every signal at
+doubles; P the parameter values read at run time (`param_refs`: FMU export; empty otherwise); R gets the recorded row of the step at t_k (before the update), S every signal at
 t_k. `step` advances one step; `run_chunk` steps k0 .. k1-1 and writes the row of each step
 with k % every == 0 into `rows` (n_rows x width; every <= 0: none), returning the rows written.
 
@@ -23,14 +24,17 @@ or whose code has no C form is refused: `CUnavailable` names the blocks.
 """
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 from dataclasses import dataclass
+from types import SimpleNamespace
 from typing import Sequence
 
 from . import cexpr
 from .codegen import _Generator, check_size
 from .compiler import Node, Plan
 from ..model.structural import Inport
+from ..model.trace import Node as TNode, traced_param
 
 
 class CUnavailable(RuntimeError):
@@ -53,8 +57,10 @@ def typed_cell(cell: str, dtype: str) -> str:
 class _CGenerator(_Generator):
     """The scalar generator with array-held state; remembers which block wrote each line."""
 
-    def __init__(self, plan: Plan) -> None:
+    def __init__(self, plan: Plan, param_refs: dict | None = None) -> None:
         super().__init__(plan, batch=False)
+        self.param_refs = param_refs or {}
+        self._with_refs: dict[int, Node] = {}
         self.unsupported: dict[str, str] = {}   # block path -> why
         self.owner = ""
         self.owners: list[str] = []
@@ -85,6 +91,22 @@ class _CGenerator(_Generator):
         if what == "project":
             return {"project": list(x_names)}
         return {"dx" if what == "derivative" else "xd": ["_nan"]}
+
+    def block_code(self, nd: Node, what: str, x_names: Sequence[str], t: str) -> dict[str, list[str]] | None:
+        if nd.index in self.param_refs:
+            nd = self._with_refs.get(nd.index) or self._with_refs.setdefault(nd.index, self._substituted(nd))
+        return super().block_code(nd, what, x_names, t)
+
+    def _substituted(self, nd: Node) -> Node:
+        """`nd` with the bound param cells of `param_refs` read from P at run time."""
+        values = dict(vars(nd.p))
+        for field, cells in self.param_refs[nd.index].items():
+            traced = traced_param(values[field], 1)
+            flat = traced.cells.reshape(-1)
+            for j, ref in cells.items():
+                flat[j] = TNode("ref", (), flat[j].dtype, ref)
+            values[field] = traced
+        return dataclasses.replace(nd, p=SimpleNamespace(**values))
 
     def held_read(self, sid: int, j: int) -> str:
         return typed_cell(f"H[{self.held[sid] + j}]", self.plan.signals[sid].dtype)
@@ -121,7 +143,8 @@ class _CGenerator(_Generator):
         self.owner = ""
         for i, name in enumerate(new or ()):
             self.emit(f"X[{i}] = {name}")
-        state = "double *restrict X, double *restrict XD, double *restrict H, const double *restrict HOST"
+        state = ("double *restrict X, double *restrict XD, double *restrict H, const double *restrict HOST, "
+                 "const double *restrict P")
         step = self._function(f"void {prefix}step(double t, int64_t k, {state}, double *restrict R)", arrays)
 
         self._start(xs)
@@ -155,14 +178,16 @@ class CCode:
     sig_offsets: dict       # signal id -> offset of its cells in observe's S
 
 
-def generate_c(plan: Plan, prefix: str = "br_") -> CCode:
+def generate_c(plan: Plan, prefix: str = "br_", param_refs: dict | None = None) -> CCode:
     """The C source of `plan` (N = 1); raises `CUnavailable` naming the blocks without C code,
-    or `CodeTooLarge` for signals wider than the fused generator takes."""
+    or `CodeTooLarge` for signals wider than the fused generator takes. `param_refs` (node
+    index -> bound param field -> {flat cell index: C expression over P}) makes those param
+    cells run-time values (FMU export's tunable parameters)."""
     check_size(plan)
     if plan.n != 1:
         raise CUnavailable(f"the C code runs one instance (N = 1); this plan is a batch of {plan.n}: "
                            f"use the fused backend for batches")
-    gen = _CGenerator(plan)
+    gen = _CGenerator(plan, param_refs)
     step, observe = gen.sources(prefix)
     if gen.unsupported:
         listed = "; ".join(f"{path} ({why})" for path, why in gen.unsupported.items())
@@ -170,7 +195,7 @@ def generate_c(plan: Plan, prefix: str = "br_") -> CCode:
                            f"through numpy: {listed}", blocks=list(gen.unsupported))
     width = len(gen.record_cells())
     lay = plan.layout
-    state = "double *X, double *XD, double *H, const double *HOST"
+    state = "double *X, double *XD, double *H, const double *HOST, const double *P"
     source = f"""/* generated by blockrun for diagram {cexpr.comment(plan.name)[3:-3]}: one instance, C99.
    The same operations, in the same order, as the fused backend's scalar code. */
 #include <math.h>
@@ -194,7 +219,7 @@ void {prefix}observe(double t, int64_t k, {state}, double *S) {{
     memcpy(X1, X, sizeof(double) * {plan.nx});
     memcpy(XD1, XD, sizeof(double) * {lay.n_xd});
     memcpy(H1, H, sizeof(double) * {lay.n_held});
-    {prefix}observe_into(t, k, X1, XD1, H1, HOST, S);
+    {prefix}observe_into(t, k, X1, XD1, H1, HOST, P, S);
 }}
 
 int64_t {prefix}run_chunk(int64_t k0, int64_t k1, double dt, {state}, double *rows, int64_t n_rows,
@@ -204,10 +229,10 @@ int64_t {prefix}run_chunk(int64_t k0, int64_t k1, double dt, {state}, double *ro
     for (k = k0; k < k1; k++) {{
         double t = (double)k * dt;
         if (every > 0 && k % every == 0 && r < n_rows) {{
-            {prefix}step(t, k, X, XD, H, HOST, rows + r * {width});
+            {prefix}step(t, k, X, XD, H, HOST, P, rows + r * {width});
             r++;
         }} else {{
-            {prefix}step(t, k, X, XD, H, HOST, scratch);
+            {prefix}step(t, k, X, XD, H, HOST, P, scratch);
         }}
     }}
     return r;

@@ -110,8 +110,8 @@ class Types(dict):
         raise CTranslateError(f"the name {name!r} is not defined in the C code")
 
 
-#: the state and I/O arrays of the C functions (double *)
-ARRAYS = ("X", "XD", "H", "HOST", "R", "S")
+#: the state and I/O arrays of the C functions (double *; P: parameters read at run time, FMU export)
+ARRAYS = ("X", "XD", "H", "HOST", "R", "S", "P")
 
 
 class _Expr:

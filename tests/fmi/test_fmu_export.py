@@ -162,14 +162,65 @@ def test_a_multiple_of_dt_is_a_communication_step(fmus):
     np.testing.assert_array_equal(res["x"], rec["x"][::50])
 
 
-def test_a_parameter_set_through_fmi_to_another_value_is_refused(fmus, capfd):
+def test_parameters_set_through_fmpy_give_blockruns_run_with_set(fmus):
+    """k1_z and k2_psi are gains (gain: k1_z): the FMU reads them at run time."""
+    fmu = str(fmus["quad_fl.yaml"])
+    settable = {v.name for v in fmpy.read_model_description(fmu).modelVariables
+                if v.causality == "parameter" and "settable" in v.description}
+    assert {"k1_z", "k2_z", "k1_psi", "k2_psi", "climb_rate_max", "yaw_rate_max"} <= settable
+    assert not {"m", "k", "tc", "omega_hover"} & settable  # they enter derived params or motor models
+    res = fmpy.simulate_fmu(fmu, output_interval=1e-3, output=["z", "psi", "phi"], stop_time=5.0,
+                            start_values={"k1_z": 6.0, "k2_psi": 3.5})
+    rec = FusedSimulation(compile(load(DIAGRAMS / "quad_fl.yaml"), params={"k1_z": "6", "k2_psi": "3.5"},
+                                  t_end=5.0)).run()
+    for name in ("z", "psi", "phi"):
+        np.testing.assert_array_equal(res[name], rec[name], err_msg=name)
+    default = fmpy.simulate_fmu(fmu, output_interval=1e-3, output=["z"], stop_time=5.0)
+    assert not np.array_equal(default["z"], res["z"])
+
+
+def test_a_fixed_parameter_set_through_fmi_to_another_value_is_refused(fmus, capfd):
+    """cart's m enters as 1 / m: it is compiled into the code."""
     with pytest.raises(FMICallException, match="fmi2SetReal failed"):
         fmpy.simulate_fmu(str(fmus["cart.yaml"]), start_values={"m": -1.0}, stop_time=0.1)
     out = capfd.readouterr().out
-    assert "parameter 'm' = -1 refused: the diagram's params are compiled into this FMU's code as 2" in out
+    assert "parameter 'm' = -1 refused: it is compiled into this FMU's code as 2" in out
     assert "--set m=VALUE" in out
     res = fmpy.simulate_fmu(str(fmus["cart.yaml"]), start_values={"m": 2.0}, stop_time=0.1)  # its own value
     assert len(res) == 11
+
+
+ROTORS = """
+blockrun: 1
+name: rotors
+params: {k: 1.9851e-4, lx: 0.2, w0: 250.0}
+simulation: {t_end: 0.05, dt: 0.01}
+blocks:
+  speed:  {type: Integrator, initial: w0, inputs: [accel]}
+  accel:  {type: Constant, value: 10.0}
+  omega:  {type: Mux, n: 4, inputs: [speed, speed, speed, speed]}
+  rotors: {type: RotorForces, k: k, b: 7.4e-6, lx: lx, ly: 0.25, inputs: [omega]}
+record: {thrust: rotors.thrust, speed: speed}
+"""
+
+
+def test_a_parameter_out_of_range_is_refused_as_set_refuses_it(tmp_path, capfd):
+    src = tmp_path / "rotors.yaml"
+    src.write_text(ROTORS)
+    target = tmp_path / "rotors.fmu"
+    assert main(["export", "fmu", str(src), "-o", str(target), "-q"]) == 0
+    assert main(["validate", str(src), "--set", "k=-1"]) == 2  # blockrun refuses it
+    capfd.readouterr()
+    with pytest.raises(FMICallException, match="fmi2SetReal failed"):
+        fmpy.simulate_fmu(str(target), start_values={"k": -1.0})
+    out = capfd.readouterr().out
+    assert "parameter 'k' = -1 refused: it must be > 0 (rotors.k, as 'blockrun run --set k=-1' refuses it)" in out
+    # in range, k takes effect as in blockrun; w0 is fixed (the Integrator checks its limits)
+    res = fmpy.simulate_fmu(str(target), output_interval=0.01, output=["thrust", "speed"], start_values={"k": 3e-4})
+    rec = FusedSimulation(compile(load(src), params={"k": "3e-4"})).run()
+    np.testing.assert_array_equal(res["thrust"], rec["thrust"])
+    np.testing.assert_array_equal(res["speed"], rec["speed"])
+    assert res["thrust"][0] != FusedSimulation(compile(load(src))).run()["thrust"][0]
 
 
 def test_a_start_time_other_than_zero_and_a_wrong_guid_are_refused(fmus, capfd, tmp_path):
@@ -215,3 +266,23 @@ def test_fmpy_runs_the_fmu_it_loads_and_resets(fmus):
     assert slave.getReal([vr["x"]])[0] == 1.0
     slave.terminate()
     slave.freeInstance()
+
+
+def test_a_parameter_that_is_an_initial_state_is_applied_before_initialisation(tmp_path):
+    src = tmp_path / "lag.yaml"
+    src.write_text("""
+blockrun: 1
+name: lag
+params: {y0: 1.5, gain: 2.0}
+simulation: {t_end: 0.1, dt: 0.01}
+blocks:
+  u: {type: Constant, value: 1.0}
+  f: {type: FirstOrderLag, time_constant: 0.3, initial: y0, gain: gain, inputs: [u]}
+record: {y: f}
+""")
+    target = tmp_path / "lag.fmu"
+    assert main(["export", "fmu", str(src), "-o", str(target), "-q"]) == 0
+    res = fmpy.simulate_fmu(str(target), output_interval=0.01, output=["y"], start_values={"y0": -0.25, "gain": 3.0})
+    rec = FusedSimulation(compile(load(src), params={"y0": "-0.25", "gain": "3.0"})).run()
+    assert res["y"][0] == -0.25
+    np.testing.assert_array_equal(res["y"], rec["y"])

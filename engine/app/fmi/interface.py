@@ -7,7 +7,8 @@
   that are not recorded under the same name, with their units (a recorded Inport under its
   own name is its input variable; a name taken already gets ``record.`` or ``outport.`` before it);
 - **parameters**: the diagram's top-level ``params`` (elements of a list param as
-  ``name[1]`` ...), with the values they have in the exported code.
+  ``name[1]`` ...), with the values they have in the exported code; those `tunable.find`
+  found are settable before initialisation, the others fixed at that value.
 
 Each variable says where the FMU finds it: ``("host", j)`` is ``HOST[j]``, ``("signal", j)``
 is ``S[j]`` of the observed signals, ``("param", j)`` is the j-th parameter value.
@@ -50,8 +51,9 @@ def _variability(fmi_type: str, causality: str) -> str:
     return "continuous" if fmi_type == "Real" else "discrete"
 
 
-def variables(plan: Any, host_slices: dict, sig_offsets: dict) -> list[Variable]:
-    """The FMU's variables, value references 1, 2, ... in this order: inputs, outputs, parameters."""
+def variables(plan: Any, host_slices: dict, sig_offsets: dict, tunable: Any = ()) -> list[Variable]:
+    """The FMU's variables, value references 1, 2, ... in this order: inputs, outputs, parameters
+    (`tunable`: the names of the params the FMU takes at run time)."""
     out: list[Variable] = []
     taken: set[str] = set()
 
@@ -103,7 +105,7 @@ def variables(plan: Any, host_slices: dict, sig_offsets: dict) -> list[Variable]
         arr = np.asarray(value, dtype=np.float64).reshape(-1)
         shape = np.shape(value)
         for j, elem in enumerate(_element_names(name, shape)):
-            add(elem, "Real", "parameter", ("param", pos), float(arr[j]),
-                description=f"diagram param {name} (compiled into the FMU's code)")
+            how = "settable before initialisation" if name in tunable else "fixed at its exported value"
+            add(elem, "Real", "parameter", ("param", pos), float(arr[j]), description=f"diagram param {name} ({how})")
             pos += 1
     return out

@@ -5,8 +5,10 @@
 
    The FMU steps with the diagram's fixed step dt (simulation.dt): a communication step
    must be a whole number of steps, and a communication point the FMU's own time k * dt.
-   Parameters are the diagram's top-level params, compiled into model.c: each can be set to
-   the value it was exported with; another value is refused (export again with --set). */
+   Parameters are the diagram's top-level params. Those the exporter found settable (see
+   engine/app/fmi/tunable.py) are read by model.c from P at run time and can be set before
+   fmi2ExitInitializationMode, checked by the rules --set applies; the others are compiled
+   into model.c and can only be "set" to their exported value (export again with --set). */
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -32,6 +34,8 @@ typedef struct {
 typedef struct {
     Snapshot s;
     double S[ALLOC(BR_NSIG)];
+    double P[ALLOC(BR_NP)];        /* the settable parameters, as model.c reads them */
+    double param[ALLOC(BR_NPARAM)];  /* every parameter's value */
     int observed;              /* S holds the signals of the current step and inputs */
     int mode;
     int logging;
@@ -64,16 +68,48 @@ static fmi2Status refuse(Instance *in, const char *fmt, const char *what) {
 }
 
 static void initial_state(Instance *in) {
+    int i;
     memset(&in->s, 0, sizeof in->s);
     if (BR_NX) memcpy(in->s.X, br_x0, sizeof(double) * BR_NX);
     if (BR_NXD) memcpy(in->s.XD, br_xd0, sizeof(double) * BR_NXD);
     if (BR_NHOST) memcpy(in->s.HOST, br_host0, sizeof(double) * BR_NHOST);
+    for (i = 0; i < BR_NX0_PARAM; i++) in->s.X[br_x0_param[i].x] = br_x0_param[i].sign * in->P[br_x0_param[i].slot];
     in->observed = 0;
+}
+
+static void default_parameters(Instance *in) {
+    int i;
+    for (i = 0; i < BR_NPARAM; i++) {
+        in->param[i] = br_param0[i];
+        if (br_params[i].slot >= 0) in->P[br_params[i].slot] = br_param0[i];
+    }
+}
+
+/* Whether parameter i may take `value` (the rules --set applies); says why not. */
+static int parameter_ok(Instance *in, int i, const char *name, double value) {
+    const char *rule = br_params[i].rule[0] ? br_params[i].rule : "the diagram";
+    if (!isfinite(value)) {
+        say(in, fmi2Error, "logStatusError", "parameter '%s' = %.17g refused: it must be a finite number", name, value);
+        return 0;
+    }
+    if (value < br_params[i].lower || (br_params[i].lower_strict && value == br_params[i].lower)) {
+        say(in, fmi2Error, "logStatusError", "parameter '%s' = %.17g refused: it must be %s %.17g (%s, as "
+            "'blockrun run --set %s=%.17g' refuses it)", name, value, br_params[i].lower_strict ? ">" : ">=",
+            br_params[i].lower, rule, name, value);
+        return 0;
+    }
+    if (value > br_params[i].upper || (br_params[i].upper_strict && value == br_params[i].upper)) {
+        say(in, fmi2Error, "logStatusError", "parameter '%s' = %.17g refused: it must be %s %.17g (%s, as "
+            "'blockrun run --set %s=%.17g' refuses it)", name, value, br_params[i].upper_strict ? "<" : "<=",
+            br_params[i].upper, rule, name, value);
+        return 0;
+    }
+    return 1;
 }
 
 static const double *signals(Instance *in) {
     if (!in->observed) {
-        br_observe((double)in->s.k * BR_DT, in->s.k, in->s.X, in->s.XD, in->s.H, in->s.HOST, in->S);
+        br_observe((double)in->s.k * BR_DT, in->s.k, in->s.X, in->s.XD, in->s.H, in->s.HOST, in->P, in->S);
         in->observed = 1;
     }
     return in->S;
@@ -123,6 +159,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         in->name = (char *)(functions->allocateMemory ? functions->allocateMemory(n, 1) : calloc(n, 1));
         if (in->name) memcpy(in->name, probe.name, n);
     }
+    default_parameters(in);
     initial_state(in);
     in->mode = MODE_INSTANTIATED;
     say(in, fmi2OK, "logEvents", "instantiated %s (%s), fixed step dt = %.17g s", BR_MODEL_NAME, BR_GUID, BR_DT);
@@ -183,6 +220,7 @@ fmi2Status fmi2Terminate(fmi2Component c) {
 fmi2Status fmi2Reset(fmi2Component c) {
     Instance *in = (Instance *)c;
     if (in == NULL) return fmi2Error;
+    default_parameters(in);
     initial_state(in);
     in->mode = MODE_INSTANTIATED;
     say(in, fmi2OK, "logEvents", "reset to t = 0");
@@ -214,7 +252,7 @@ static fmi2Status get_values(Instance *in, const fmi2ValueReference vr[], size_t
         switch (br_vars[v].kind) {
         case KIND_HOST: out[i] = in->s.HOST[br_vars[v].index]; break;
         case KIND_SIGNAL: out[i] = signals(in)[br_vars[v].index]; break;
-        default: out[i] = br_param0[br_vars[v].index]; break;
+        default: out[i] = in->param[br_vars[v].index]; break;
         }
     }
     return fmi2OK;
@@ -233,17 +271,26 @@ static fmi2Status set_values(Instance *in, const fmi2ValueReference vr[], size_t
             in->s.HOST[br_vars[v].index] = value[i];
             in->observed = 0;
             break;
-        case KIND_PARAM:
+        case KIND_PARAM: {
+            int p = br_vars[v].index;
             if (in->mode != MODE_INSTANTIATED && in->mode != MODE_INITIALIZATION)
                 return refuse(in, "parameter '%s' can be set only before fmi2ExitInitializationMode", br_vars[v].name);
-            if (value[i] != br_param0[br_vars[v].index]) {
-                say(in, fmi2Error, "logStatusError", "parameter '%s' = %.17g refused: the diagram's params are compiled "
+            if (br_params[p].slot >= 0) {
+                if (!parameter_ok(in, p, br_vars[v].name, value[i])) return fmi2Error;
+                in->param[p] = value[i];
+                in->P[br_params[p].slot] = value[i];
+                initial_state(in);  /* before initialisation: an initial state may be this parameter */
+                break;
+            }
+            if (value[i] != br_param0[p]) {
+                say(in, fmi2Error, "logStatusError", "parameter '%s' = %.17g refused: it is compiled "
                     "into this FMU's code as %.17g; export it again with "
                     "'blockrun export fmu DIAGRAM.yaml --set %s=VALUE' to change it", br_vars[v].name, value[i],
-                    br_param0[br_vars[v].index], br_vars[v].name);
+                    br_param0[p], br_vars[v].name);
                 return fmi2Error;
             }
             break;
+        }
         default:
             return refuse(in, "'%s' is an output: it cannot be set", br_vars[v].name);
         }
@@ -414,7 +461,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
             BR_DT, BR_DT);
         return fmi2Error;
     }
-    br_run_chunk(in->s.k, in->s.k + n, BR_DT, in->s.X, in->s.XD, in->s.H, in->s.HOST, in->S, 0, 0);
+    br_run_chunk(in->s.k, in->s.k + n, BR_DT, in->s.X, in->s.XD, in->s.H, in->s.HOST, in->P, in->S, 0, 0);
     in->s.k += n;
     in->observed = 0;
     for (i = 0; i < BR_NX; i++) {
