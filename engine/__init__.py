@@ -31,4 +31,7 @@ def __getattr__(name: str):  # lazy: keeps `import blockrun.engine` light for bl
     if name in ("NumbaSimulation", "BackendUnavailable"):
         from .backends import numba_backend
         return getattr(numba_backend, name)
+    if name == "CSimulation":
+        from .backends.c_backend import CSimulation
+        return CSimulation
     raise AttributeError(name)

@@ -188,3 +188,8 @@ def test_python_arithmetic_is_kept_in_c(tmp_path):
             want = float(eval(text, {"math": math, "a": a, "b": b}))  # our own test expressions
             got = f(a, b)
             assert got == want and math.copysign(1, got) == math.copysign(1, want), (text, a, b, got, want)
+
+
+def test_the_public_face_names_the_c_backend():
+    import blockrun.engine as engine
+    assert engine.CSimulation is CSimulation

@@ -286,3 +286,15 @@ record: {y: f}
     rec = FusedSimulation(compile(load(src), params={"y0": "-0.25", "gain": "3.0"})).run()
     assert res["y"][0] == -0.25
     np.testing.assert_array_equal(res["y"], rec["y"])
+
+
+def test_the_sources_in_the_fmu_build_a_library_by_themselves(fmus, tmp_path):
+    """What docs/fmi.md says to do on another platform: compile sources/fmi2_blockrun.c alone."""
+    import ctypes
+    from blockrun.engine.backends.ccompile import build_shared
+    with zipfile.ZipFile(fmus["sampled_pi.yaml"]) as z:
+        z.extractall(tmp_path)
+    build_shared([tmp_path / "sources" / "fmi2_blockrun.c"], tmp_path / "again.so", include=[tmp_path / "sources"])
+    lib = ctypes.CDLL(str(tmp_path / "again.so"))
+    lib.fmi2GetVersion.restype = ctypes.c_char_p
+    assert lib.fmi2GetVersion() == b"2.0" and hasattr(lib, "fmi2DoStep")
