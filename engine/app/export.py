@@ -124,6 +124,12 @@ def export_fmu(d: Any, output: Path, *, sets: dict | None = None, **options: Any
     from ..plan.codegen import CodeTooLarge
     from ..plan.compiler import compile
     from .runner import version
+    from ..backends.ccompile import compiler
+    try:
+        compiler()  # before minutes of work
+    except CompilerUnavailable as exc:
+        raise DiagramError(f"cannot build an FMU: {exc}", Location("<command line>"),
+                           hint="install a C compiler (gcc or clang) or set CC") from None
     sets = dict(sets or {})
     plan = compile(d, params=sets, **options)
     try:

@@ -193,3 +193,14 @@ def test_python_arithmetic_is_kept_in_c(tmp_path):
 def test_the_public_face_names_the_c_backend():
     import blockrun.engine as engine
     assert engine.CSimulation is CSimulation
+
+
+def test_without_a_c_compiler_the_backend_and_the_export_say_so(monkeypatch, tmp_path, capfd):
+    from blockrun.engine.app.cli import main
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    plan = compile(load(DIAGRAMS / "mass_spring.yaml"), t_end=0.5)
+    with pytest.raises(BackendUnavailable, match="no C compiler: .*no-such-cc.* is not on PATH"):
+        CSimulation(plan, cache_dir=tmp_path / "c")
+    assert main(["export", "fmu", str(DIAGRAMS / "mass_spring.yaml"), "-o", str(tmp_path / "m.fmu")]) == 2
+    err = capfd.readouterr().err
+    assert "cannot build an FMU: no C compiler" in err and "hint: install a C compiler" in err
