@@ -298,3 +298,23 @@ def test_the_sources_in_the_fmu_build_a_library_by_themselves(fmus, tmp_path):
     lib = ctypes.CDLL(str(tmp_path / "again.so"))
     lib.fmi2GetVersion.restype = ctypes.c_char_p
     assert lib.fmi2GetVersion() == b"2.0" and hasattr(lib, "fmi2DoStep")
+
+
+def test_a_value_two_params_set_keeps_both_fixed(tmp_path):
+    """omega0: omega_hover: --set omega_hover changes omega0's cells too, so neither is the cells' one param."""
+    from blockrun.engine.app.export import export_fmu
+    from blockrun.engine import load_text
+    d = load_text("""
+blockrun: 1
+name: shared
+params: {a: 2.0, b: a, k: 3.0}
+simulation: {t_end: 0.05, dt: 0.01}
+blocks:
+  u: {type: Constant, value: 1.0}
+  g: {type: Gain, gain: b, inputs: [u]}
+  h: {type: Gain, gain: k, inputs: [u]}
+record: {g: g, h: h}
+""", "<test>")
+    params = export_fmu(d, tmp_path / "s.fmu")["parameters"]
+    assert set(params.tunable) == {"k"}
+    assert "b sets the same values" in params.fixed["a"] and "a sets the same values" in params.fixed["b"]

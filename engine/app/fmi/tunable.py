@@ -104,6 +104,7 @@ def find(plan: Any, recompile: Callable[[str, float], Any], generate: Callable[[
     the C source with those param refs."""
     out = Parameters()
     base = _structure(plan)
+    found: dict = {}      # name -> (refs {(node, field): (cells, signs)}, x0 [(i, sign)], rules)
     for name, value in plan.params[0].items():
         if np.ndim(value) != 0:
             out.fixed[name] = "a list param"
@@ -119,25 +120,45 @@ def find(plan: Any, recompile: Callable[[str, float], Any], generate: Callable[[
         if why:
             out.fixed[name] = why
             continue
-        slot = len(out.tunable)
-        ref_text = {1.0: f"P[{slot}]", -1.0: f"(-P[{slot}])"}
-        cell_refs: dict = {}
-        for (index, fname), (cells, signs) in refs.items():
-            cell_refs.setdefault(index, {})[fname] = {int(c): ref_text[s] for c, s in zip(cells, signs)}
-        if cell_refs and generate(variants[1], cell_refs) != generate(plan, cell_refs):
+        if refs and generate(variants[1], _texts(refs, 0)) != generate(plan, _texts(refs, 0)):
             out.fixed[name] = "it changes more of the generated code than the values it sets"
             continue
-        t = Tunable(name, slot)
+        found[name] = (refs, x0, rules)
+    # a value two params set (omega0: omega_hover sets omega0's cells from either) stays fixed
+    claims: dict = {}
+    for name, (refs, x0, _) in found.items():
+        for (index, fname), (cells, _) in refs.items():
+            for c in cells:
+                claims.setdefault((index, fname, int(c)), []).append(name)
+        for i, _ in x0:
+            claims.setdefault(("x0", int(i)), []).append(name)
+    shared = {n for names in claims.values() if len(names) > 1 for n in names}
+    for name in shared:
+        others = sorted({m for names in claims.values() if name in names for m in names} - {name})
+        out.fixed[name] = f"{', '.join(others)} set{'s' if len(others) == 1 else ''} the same values"
+    for name, (refs, x0, rules) in found.items():
+        if name in shared:
+            continue
+        t = Tunable(name, len(out.tunable))
         for bound, strict, sign, where in rules:  # value * sign must be > (or >=) bound
             if sign > 0 and (bound > t.lower or bound == t.lower and strict):
                 t.lower, t.lower_strict, t.rule = bound, strict, where
             elif sign < 0 and (-bound < t.upper or -bound == t.upper and strict):
                 t.upper, t.upper_strict, t.rule = -bound, strict, where
         out.tunable[name] = t
-        for index, fields in cell_refs.items():
+        for index, fields in _texts(refs, t.slot).items():
             for fname, cells in fields.items():
                 out.refs.setdefault(index, {}).setdefault(fname, {}).update(cells)
-        out.x0 += [(int(i), slot, s) for i, s in x0]
+        out.x0 += [(int(i), t.slot, s) for i, s in x0]
+    return out
+
+
+def _texts(refs: dict, slot: int) -> dict:
+    """node index -> field -> {cell: "P[slot]" or "(-P[slot])"}."""
+    text = {1.0: f"P[{slot}]", -1.0: f"(-P[{slot}])"}
+    out: dict = {}
+    for (index, fname), (cells, signs) in refs.items():
+        out.setdefault(index, {})[fname] = {int(c): text[s] for c, s in zip(cells, signs)}
     return out
 
 
