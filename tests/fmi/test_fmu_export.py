@@ -318,3 +318,18 @@ record: {g: g, h: h}
     params = export_fmu(d, tmp_path / "s.fmu")["parameters"]
     assert set(params.tunable) == {"k"}
     assert "b sets the same values" in params.fixed["a"] and "a sets the same values" in params.fixed["b"]
+
+
+def test_a_negated_parameter_is_settable(fmus):
+    """cart's friction is gain: -c: the FMU reads (-P[j])."""
+    res = fmpy.simulate_fmu(str(fmus["cart.yaml"]), output_interval=0.01, output=["v"], stop_time=2.0,
+                            start_values={"c": 0.9}, input=_cart_inputs(compile(load(DIAGRAMS / "cart.yaml")), 200))
+    plan = compile(load(DIAGRAMS / "cart.yaml"), params={"c": "0.9"}, t_end=2.0)
+    sim = FusedSimulation(plan)
+    inputs = _cart_inputs(plan, 200)
+    want = [float(sim.output("v"))]
+    for k in range(200):
+        sim.set_input("force", inputs["force"][k])
+        sim.step()
+        want.append(float(sim.output("v")))
+    np.testing.assert_array_equal(res["v"], want)
