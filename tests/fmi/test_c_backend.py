@@ -120,6 +120,7 @@ def test_a_library_file_others_can_write_is_not_loaded(tmp_path, diagram_text):
     """))
     CSimulation(plan, cache_dir=folder)
     (so,) = folder.glob("*.so")
+    so.unlink()  # a new file: this process has the old one mapped (rewriting it in place would crash it)
     so.write_bytes(b"not a library")
     os.chmod(so, 0o666)
     from blockrun.engine.backends import c_backend
