@@ -6,7 +6,7 @@ third-party block authors alike).
     b = BlockUnderTest("Gain", gain=2.0, in_shapes=[(3,)])
     BlockUnderTest.batch_invariant("Gain", [{"gain": 1}, {"gain": 2}, {"gain": 3}],
                                    inputs=[[1.0], [2.0], [3.0]])
-    assert_backends_agree("Gain")      # interpreter, fused scalar and batch code, numba
+    assert_backends_agree("Gain")      # interpreter, fused scalar and batch code, numba, C
 
 Inputs and results are given without the batch axis; `output_batch` and friends
 take and return arrays with it.
@@ -174,9 +174,10 @@ class BlockUnderTest:
             per_instance("update")
 
 
-def assert_backends_agree(*type_names: str, numba: bool = True) -> None:
+def assert_backends_agree(*type_names: str, numba: bool = True, c: bool = True) -> None:
     """Run the block types on generated inputs (their class's `example` params) on the
-    interpreter, fused scalar code, fused batch code and, with `numba`, numba, as
+    interpreter, fused scalar code, fused batch code and, with `numba` and `c`, numba and C
+    (the system C compiler), as
     tests/engine/test_conformance.py does for every registered type; raise AssertionError
     naming every output that differs from the interpreter by more than its block's `max_ulps`."""
     from .backends import conformance
@@ -185,7 +186,7 @@ def assert_backends_agree(*type_names: str, numba: bool = True) -> None:
     if missing:
         raise AssertionError(f"{missing}: no generated inputs (scalar, vector of 3 or 4) compile with the "
                              "class's `example` params: give the class an `example` that does")
-    ran = conformance.runs(found, with_numba=numba)
+    ran = conformance.runs(found, with_numba=numba, with_c=c)
     problems = [p for backend in conformance.BACKENDS for p in conformance.disagreements(ran, backend)]
     if problems:
         raise AssertionError("\n".join(problems))

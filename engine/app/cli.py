@@ -17,6 +17,7 @@
     blockrun view OUTDIR [--html FILE] [--port N] [--host H] [--open]   play a recorded run in the 3D page
     blockrun edit DIAGRAM.yaml [--port N] [--host H] [--open]   edit it as a block diagram in a browser page
     blockrun edit DIAGRAM.yaml --apply EDITS.json [--allow-invalid]   scripted edits, saved into the file
+    blockrun export fmu DIAGRAM.yaml -o NAME.fmu [--fmi 2.0] [--set ...]   an FMI co-simulation FMU (C)
 
 Exit codes: 0 ok, 1 runtime failure, 2 invalid diagram or usage, 130 interrupted (SIGINT/SIGTERM).
 
@@ -69,6 +70,11 @@ def run_options(args: argparse.Namespace, monte_carlo: dict | None = None) -> Ru
                       record_every=args.record_every, on_fault=args.on_fault, quiet=args.quiet,
                       plot=args.plot, plot_format=args.plot_format,
                       keep_traces=not args.monte_carlo or args.keep_traces, monte_carlo=monte_carlo)
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from .export import cmd_export as export
+    return export(args)
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -241,7 +247,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     handler = {"run": cmd_run, "validate": cmd_validate, "blocks": cmd_blocks, "schema": cmd_schema,
                "compile": cmd_compile, "plot": cmd_plot, "graph": cmd_graph, "fly": cmd_fly,
-               "view": cmd_view, "edit": cmd_edit}
+               "view": cmd_view, "edit": cmd_edit, "export": cmd_export}
     real_stdout = sys.stdout
     sys.stdout = Stdout(real_stdout)  # type: ignore[assignment]
     try:

@@ -14,7 +14,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-BACKENDS = ("fused", "interpreted", "numba")
+from ..backends import BACKENDS
+
 FORMATS = ("csv", "npz", "parquet")
 ON_FAULT = ("stop", "warn")
 PLOT_FORMATS = ("png", "svg", "pdf")
@@ -27,7 +28,7 @@ class RunOptions:
     - `diagram`: the diagram file as the user named it (run.json's ``diagram``; its resolved
       path is ``diagram_path``).
     - `backend`: ``fused`` (generated code, the default), ``interpreted`` (the reference
-      interpreter) or ``numba``.
+      interpreter), ``numba`` or ``c`` (one instance each).
     - `format`: the signals file, ``csv`` (default), ``npz`` or ``parquet``.
     - `record_every`: record every K-th step (and the last one), K >= 1.
     - `on_fault`: ``stop`` (a NaN or Inf ends the run, exit 1) or ``warn`` (count the faulty

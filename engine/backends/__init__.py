@@ -10,7 +10,7 @@ import warnings
 from typing import Any
 
 #: The backends by the names the command line's ``--backend`` takes.
-BACKENDS = ("fused", "numba", "interpreted")
+BACKENDS = ("fused", "numba", "c", "interpreted")
 
 
 def start(plan: Any, backend: str = "fused") -> Any:
@@ -19,6 +19,7 @@ def start(plan: Any, backend: str = "fused") -> Any:
     - ``"fused"`` (the default): generated straight-line code, `FusedSimulation`; a plan too
       wide for generated code (`CodeTooLarge`) runs on the interpreter instead, with a warning;
     - ``"numba"``: `NumbaSimulation` (the ``fast`` extra; one instance);
+    - ``"c"``: `CSimulation`, the fused code as C built by the system compiler (one instance);
     - ``"interpreted"``: `Simulation`, the reference interpreter (numpy, block by block).
     """
     if backend not in BACKENDS:
@@ -26,6 +27,9 @@ def start(plan: Any, backend: str = "fused") -> Any:
     if backend == "numba":
         from .numba_backend import NumbaSimulation
         return NumbaSimulation(plan)
+    if backend == "c":
+        from .c_backend import CSimulation
+        return CSimulation(plan)
     if backend == "fused":
         from ..plan.codegen import CodeTooLarge
         from .fused import FusedSimulation

@@ -3,10 +3,10 @@
 Each block type gets smooth generated inputs of its ports' shapes and dtypes (sines in
 (0.1, 0.9); a bool input is a sine compared with 0.5) and its class's `example` params; all
 the cases run together in one diagram, 20 RK4 steps, on the interpreter, fused scalar code
-(N = 1), fused batch code (N = 3, per-instance inputs) and numba. Every output must equal the
-interpreter's bit for bit, or within the block's declared ``max_ulps``. A block declared
+(N = 1), fused batch code (N = 3, per-instance inputs), numba and C. Every output must equal
+the interpreter's bit for bit, or within the block's declared ``max_ulps``. A block declared
 `not_traced` without hand-written emitters is called through numpy by fused code and is
-refused by numba, so numba runs without it.
+refused by numba and C, so they run without it.
 
 `disagreements` is what ``tests/engine/test_conformance.py`` checks for every registered type,
 and what `blockrun.engine.testing.assert_backends_agree` checks for a third-party block.
@@ -31,7 +31,7 @@ from .simulation import Simulation
 
 #: Per-instance offsets of every generated input in the batch run.
 BATCH = (0.0, -0.05, 0.05)
-BACKENDS = ("fused scalar", "fused batch", "numba")
+BACKENDS = ("fused scalar", "fused batch", "numba", "c")
 
 
 def calls_numpy(cls: type[Block]) -> bool:
@@ -132,10 +132,11 @@ def _compare(ref: Any, out: Any, case_list: list[dict], backend: str) -> list[st
     return found
 
 
-def runs(case_list: list[dict], numba_cache: Path | None = None, with_numba: bool = True) -> dict[str, tuple]:
+def runs(case_list: list[dict], numba_cache: Path | None = None, with_numba: bool = True,
+         c_cache: Path | None = None, with_c: bool = True) -> dict[str, tuple]:
     """backend -> (interpreter recording, backend recording, the cases it ran); numba runs
     (with its cache in `numba_cache`, default the user's cache folder) unless `with_numba` is
-    false, on the cases it can run."""
+    false, and C likewise (`c_cache`, `with_c`), on the cases they can run."""
     single, batch = plan_of(case_list), plan_of(case_list, batch=True)
     ref1, ref3 = Simulation(single).run(), Simulation(batch).run()
     out = {"fused scalar": (ref1, FusedSimulation(single).run(), case_list),
@@ -145,6 +146,10 @@ def runs(case_list: list[dict], numba_cache: Path | None = None, with_numba: boo
         numba_plan = plan_of(numba_cases)
         out["numba"] = (Simulation(numba_plan).run(), NumbaSimulation(numba_plan, cache_dir=numba_cache).run(),
                         numba_cases)
+    if with_c and numba_cases:
+        from .c_backend import CSimulation
+        c_plan = plan_of(numba_cases)
+        out["c"] = (Simulation(c_plan).run(), CSimulation(c_plan, cache_dir=c_cache).run(), numba_cases)
     return out
 
 

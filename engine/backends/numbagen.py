@@ -14,6 +14,7 @@ from __future__ import annotations
 from typing import Sequence
 
 from ..model.structural import Inport
+from ..plan.ccode import typed_cell
 from ..plan.codegen import _Generator
 from ..plan.compiler import Node, Plan
 from ..plan.liveness import step_liveness
@@ -45,14 +46,7 @@ class NumbaGenerator(_Generator):
             pos += s.size
         self.n_sig = pos
 
-    @staticmethod
-    def _typed(cell: str, dtype: str) -> str:
-        """A float64 array element read back as a cell of the signal's dtype."""
-        if dtype == "bool":
-            return f"({cell} != 0.0)"
-        if dtype == "int":
-            return f"int({cell})"
-        return cell
+    _typed = staticmethod(typed_cell)  # a float64 array element read back in the signal's dtype
 
     def emit(self, code: str) -> None:
         """Write a line, made compilable by numba (see `_numba_line`)."""

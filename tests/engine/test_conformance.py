@@ -3,7 +3,7 @@
 Driven by the registry (third-party entry-point blocks included): each block type gets
 generated inputs of its ports' shapes and dtypes (smooth signals in (0.1, 0.9)) and all of
 them run together in one diagram, on the interpreter, fused scalar code (N = 1), fused batch
-code (N = 3, per-instance inputs) and numba. Every output must agree bit for bit, or within
+code (N = 3, per-instance inputs), numba and C. Every output must agree bit for bit, or within
 the block's declared ``max_ulps`` (with its ``ulps_reason``). A block declared `not_traced`
 without hand-written emitters is called through numpy by fused code and refused by numba,
 which is checked too. Short runs: 20 RK4 steps.
@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from blockrun.engine.backends import conformance
+from blockrun.engine.backends.c_backend import CSimulation
 from blockrun.engine.backends.numba_backend import BackendUnavailable, NumbaSimulation
 from blockrun.engine.model import registry
 from blockrun.engine.plan.codegen import generate
@@ -25,7 +26,7 @@ CASES = conformance.cases(TYPES)
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    return conformance.runs(CASES, numba_cache=tmp_path_factory.mktemp("numba"))
+    return conformance.runs(CASES, numba_cache=tmp_path_factory.mktemp("numba"), c_cache=tmp_path_factory.mktemp("c"))
 
 
 def test_every_registered_block_is_exercised():
@@ -47,6 +48,8 @@ def test_numba_refuses_a_block_that_is_called_through_numpy(type_name):
     (case,) = [c for c in CASES if c["type"] == type_name][:1]
     with pytest.raises(BackendUnavailable, match=type_name):
         NumbaSimulation(conformance.plan_of([case]))
+    with pytest.raises(BackendUnavailable, match=type_name):
+        CSimulation(conformance.plan_of([case]))
 
 
 def test_generated_code_calls_numpy_only_for_declared_blocks():
@@ -64,9 +67,9 @@ def test_the_block_authors_check_reports_a_disagreement(monkeypatch):
     """`assert_backends_agree`, the third-party author's form of this test, fails when generated
     code and the interpreter differ: here the interpreter's Abs is made to return -|in|."""
     cls = registry.get("Abs")
-    assert_backends_agree("Abs", numba=False)
+    assert_backends_agree("Abs", numba=False, c=False)
     traced = cls.output
     monkeypatch.setattr(cls, "output", lambda self, t, u, x, xd, p: -traced(self, t, u, x, xd, p)
                         if isinstance(u[0], np.ndarray) else traced(self, t, u, x, xd, p))
     with pytest.raises(AssertionError, match="Abs blk0.out on fused scalar"):
-        assert_backends_agree("Abs", numba=False)
+        assert_backends_agree("Abs", numba=False, c=False)

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from blockrun.engine import FusedSimulation, Simulation, compile, load, start
+from blockrun.engine.backends.c_backend import CSimulation
 from blockrun.engine.backends.numba_backend import NumbaSimulation
 
 CART = "diagrams/cart.yaml"
@@ -26,11 +27,12 @@ def test_start_gives_the_fused_backend_by_default_and_the_others_by_name(cart_pl
     assert isinstance(start(cart_plan), FusedSimulation)
     assert isinstance(start(cart_plan, backend="interpreted"), Simulation)
     assert isinstance(start(cart_plan, backend="numba"), NumbaSimulation)
-    with pytest.raises(ValueError, match="fused, numba, interpreted"):
+    assert isinstance(start(cart_plan, backend="c"), CSimulation)
+    with pytest.raises(ValueError, match="fused, numba, c, interpreted"):
         start(cart_plan, backend="fast")
 
 
-@pytest.mark.parametrize("backend", ["fused", "interpreted", "numba"])
+@pytest.mark.parametrize("backend", ["fused", "interpreted", "numba", "c"])
 def test_a_read_sees_the_step_the_input_and_the_restore_it_follows(cart_plan, backend):
     sim = start(cart_plan, backend=backend)
     ref = Simulation(cart_plan)
