@@ -101,3 +101,14 @@ def test_the_scan_sees_imports():
     assert GRAPH.has_edge("blockrun.engine.model.structural", "blockrun.engine.model.block")
     assert GRAPH.has_edge("blockrun.engine.format.diagram", "blockrun.engine.format.metrics")  # lazy, in a function
     assert GRAPH.has_edge("blockrun.engine.app.cli", "blockrun.engine.plan.compiler")
+
+
+#: "no module over about 400 lines" (issue #11): a module that grows past this is split by job
+MAX_LINES = 420
+
+
+def test_no_engine_module_is_over_about_400_lines():
+    sizes = {name: len(path.read_text(encoding="utf-8").splitlines()) for name, path in MODULES.items()}
+    assert len(sizes) > 100
+    large = {name: n for name, n in sizes.items() if n > MAX_LINES}
+    assert not large, f"split these by job (docs/architecture.md): {large}"
