@@ -237,9 +237,6 @@ class KalmanFilter(_Sampled):
     instance (same sizes).
     """
 
-    not_traced = ("solves a linear system per step (np.linalg.solve) and multiplies matrices (@), whose "
-                  "order of operations numpy's BLAS and LAPACK choose: generated code calls the numpy methods")
-
     example = {"A": [[1.0]], "B": [[0.0]], "C": [[1.0]], "Q": [[1e-4]], "R": [[0.01]]}
     family = "filters"
     Params = _KalmanParams
@@ -280,34 +277,131 @@ class KalmanFilter(_Sampled):
         p = super().bind(values, n, dt)
         nx, m, q = self._sizes()
         for name, shape in (("A", (nx, nx)), ("B", (nx, m)), ("C", (q, nx)), ("Q", (nx, nx)), ("R", (q, q))):
-            setattr(p, name, np.asarray(getattr(p, name), dtype=float).reshape(n, *shape))
+            value = np.asarray(getattr(p, name), dtype=float).reshape(n, *shape)
+            setattr(p, name, value)
+            # entries zero in every instance: their terms are left out of the products
+            setattr(p, name + "_zero", np.all(value == 0, axis=0).tolist())
         return p
 
     def _step(self, u, xd, p):
-        """The posterior (x (N, n), P (N, n, n)) at this sample, from the previous one in xd."""
+        """The posterior (x: n columns (N,), P: n x n columns) at this sample, from the previous
+        one in xd; explicit small-matrix arithmetic (see `_Mat`), so every backend derives it."""
         nx, m, q = self._sizes()
         count = xd.shape[0]
-        x, P = xd[:, :nx], xd[:, nx:].reshape(count, nx, nx)
+        x = _Mat([[xd[:, i]] for i in range(nx)])
+        P = _Mat([[xd[:, nx + i * nx + j] for j in range(nx)] for i in range(nx)])
         uu, yy = u[0].reshape(count, m), u[1].reshape(count, q)
-        A, C = p.A, p.C
-        x_pred = np.einsum("kij,kj->ki", A, x) + np.einsum("kij,kj->ki", p.B, uu)
-        P_pred = A @ P @ np.swapaxes(A, 1, 2) + p.Q
-        PCt = P_pred @ np.swapaxes(C, 1, 2)
-        S = C @ PCt + p.R
-        K = np.swapaxes(np.linalg.solve(np.swapaxes(S, 1, 2), np.swapaxes(PCt, 1, 2)), 1, 2)  # P- C' S^-1
-        innovation = yy - np.einsum("kij,kj->ki", C, x_pred)
-        x_post = x_pred + np.einsum("kij,kj->ki", K, innovation)
-        I_KC = np.eye(nx) - K @ C
-        P_post = I_KC @ P_pred @ np.swapaxes(I_KC, 1, 2) + K @ p.R @ np.swapaxes(K, 1, 2)  # Joseph form
-        return x_post, P_post
+        A, B, C, Q, R = (_Mat.of(p, name) for name in "ABCQR")
+        x_pred = A @ x + B @ _Mat([[uu[:, j]] for j in range(m)])
+        P_pred = A @ P @ A.T + Q
+        PCt = P_pred @ C.T
+        K = _solve_right(PCt, C @ PCt + R)                         # P- C' S^-1, S = C P- C' + R
+        innovation = _Mat([[yy[:, i]] for i in range(q)]) - C @ x_pred
+        x_post = x_pred + K @ innovation
+        I_KC = _Mat.identity(nx) - K @ C
+        P_post = I_KC @ P_pred @ I_KC.T + K @ R @ K.T              # Joseph form
+        zero = np.zeros(count)
+        return [x_post.at(i, 0, zero) for i in range(nx)], [[P_post.at(i, j, zero) for j in range(nx)]
+                                                          for i in range(nx)]
 
     def output(self, t, u, x, xd, p):
         x_post, P_post = self._step(u, xd, p)
-        return x_post, np.diagonal(P_post, axis1=1, axis2=2).copy()
+        return np.stack(x_post, axis=1), np.stack([P_post[i][i] for i in range(len(x_post))], axis=1)
 
     def update(self, t, u, x, xd, p):
         x_post, P_post = self._step(u, xd, p)
-        return np.concatenate([x_post, P_post.reshape(xd.shape[0], -1)], axis=1)
+        return np.stack(x_post + [e for row in P_post for e in row], axis=1)
+
+
+class _Mat:
+    """A small matrix of (N,) columns (numpy or traced), None where an entry is zero in every
+    batch instance of a param (so its terms are left out, alike on every backend). Products
+    add their terms left to right."""
+
+    def __init__(self, rows: list) -> None:
+        self.rows = rows
+
+    @classmethod
+    def of(cls, p, name: str) -> "_Mat":
+        value, zero = getattr(p, name), getattr(p, name + "_zero")
+        return cls([[None if zero[i][j] else value[:, i, j] for j in range(len(zero[0]))]
+                    for i in range(len(zero))])
+
+    @classmethod
+    def identity(cls, n: int) -> "_Mat":
+        return cls([[1.0 if i == j else None for j in range(n)] for i in range(n)])
+
+    @property
+    def T(self) -> "_Mat":
+        return _Mat([list(col) for col in zip(*self.rows)])
+
+    def at(self, i: int, j: int, zero):
+        e = self.rows[i][j]
+        return zero if e is None else zero + e if isinstance(e, float) else e
+
+    def _combine(self, other: "_Mat", sign: float) -> "_Mat":
+        def one(a, b):
+            if b is None:
+                return a
+            if a is None:
+                return b if sign > 0 else -b
+            return a + b if sign > 0 else a - b
+        return _Mat([[one(a, b) for a, b in zip(ra, rb)] for ra, rb in zip(self.rows, other.rows)])
+
+    def __add__(self, other: "_Mat") -> "_Mat":
+        return self._combine(other, 1.0)
+
+    def __sub__(self, other: "_Mat") -> "_Mat":
+        return self._combine(other, -1.0)
+
+    def __matmul__(self, other: "_Mat") -> "_Mat":
+        out = []
+        for row in self.rows:
+            line = []
+            for j in range(len(other.rows[0])):
+                total = None
+                for a, brow in zip(row, other.rows):
+                    b = brow[j]
+                    if a is None or b is None:
+                        continue
+                    term = b if isinstance(a, float) and a == 1.0 else a if isinstance(b, float) and b == 1.0 \
+                        else a * b
+                    total = term if total is None else total + term
+                line.append(total)
+            out.append(line)
+        return _Mat(out)
+
+
+def _minus_product(e, f, g):
+    """``e - f g`` where None is a zero."""
+    if f is None or g is None:
+        return e
+    return -(f * g) if e is None else e - f * g
+
+
+def _solve_right(M: _Mat, S: _Mat) -> _Mat:
+    """``M S^-1`` for a symmetric positive definite S (q x q): Gaussian elimination without
+    pivoting (stable for such an S) on ``S' X' = M'``, then back substitution. A pivot that is
+    zero in every instance divides by 0.0: the run's finite check reports it."""
+    q = len(S.rows)
+    a = [[S.rows[j][i] for j in range(q)] for i in range(q)]   # S'
+    rhs = [list(col) for col in zip(*M.rows)]                   # M': q rows of n entries
+    pivot = [0.0] * q
+    for k in range(q):
+        pivot[k] = 0.0 if a[k][k] is None else a[k][k]
+        for i in range(k + 1, q):
+            if a[i][k] is None:
+                continue
+            f = a[i][k] / pivot[k]
+            a[i] = a[i][:k + 1] + [_minus_product(a[i][j], f, a[k][j]) for j in range(k + 1, q)]
+            rhs[i] = [_minus_product(e, f, g) for e, g in zip(rhs[i], rhs[k])]
+    x: list = [None] * q
+    for i in range(q - 1, -1, -1):
+        row = rhs[i]
+        for j in range(i + 1, q):
+            row = [_minus_product(v, a[i][j], xj) for v, xj in zip(row, x[j])]
+        x[i] = [None if v is None else v / pivot[i] for v in row]
+    return _Mat(x).T
 
 
 # ----------------------------------------------------------------------------------------------

@@ -105,8 +105,6 @@ class _NavSensor(_Sampled):
     """Shape checks, seeds and noise draws shared by the navigation sensors (not registered)."""
 
     family = "sensors"
-    not_traced = ("its noise is a counter-based hash of uint64 values (splitmix64) of the sample number, "
-                  "which generated code does not express: the sensor is called through numpy")
 
     def infer_shapes(self, in_shapes):
         for port, s in zip(self.input_ports(), in_shapes):
@@ -291,7 +289,7 @@ class GPS(_NavSensor):
         now = np.where(k % p.every == 0, fix, held)  # a new fix at every sample hit
         if p.delay == 0:
             return now
-        line = np.where(started, xd[:, 7:], np.tile(now, p.delay))  # before t = 0 the fix was fix 0
+        line = np.where(started, xd[:, 7:], np.concatenate([now] * p.delay, axis=1))  # before t = 0: fix 0
         return np.concatenate([line, now], axis=1)
 
     def output(self, t, u, x, xd, p):

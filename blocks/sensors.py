@@ -30,44 +30,15 @@ from typing import Annotated, Any, ClassVar, Literal, Optional
 import numpy as np
 from pydantic import AfterValidator, Field, ValidationInfo, model_validator
 
-from blockrun.engine import INHERIT, Array, Block, ParamsModel, Port, Scalar, ShapeError, register
+from blockrun.engine import INHERIT, Array, Block, ParamsModel, Port, Scalar, ShapeError, ops, register
 from blockrun.engine.model.block import shape_text
 from blockrun.engine.model.params import field_error
 
 # -- the noise generator -------------------------------------------------------------------------
 
-_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
-_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
-_MIX2 = np.uint64(0x94D049BB133111EB)
-_TWO_53 = 2.0 ** -53
-
-
-def _splitmix64(x: np.ndarray) -> np.ndarray:
-    """The splitmix64 finaliser: a bijective avalanche hash of uint64 values (wraps mod 2**64)."""
-    x = x + _GOLDEN
-    x = (x ^ (x >> np.uint64(30))) * _MIX1
-    x = (x ^ (x >> np.uint64(27))) * _MIX2
-    return x ^ (x >> np.uint64(31))
-
-
-def gaussian_noise(seed: Any, sample: Any, element: Any) -> np.ndarray:
-    """Standard normal numbers, one per broadcast (seed, sample, element) triple.
-
-    Counter-based: the value is a pure function of the three whole numbers (no generator
-    state), hashed with chained splitmix64 into two uniforms u1 in (0, 1] and u2 in [0, 1),
-    then Box-Muller: ``z = sqrt(-2 ln u1) cos(2 pi u2)``. Arguments broadcast like numpy
-    arrays; e.g. seeds ``(N, 1)`` and elements ``(3,)`` give ``(N, 3)``.
-    """
-    with np.errstate(over="ignore"):
-        s = np.asarray(seed).astype(np.uint64)
-        j = np.asarray(sample).astype(np.uint64)
-        e = np.asarray(element).astype(np.uint64) << np.uint64(1)
-        key = _splitmix64(_splitmix64(s) ^ j)
-        h1 = _splitmix64(key ^ e)
-        h2 = _splitmix64(key ^ (e | np.uint64(1)))
-    u1 = ((h1 >> np.uint64(11)).astype(np.float64) + 1.0) * _TWO_53
-    u2 = (h2 >> np.uint64(11)).astype(np.float64) * _TWO_53
-    return np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)
+#: ``gaussian_noise(seed, sample, element)``: the engine's counter-based standard normal numbers
+#: (splitmix64 and Box-Muller, one definition for every backend: engine/model/noise.py)
+gaussian_noise = ops.gaussian
 
 
 # -- params -----------------------------------------------------------------------------------------
@@ -166,12 +137,6 @@ class _Sensor(Block):
         # (true + 0.0 would turn a true -0.0 into +0.0) and costs nothing in generated code
         p.offset = {f: bool(np.any(getattr(p, f) != 0)) for f in ("bias", "velocity_bias") if hasattr(p, f)}
         return p
-
-    def untraced_reason(self, p: Any) -> str:
-        if p.noisy:
-            return ("its noise is a counter-based hash of uint64 values (splitmix64) of the sample number "
-                    "round(t / Ts), which generated code does not express: a noisy sensor is called through numpy")
-        return ""
 
     def _measure(self, t: float, true: np.ndarray, std: np.ndarray, bias: str, p: Any,
                  first_element: int = 0) -> np.ndarray:

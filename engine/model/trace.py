@@ -57,9 +57,9 @@ def fold(ufunc: np.ufunc, args: tuple[Node, ...], attrs: tuple = ()) -> Node:
             value = ufunc(*[np.array([a.value], dtype=a.dtype) for a in args])[0]
             return Node("lit", (), value.dtype, value.item())
         dtype = ufunc(*[_dummy(a) for a in args]).dtype
-    if dtype.kind not in "fbi" or dtype.itemsize != 8 and dtype.kind != "b":
+    if dtype.kind not in "fbiu" or dtype.itemsize != 8 and dtype.kind != "b":
         raise TraceError(f"np.{ufunc.__name__} of {', '.join(str(a.dtype) for a in args)} computes in "
-                         f"{dtype}, which generated code (float64, int64, bool) does not reproduce")
+                         f"{dtype}, which generated code (float64, int64, uint64, bool) does not reproduce")
     if ufunc in (np.subtract, np.add) and dtype == np.float64 and args[0].dtype == np.float64:
         zero = args[1]  # x - 0.0 and x + (-0.0) are x exactly (-0.0 included): gravity's zero terms
         if zero.op == "lit" and zero.value == 0 and (np.signbit(zero.value) == (ufunc is np.add)):
@@ -243,6 +243,23 @@ class Traced:
     def __ror__(self, o): return apply(np.bitwise_or, (o, self), self.n)       # noqa: E704
     def __xor__(self, o): return apply(np.bitwise_xor, (self, o), self.n)      # noqa: E704
     def __invert__(self): return apply(np.invert, (self,), self.n)             # noqa: E704
+    def __rshift__(self, o): return apply(np.right_shift, (self, o), self.n)   # noqa: E704
+    def __rrshift__(self, o): return apply(np.right_shift, (o, self), self.n)  # noqa: E704
+    def __lshift__(self, o): return apply(np.left_shift, (self, o), self.n)    # noqa: E704
+    def __rlshift__(self, o): return apply(np.left_shift, (o, self), self.n)   # noqa: E704
+
+    def __round__(self, ndigits: Any = None) -> "Traced":
+        """``round(x)`` of an unbatched float (the time, as in ``round(t / Ts)``): the nearest
+        int64, ties to even, as Python's round and np.rint."""
+        if ndigits is not None or self.batched or self.ndim:
+            raise TraceError("round() is traced for a number computed from the time t only "
+                             "(round(t / Ts)); for signals use np.rint")
+        cell = self.cells[()]
+        if cell.dtype.kind != "f":
+            raise TraceError(f"round() of a {cell.dtype} value cannot be traced")
+        if cell.op == "lit":
+            return Traced(np.array(lit(round(cell.value)), dtype=object), self.n, False)
+        return Traced(np.array(Node("round", (cell,), np.int64), dtype=object), self.n, False)
     __hash__ = None  # type: ignore[assignment]
 
 

@@ -3,6 +3,8 @@
 `ops` is for block authors: its functions
 take numpy arrays (the interpreter) or traced values (generated code) alike and fix the
 order of every floating-point operation, so the backends agree bit for bit by construction.
+`ops.gaussian(seed, sample, element)` is the counter-based noise of the sensors
+(engine/model/noise.py).
 """
 from __future__ import annotations
 
@@ -11,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from .noise import gaussian
 from .trace import TraceError, Traced, chain, pairwise
 
 
@@ -58,4 +61,4 @@ def dot(coefficients: Any, values: Any) -> Any:
     return coefficients[..., 0] * 0.0 if out is None else out
 
 
-ops = SimpleNamespace(total=total, dot=dot, full=full, pairwise=pairwise)
+ops = SimpleNamespace(total=total, dot=dot, full=full, pairwise=pairwise, gaussian=gaussian)

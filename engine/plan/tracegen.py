@@ -18,6 +18,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from ..model.block import NUMPY_DTYPES
+from ..model.noise import normal_of_counters
 from ..model.trace import Node, TraceError, Traced, _cells_of, refs, traced_param
 
 #: op -> (scalar template, batch template, args the scalar template reads more than once)
@@ -37,6 +38,8 @@ _OPS: dict[str, tuple[str, str, tuple[int, ...]]] = {
     "logical_not": ("(not {0})", "np.logical_not({0})", ()),
     "bitwise_and": ("({0} & {1})", "({0} & {1})", ()), "bitwise_or": ("({0} | {1})", "({0} | {1})", ()),
     "bitwise_xor": ("({0} ^ {1})", "({0} ^ {1})", ()),
+    "right_shift": ("({0} >> {1})", "({0} >> {1})", ()), "left_shift": ("({0} << {1})", "({0} << {1})", ()),
+    "round": ("round({0})", "round({0})", ()),  # of a number from t only (Traced.__round__)
     "minimum": ("({0} if ({0} <= {1} or {0} != {0}) else {1})", "np.minimum({0}, {1})", (0, 1)),
     "maximum": ("({0} if ({0} >= {1} or {0} != {0}) else {1})", "np.maximum({0}, {1})", (0, 1)),
     "clip": ("({1} if {0} < {1} else ({2} if {0} > {2} else {0}))", "np.clip({0}, {1}, {2})", (0, 1, 2)),
@@ -52,6 +55,9 @@ _MATH = {"sin": "sin", "cos": "cos", "tan": "tan", "arcsin": "asin", "arccos": "
          "floor": "floor", "ceil": "ceil", "hypot": "hypot", "fmod": "fmod", "isfinite": "isfinite"}
 _CAST = {"f": ("float({0})", "np.asarray({0}, dtype=np.float64)"), "b": ("bool({0})", "np.asarray({0}, dtype=np.bool_)"),
          "i": ("int({0})", "np.asarray({0}, dtype=np.int64)")}
+#: uint64 operations that Python ints must reduce mod 2**64 (numpy and numba wrap by themselves)
+_WRAPPING = {"add": "{0} + {1}", "subtract": "{0} - {1}", "multiply": "{0} * {1}", "left_shift": "{0} << {1}"}
+_MASK64 = str(2 ** 64 - 1)
 #: exponents numpy's power computes by a shortcut when the exponent is one number (stride 0)
 POWER_SHORTCUTS = (2.0, 0.5, -1.0)
 _MAX_DEPTH = 40  # nested parentheses before a value goes to a local (Python's parser limit is 200)
@@ -73,10 +79,18 @@ def literal(value: Any) -> str:
 
 
 class _Renderer:
-    """Writes the nodes of one block call as code of `gen`'s mode."""
+    """Writes the nodes of one block call as code of `gen`'s mode.
+
+    uint64 values (a noise hash, engine/model/noise.py) are written per mode: in scalar code
+    as Python ints reduced mod 2**64 after +, -, * and <<; in batch code as numpy uint64
+    arrays where they vary over the batch (numpy wraps), else as Python ints; for numba
+    (``gen.uint64_typed``) with every literal and cast an ``np.uint64``, which numba wraps,
+    and never mixed with an int64 (numba would compute that in float64)."""
 
     def __init__(self, gen: Any, roots: Sequence[Node], names: dict | None = None) -> None:
         self.gen, self.batch, self.names = gen, gen.batch, names or {}
+        self.uint64_typed = bool(getattr(gen, "uint64_typed", False))
+        self.varies: dict[int, bool] = {}
         self.uses: dict[int, int] = {}
         self.done: dict[int, tuple[str, int]] = {}
         seen: set[int] = set()
@@ -96,6 +110,8 @@ class _Renderer:
         if node.op == "ref":
             return self.names.get(node.value, node.value)
         if node.op == "lit":
+            if node.dtype.kind == "u":
+                return f"np.uint64({int(node.value)})" if self.uint64_typed else str(int(node.value))
             return literal(node.value)
         return self.gen.constant(node.value)
 
@@ -131,6 +147,12 @@ class _Renderer:
         op, b = node.op, self.batch
         if op == "power":
             return self.power(node)
+        if op == "gaussian":
+            return f"{gaussian_function(self.gen)}({{0}}, {{1}}, {{2}})", ()
+        if node.dtype.kind == "u":
+            got = self.uint64(node)
+            if got is not None:
+                return got
         if op == "cast":
             return _CAST[node.dtype.kind][b], ()
         if op in ("logical_and", "logical_or", "logical_not") and not b:
@@ -153,6 +175,19 @@ class _Renderer:
             return (f"np.{op}({args})" if b else f"math.{_MATH[op]}({args})"), ()
         raise TraceError(f"np.{op} has no code template (see engine/plan/tracegen.py)")
 
+    def uint64(self, node: Node) -> tuple[str, tuple[int, ...]] | None:
+        """The template of a uint64 result where it differs from the float one (see the class)."""
+        arrays = self.batch and _varies(node, self.varies)
+        if node.op == "cast":
+            if arrays:
+                return "{0}.astype(np.uint64)", ()
+            return ("np.uint64({0})" if self.uint64_typed else "int({0})"), ()
+        if node.op in _WRAPPING and not arrays and not self.uint64_typed:
+            return f"(({_WRAPPING[node.op]}) & {_MASK64})", ()
+        if node.op not in _OPS or node.op in ("true_divide", "divide", "negative", "absolute", "square"):
+            raise TraceError(f"np.{node.op} of uint64 values has no code template (engine/plan/tracegen.py)")
+        return None
+
     def power(self, node: Node) -> tuple[str, tuple[int, ...]]:
         base, exp = node.args
         known = exp.value if exp.op == "lit" else None
@@ -172,6 +207,52 @@ class _Renderer:
         if known == 0.5:
             return "math.sqrt({0})", ()
         return "math.pow({0}, {1})", ()
+
+
+class _FunctionBody:
+    """The generator interface `_Renderer` writes through, for the body of a helper function."""
+
+    batch = False
+
+    def __init__(self, uint64_typed: bool) -> None:
+        self.uint64_typed, self.lines, self.counter = uint64_typed, [], 0
+
+    def fresh(self) -> str:
+        self.counter += 1
+        return f"_h{self.counter}"
+
+    def emit(self, code: str) -> None:
+        self.lines.append("    " + code)
+
+
+def gaussian_source(uint64_typed: bool) -> str:
+    """Source of ``_gaussian(s, j, e)``: engine/model/noise.py's `normal_of_counters` traced on
+    three uint64 arguments and written as scalar code (for numba: typed and decorated)."""
+    s, j, e = (refs([name], (), np.uint64, 1, batched=False) for name in ("s", "j", "e"))
+    cell = normal_of_counters(s, j, e).cells[()]
+    body = _FunctionBody(uint64_typed)
+    value = _Renderer(body, [cell]).render(cell)[0]
+    head = '@_njit("float64(uint64, uint64, uint64)")\n' if uint64_typed else ""
+    return f"{head}def _gaussian(s, j, e):\n" + "\n".join(body.lines) + f"\n    return {value}\n"
+
+
+def gaussian_function(gen: Any) -> str:
+    """The name generated code calls for a ``gaussian`` node (engine/model/noise.py): in batch
+    code the numpy definition itself (bound as a global), in scalar code ``_gaussian``, whose
+    source `gaussian_source` writes once per generator into ``gen.helpers`` (numba's module
+    text includes it; scalar Python code gets it compiled into its globals)."""
+    if gen.batch:
+        gen.globals.setdefault("_normal_of_counters", normal_of_counters)
+        return "_normal_of_counters"
+    helpers = gen.__dict__.setdefault("helpers", {})
+    if "_gaussian" not in helpers:
+        typed = bool(getattr(gen, "uint64_typed", False))
+        helpers["_gaussian"] = gaussian_source(typed)
+        if not typed:
+            namespace = {"math": math, "np": np}
+            exec(compile(helpers["_gaussian"], "<blockrun _gaussian>", "exec"), namespace)
+            gen.globals["_gaussian"] = namespace["_gaussian"]
+    return "_gaussian"
 
 
 def _inputs(gen: Any, nd: Any, what: str, n: int) -> tuple:
