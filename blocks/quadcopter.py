@@ -15,13 +15,17 @@ import math
 from typing import Annotated, Any, Optional
 
 import numpy as np
-from pydantic import AfterValidator, Field, ValidationInfo
+from pydantic import AfterValidator, Field, ValidationInfo, model_validator
 
 from blockrun.engine import Block, ParamsModel, Port, Scalar, ScalarOrVector, ShapeError, Vector, ops, register
 from blockrun.engine.model.block import broadcast, shape_text
+from blockrun.engine.model.params import field_error
 
 #: Table 1's idle speed, 3246 rpm, in rad/s (ERRATA 3).
 OMEGA_IDLE_DEFAULT = 3246.0 * 2.0 * math.pi / 60.0
+#: ElectricMotor's default rotor speed limit: the paper gives none; twice the idle speed
+#: (6492 rpm) lies above every shipped flight (the flip of quad_track peaks at 430 rad/s).
+OMEGA_MAX_DEFAULT = 2.0 * OMEGA_IDLE_DEFAULT
 
 
 def rotor_forces(omega: np.ndarray, k: np.ndarray, b: np.ndarray, lx: np.ndarray,
@@ -224,7 +228,17 @@ class _MotorParams(ParamsModel):
     tc: _positive("s") = Field(0.1, description="motor time constant, > 0 [s]")
     u_max: Optional[_positive("normalized volts")] = Field(None, description="voltage limit, U clipped to [-u_max, u_max] before "
                                                       "eq. (8), > 0; no limit if omitted (as in the paper) [-]")
+    omega_max: Optional[_positive("rad/s")] = Field(
+        OMEGA_MAX_DEFAULT, description="rotor speed limit: |Omega| <= omega_max, > 0; the default, twice "
+        "Table 1's idle speed (680 rad/s), is above every shipped flight; null for none [rad/s]")
     initial: ScalarOrVector = Field(0.0, description="initial rotor speed Omega(0) (scalar, or a vector) [rad/s]")
+
+    @model_validator(mode="after")
+    def _initial_within_limit(self):
+        if self.omega_max is not None and np.any(np.abs(np.asarray(self.initial, dtype=float)) > self.omega_max):
+            raise field_error(self, "initial", f"initial ({self.initial}) must lie within +-omega_max = "
+                                               f"+-{self.omega_max:g} rad/s")
+        return self
 
 
 @register
@@ -237,7 +251,14 @@ class ElectricMotor(Block):
     Table 1's values I_m = 200 * 0.1 / 339.92 = 0.0588 kg m^2, as the table says
     (`motor_inertia`). The voltage U is normalized (U = 1 gives the idle speed) and signed:
     rotors 2 and 4 run on negative voltage. If ``u_max`` is set, U is first clipped to
-    ``[-u_max, u_max]``; by default there is no limit, as in the paper.
+    ``[-u_max, u_max]``; by default there is no voltage limit, as in the paper.
+
+    Rotor speed limit ``omega_max`` (a motor's top speed; default 2 Omega_idle = 680 rad/s,
+    above every shipped flight, so it changes nothing unless reached; null for none): the
+    speed stays in ``[-omega_max, omega_max]`` as in a saturating integrator,
+    ``dOmega/dt = 0`` where ``Omega >= omega_max`` and the lag pushes up (or ``<= -omega_max``
+    and it pushes down), the state is clipped after each step and ``omega = clip(Omega)``,
+    so the speed leaves the limit as soon as the voltage asks for less (no wind-up).
 
     Ports: ``voltage`` (float, scalar or vector; a vector of 4 drives four motors in one
     block; no feedthrough) -> ``omega`` (float, the broadcast of ``voltage`` and ``initial``:
@@ -273,19 +294,32 @@ class ElectricMotor(Block):
     def initial_state(self, p):
         return p.initial
 
+    @property
+    def has_project(self) -> bool:
+        """Only a speed-limited motor clips its state after a step."""
+        return self.params.omega_max is not None
+
     def bind(self, values, n, dt):
         p = super().bind(values, n, dt)
-        if p.u_max is not None:
-            rank = len(self.out_shapes[0]) if self.out_shapes else 0
-            p.u_max = p.u_max.reshape(p.u_max.shape + (1,) * rank)
+        rank = len(self.out_shapes[0]) if self.out_shapes else 0
+        for name in ("u_max", "omega_max"):
+            limit = getattr(p, name)
+            if limit is not None:
+                setattr(p, name, limit.reshape(limit.shape + (1,) * rank))
         return p
 
     def output(self, t, u, x, xd, p):
-        return x
+        return self.project(x, p)
 
     def derivative(self, t, u, x, xd, p):
         volts = np.broadcast_to(u[0].reshape(u[0].shape + (1,) * (x.ndim - u[0].ndim)), x.shape)
         if p.u_max is not None:
             volts = np.clip(volts, -p.u_max, p.u_max)
         i_m = motor_inertia(p.Ms, p.tc, p.Omega_idle)
-        return p.Ms * (volts - x / p.Omega_idle) / i_m  # eq. (8)
+        rate = p.Ms * (volts - x / p.Omega_idle) / i_m  # eq. (8)
+        if p.omega_max is None:
+            return rate
+        return np.where(((x >= p.omega_max) & (rate > 0)) | ((x <= -p.omega_max) & (rate < 0)), 0.0, rate)
+
+    def project(self, x, p):
+        return x if p.omega_max is None else np.clip(x, -p.omega_max, p.omega_max)

@@ -96,6 +96,7 @@ class _Sensor(Block):
     """Sampling, bias and noise shared by the sensors (not registered)."""
 
     family = "sensors"
+    example = {"noise_std": 0.01, "seed": 2}  # noisy, so that the conformance test covers the noise
     Params = _SensorParams
     broadcast_params = ("noise_std", "bias")
     #: Params whose nonzero value makes the sensor noisy (hence sampled).

@@ -277,6 +277,54 @@ def test_motor_voltage_limit_clips():
     assert free.derivative(1.5, x=200.0) == pytest.approx((1500.0 - 200.0) / 0.1)  # no limit by default
 
 
+def test_motor_speed_limit_blocks_the_lag_only_at_the_limit():
+    b = BlockUnderTest(ElectricMotor, Omega_idle=1000.0, tc=0.1, omega_max=500.0)
+    assert b.derivative(1.5, x=500.0) == 0.0                                      # at the limit, pushing up
+    assert b.derivative(0.2, x=500.0) == pytest.approx((200.0 - 500.0) / 0.1)     # at it, pulling back
+    assert b.derivative(-1.5, x=-500.0) == 0.0
+    assert b.derivative(1.5, x=499.0) == pytest.approx((1500.0 - 499.0) / 0.1)    # below: eq. (8)
+    assert b.output(0.0, x=512.0) == 500.0 and b.output(0.0, x=-700.0) == -500.0
+    assert ElectricMotor.Params().omega_max == pytest.approx(2 * 3246 * 2 * math.pi / 60, rel=1e-15)
+    assert ElectricMotor.Params(omega_max=None).omega_max is None
+
+
+def test_motor_speed_limit_holds_and_releases_without_windup():
+    """U = +-3 drives toward +-3 Omega_idle = +-1019.8 rad/s: the speed follows
+    3 Omega_idle (1 - exp(-t / tc)) until it reaches omega_max = 500 at
+    t* = -tc ln(1 - 500 / 1019.76) = 0.0674 s, stays at 500 exactly, and from the drop to
+    U = +-1 at t = 0.3 s decays at once as Omega_idle + (500 - Omega_idle) exp(-(t - 0.3) / tc)."""
+    text = """
+blockrun: 1
+name: motor_limit
+simulation: {t_end: 0.5, dt: 1.0e-3, solver: rk4}
+blocks:
+  u: {type: Step, time: 0.3, before: [3.0, -3.0], after: [1.0, -1.0]}
+  motor: {type: ElectricMotor, omega_max: 500.0, initial: [0.0, 0.0], inputs: [u]}
+record: {omega: motor}
+"""
+    res = Simulation(compile(load_text(text))).run()
+    t, w = res.time, res["omega"]
+    idle, tc = OMEGA_IDLE, 0.1
+    t_star = -tc * math.log(1.0 - 500.0 / (3.0 * idle))
+    assert t_star == pytest.approx(0.06740, abs=1e-5)
+    free = t < t_star - 2e-3
+    np.testing.assert_allclose(w[free, 0], 3.0 * idle * (1.0 - np.exp(-t[free] / tc)), rtol=1e-9, atol=1e-9)
+    held = (t > t_star + 1e-3) & (t <= 0.3)
+    assert held.sum() > 200
+    assert np.all(w[held, 0] == 500.0) and np.all(w[held, 1] == -500.0)
+    after = t > 0.3
+    expected = idle + (500.0 - idle) * np.exp(-(t[after] - 0.3) / tc)
+    np.testing.assert_allclose(w[after, 0], expected, rtol=1e-9)
+    np.testing.assert_allclose(w[after, 1], -expected, rtol=1e-9)
+    assert w[-1, 0] == pytest.approx(idle + 160.08 * math.exp(-2.0), abs=0.01)   # 361.58 rad/s
+    assert np.max(np.abs(w)) == 500.0
+
+
+def test_motor_speed_limit_rejects_an_initial_speed_beyond_it():
+    with pytest.raises(ValidationError, match=r"initial .* must lie within \+-omega_max = \+-300 rad/s"):
+        ElectricMotor.Params.model_validate({"omega_max": 300.0, "initial": [0.0, -350.0]})
+
+
 def test_motor_vector_of_four():
     b = BlockUnderTest(ElectricMotor, in_shapes=[(4,)], Omega_idle=1000.0, tc=0.1, u_max=1.0,
                        initial=[1.0, -2.0, 3.0, -4.0])
@@ -304,10 +352,13 @@ def test_motor_batch_invariant():
         in_shapes=[(4,)], x=[[100.0, -100.0, 0.0, 5.0], [0.0, 0.0, 0.0, 0.0], [-300.0, 300.0, 10.0, 20.0]])
     BlockUnderTest.batch_invariant(ElectricMotor, [{}, {"tc": 0.05}, {"Ms": 10.0, "initial": 7.0}],
                                    inputs=[[0.1], [0.5], [-1.0]], x=[1.0, 2.0, 3.0])
+    BlockUnderTest.batch_invariant(ElectricMotor, [{"omega_max": 2.0}, {"omega_max": 50.0}, {"omega_max": 2.5}],
+                                   inputs=[[1.0], [0.5], [-1.0]], x=[2.0, 20.0, -2.5])
 
 
 @pytest.mark.parametrize("bad", [{"Ms": 0.0}, {"Omega_idle": 0.0}, {"Omega_idle": -339.9}, {"tc": 0.0},
-                                 {"tc": -0.1}, {"u_max": 0.0}, {"u_max": -1.0}, {"initial": [[1.0, 2.0]]}])
+                                 {"tc": -0.1}, {"u_max": 0.0}, {"u_max": -1.0}, {"initial": [[1.0, 2.0]]},
+                                 {"omega_max": 0.0}, {"omega_max": -5.0}])
 def test_motor_param_validation(bad):
     with pytest.raises(ValidationError):
         ElectricMotor.Params.model_validate(bad)

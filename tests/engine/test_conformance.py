@@ -147,11 +147,29 @@ def test_backends_agree_with_the_interpreter(runs, backend):
     assert not found, "\n".join(found)
 
 
-@pytest.mark.parametrize("type_name", sorted(n for n, c in TYPES.items() if _calls_numpy(c)))
-def test_numba_refuses_a_block_that_is_called_through_numpy(type_name):
-    (case,) = [c for c in CASES if c["type"] == type_name][:1]
-    with pytest.raises(BackendUnavailable, match=type_name):
-        NumbaSimulation(_plan([case]))
+def test_numba_refuses_a_block_that_is_called_through_numpy():
+    """Every registered block called through numpy (none in the library since the sensors'
+    noise is traced) is refused by name; the rest run on numba in `runs`."""
+    for type_name in sorted(n for n, c in TYPES.items() if _calls_numpy(c)):
+        (case,) = [c for c in CASES if c["type"] == type_name][:1]
+        with pytest.raises(BackendUnavailable, match=type_name):
+            NumbaSimulation(_plan([case]))
+
+
+def test_the_sensors_and_the_kalman_filter_run_on_every_backend():
+    numba_types = {c["type"] for c in CASES if not _calls_numpy(TYPES[c["type"]])}
+    wanted = {"IMU", "GPS", "Barometer", "Magnetometer", "PositionSensor", "AttitudeSensor",
+              "AngularRateSensor", "KalmanFilter"}
+    assert wanted <= numba_types
+    # with noise: the navigation sensors by default, the virtual ones by their `example`
+    for c in CASES:
+        if c["type"] in wanted - {"KalmanFilter"}:
+            spec = next(b for b in c["blocks"].values() if b["type"] == c["type"])
+            cls = TYPES[c["type"]]
+            std = spec.get("noise_std", cls.Params.model_fields["noise_std"].default if "noise_std" in
+                           cls.Params.model_fields else cls.Params.model_fields["gyro_noise_density"].default
+                           if c["type"] == "IMU" else cls.Params.model_fields["position_std"].default)
+            assert np.any(np.asarray(std) != 0), c["type"]
 
 
 def test_generated_code_calls_numpy_only_for_declared_blocks():

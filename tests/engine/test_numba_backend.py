@@ -294,18 +294,37 @@ def _unavailable(d) -> BackendUnavailable:
     return err.value
 
 
-def test_a_noisy_sensor_is_unavailable_and_named(diagram_text):
+def test_a_block_called_through_numpy_is_unavailable_and_named(diagram_text):
     err = _unavailable(diagram_text("""
     blockrun: 1
     simulation: {t_end: 0.1, dt: 0.01}
     blocks:
-      att: {type: Constant, value: [0.1, 0.2, 0.3]}
-      imu: {type: AttitudeSensor, noise_std: 0.01, seed: 3, inputs: [att]}
-      ideal: {type: AttitudeSensor, inputs: [att]}
-    record: {imu: imu, ideal: ideal}
+      path: {type: Trajectory, kind: waypoints, times: [0, 1], points: [[0, 0, 0], [0, 0, 1]]}
+      loop: {type: Trajectory, kind: circle}
+    record: {path: path.position, loop: loop.position}
     """))
-    assert err.blocks == ("imu",)
-    assert "imu (AttitudeSensor (output))" in str(err) and "ideal" not in str(err)
+    assert err.blocks == ("path",)
+    assert "path (Trajectory (output))" in str(err) and "loop" not in str(err)
+    assert "a table search" in str(err)
+
+
+def test_noisy_sensors_run_and_match_the_interpreter_bit_for_bit(diagram_text, cache):
+    """The counter-based noise (engine/model/noise.py) is traced: numba runs it, with the same
+    numbers as the interpreter and the fused backend."""
+    plan = compile(diagram_text("""
+    blockrun: 1
+    simulation: {t_end: 0.1, dt: 0.01}
+    blocks:
+      att: {type: Constant, value: [0.1, 0.2, 0.3]}
+      sensed: {type: AttitudeSensor, noise_std: 0.01, seed: 3, inputs: [att]}
+      imu: {type: IMU, sample_time: 0.02, seed: 5, inputs: [att, att]}
+    record: {sensed: sensed, gyro: imu.gyro, accel: imu.accel}
+    """))
+    ref = Simulation(plan).run()
+    fused, fast = _pair(plan, cache)
+    assert np.array_equal(fast.run().table(), ref.table())
+    assert np.array_equal(fused.run().table(), ref.table())
+    assert np.all(ref["sensed"] != 0.0) and np.any(ref["sensed"][0] != ref["sensed"][1])
 
 
 def test_a_host_joystick_runs_and_matches_the_fused_backend_bit_for_bit(diagram_text, cache):
