@@ -226,9 +226,10 @@ class GPS(_NavSensor):
     3-5 of sample j) and is the output from ``t_j + latency`` until the next one arrives.
     `latency` must be a whole number of base steps dt (checked at compile): the block runs at
     the base step and delays the held fix by ``n = latency / dt`` steps exactly, through a delay
-    line in its discrete state ``[started, z[k-n-1], ..., z[k-1]]`` (z the undelayed held
-    fix, 6 floats each). Before the first fix arrives (t < latency) the output is fix 0: the
-    body is taken to have been at its initial state before t = 0. `sample_time` and `latency`
+    line in its discrete state ``[z[0], z[k-m], ..., z[k-1]]``, m = max(n, 1) (z the
+    undelayed held fix, 6 floats each; the line moves by one fix a step, without a branch per
+    value). Before the first fix arrives (t < latency) the output is fix 0, z[0]: the body is
+    taken to have been at its initial state before t = 0. `sample_time` and `latency`
     must be the same for every batch instance. Defaults: u-blox NEO-M8N (2.5 m CEP horizontal,
     0.05 m/s), 5 Hz, see docs/sensors.md.
     Ports: ``position`` (float, vector of 3 [m]), ``velocity`` (float, vector of 3 [m/s]) ->
@@ -263,7 +264,7 @@ class GPS(_NavSensor):
         if delay is None:
             raise param_error("latency", f"latency {latency:g} s is not a whole number of steps dt = {dt:g} s",
                               f"use a multiple of dt such as {math.floor(latency / dt) * dt:g} s, or change dt")
-        size = 6 * (delay + 1) + 1
+        size = 6 * (1 + max(delay, 1))
         if size > limits.get("signal_size"):
             raise param_error("latency", f"latency {latency:g} s is {delay:,} steps of dt = {dt:g} s: a delay "
                               f"line of {size:,} values, more than the signal_size limit "
@@ -275,29 +276,31 @@ class GPS(_NavSensor):
         return p
 
     def dstate_shape(self):
-        return (1 + 6 * (self._delay + 1),)
+        return (6 * (1 + max(self._delay, 1)),)
 
     def initial_dstate(self, p):
-        return 0.0  # started = 0: the line is filled with fix 0 at the first step
+        return 0.0  # fix 0 is stored at the first step (k = 0); the line fills from then on
 
-    def _line(self, t, u, xd, p):
-        """The delay line after this step: [z[k-n], ..., z[k]] as (N, 6 (n + 1))."""
+    def _fixes(self, t, u, xd, p):
+        """(k, fix 0, the held fix z[k] of this step, the line z[k-m] .. z[k-1] of the state)."""
         k = round(t / p.base_dt)
         fix = np.concatenate([u[0], u[1]], axis=1) + p.std * self._noise(p, k // p.every, 0, 6)
-        held = xd[:, -6:]
-        started = xd[:, 0:1] > 0.5
-        now = np.where(k % p.every == 0, fix, held)  # a new fix at every sample hit
-        if p.delay == 0:
-            return now
-        line = np.where(started, xd[:, 7:], np.concatenate([now] * p.delay, axis=1))  # before t = 0: fix 0
-        return np.concatenate([line, now], axis=1)
+        line = xd[:, 6:]
+        now = np.where(k % p.every == 0, fix, line[:, -6:])  # a new fix at every sample hit
+        first = np.where(k == 0, now, xd[:, 0:6])
+        return k, first, now, line
 
     def output(self, t, u, x, xd, p):
-        line = self._line(t, u, xd, p)
-        return line[:, 0:3], line[:, 3:6]
+        k, first, now, line = self._fixes(t, u, xd, p)
+        if p.delay == 0:
+            out = now
+        else:  # z[k-n], or fix 0 while k < n (the body was at its initial state before t = 0)
+            out = np.where(k >= p.delay, line[:, 0:6], first)
+        return out[:, 0:3], out[:, 3:6]
 
     def update(self, t, u, x, xd, p):
-        return np.concatenate([np.ones((xd.shape[0], 1)), self._line(t, u, xd, p)], axis=1)
+        k, first, now, line = self._fixes(t, u, xd, p)
+        return np.concatenate([first, line[:, 6:], now], axis=1)  # the line moves on by one fix
 
 
 # -- Barometer ------------------------------------------------------------------------------------

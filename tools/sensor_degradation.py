@@ -1,10 +1,10 @@
 #!/usr/bin/env python3
 """Measure how much the real sensors degrade the Figure 4 flight (the table in docs/sensors.md).
 
-    python tools/sensor_degradation.py            # 8 seeds
+    python tools/sensor_degradation.py            # 8 seeds (the table in docs/sensors.md)
     python tools/sensor_degradation.py --seeds 3 --t-end 5
 
-Flies diagrams/quad_fl_sensors.yaml as one batch: instance 0 on the true states
+Flies diagrams/quad_fl_sensors.yaml as one batch on the fused backend: instance 0 on the true states
 (``use_estimates: 0``: ideal sensors), then one instance per noise seed on the estimates. For
 each seeded flight it prints the RMS over the 25 s of the differences from the ideal flight:
 altitude z, yaw psi (wrapped) and horizontal position |(x, y)|, and the RMS and largest
@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from blockrun.engine import Simulation, compile, load
+from blockrun.engine import FusedSimulation, compile, load
 
 DIAGRAM = Path(__file__).resolve().parents[1] / "diagrams" / "quad_fl_sensors.yaml"
 
@@ -35,7 +35,9 @@ def _wrap(a: np.ndarray) -> np.ndarray:
 def measure(seeds: int, t_end: float | None = None) -> list[dict[str, float]]:
     """One row per seed: the RMS differences from the ideal flight and the estimate errors."""
     batch = [{"use_estimates": 0}] + [{"seed": 10 * s} for s in range(seeds)]
-    rec = Simulation(compile(load(DIAGRAM), batch=batch, t_end=t_end)).run()
+    # the fused backend's batch code: the interpreter's numbers (the noise bit for bit, the
+    # attitude estimator's trigonometry within its declared ulp), about 20 times faster
+    rec = FusedSimulation(compile(load(DIAGRAM), batch=batch, t_end=t_end)).run()
     c = {name: rec.column(name) for name in ("x", "y", "z", "psi", "phi", "theta", "phi_est", "theta_est",
                                              "psi_est")}
     rows = []

@@ -207,7 +207,7 @@ def test_gps_one_sample_by_hand():
 
 def test_gps_holds_its_fix_between_samples():
     b = gps(sample_time=0.2, seed=3, dt=0.01)
-    xd = np.r_[1.0, [5.0, 6.0, 7.0, 0.5, 0.6, 0.7]]                      # started, held fix (no latency)
+    xd = np.r_[np.zeros(6), [5.0, 6.0, 7.0, 0.5, 0.6, 0.7]]              # fix 0, held fix (no latency)
     pos, vel = b.output([0.0, 0.0, 0.0], [0.0, 0.0, 0.0], t=0.25, xd=xd)   # step 25: no fix
     np.testing.assert_array_equal(pos, [5.0, 6.0, 7.0])
     np.testing.assert_array_equal(vel, [0.5, 0.6, 0.7])
@@ -238,7 +238,7 @@ def test_gps_refuses_a_sample_time_off_the_grid_and_a_batch_of_latencies():
 
 def test_gps_batch_invariance_with_latency():
     params = [{"seed": s, "latency": 0.002} for s in (4, 5, 4)]       # 2 steps of the harness's dt = 1 ms
-    xd = [np.r_[1.0, np.arange(18) * 0.1 + i] for i in range(3)]
+    xd = [np.r_[np.arange(18) * 0.1 + i] for i in range(3)]          # fix 0 and the line of 2 fixes
     BlockUnderTest.batch_invariant("GPS", params, inputs=[([1.0, 2.0, 3.0], [0.0, 0.0, 1.0])] * 3,
                                    in_shapes=[V3, V3], t=0.4, xd=xd)
 

@@ -44,7 +44,8 @@ def _same(a, b) -> None:
 
 
 @pytest.mark.parametrize("name, t_end", [("mass_spring.yaml", None), ("sampled_pi.yaml", None),
-                                         ("pid_first_order.yaml", None), ("quad_fl.yaml", 3.0)])
+                                         ("pid_first_order.yaml", None), ("quad_fl.yaml", 3.0),
+                                         ("quad_fl_sensors.yaml", 0.5)])
 def test_same_traces_as_the_fused_backend(name, t_end, cache):
     plan = compile(load(DIAGRAMS / name))
     fused, fast = _pair(plan, cache)
