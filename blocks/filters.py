@@ -524,7 +524,8 @@ class AttitudeEstimator(_Sampled):
             raise param_error("field_world", "field_world has no horizontal part in some batch instance, so it "
                               "gives no heading", "give its horizontal components, or set use_magnetometer: false")
         safe = np.where(norm > 0.0, norm, 1.0)
-        p.h0 = (h[:, 0] / safe, h[:, 1] / safe)
+        # two (N,) params, not a tuple, so that a trace sees them as batch columns
+        p.h0x, p.h0y = h[:, 0] / safe, h[:, 1] / safe
         return p
 
     def _step(self, u, xd, p):
@@ -539,7 +540,7 @@ class AttitudeEstimator(_Sampled):
             f = u[2]
             along = f[:, 0] * up[0] + f[:, 1] * up[1] + f[:, 2] * up[2]
             m, has_m = _unit((f[:, 0] - along * up[0], f[:, 1] - along * up[1], f[:, 2] - along * up[2]))
-            hx, hy = p.h0
+            hx, hy = p.h0x, p.h0y
             est = (r[0] * hx + r[3] * hy, r[1] * hx + r[4] * hy, r[2] * hx + r[5] * hy)   # R^T h0
             e = tuple(ec + np.where(has_m, c, 0.0) for ec, c in zip(e, _cross(m, est)))
         err = np.stack(e, axis=1)

@@ -360,3 +360,28 @@ def test_attitude_estimator_learns_a_constant_gyro_bias():
     error, learned = final_error(4.0)                                  # s^2 + 4 s + 4: critically damped
     assert math.degrees(error) < 0.01
     np.testing.assert_allclose(learned, bias, atol=1e-4)
+
+
+def test_estimator_with_magnetometer_in_fused_batch_code_equals_the_interpreter():
+    """A batch with a field per instance: the fused batch code (traced) gives the interpreter's
+    estimates (to the declared ulp of the trigonometry), instance by instance."""
+    from blockrun.engine.backends.fused import FusedSimulation
+    from blockrun.engine.plan.codegen import generate
+    text = """
+blockrun: 1
+name: att_batch
+simulation: {t_end: 0.2, dt: 0.01}
+blocks:
+  gyro: {type: Constant, value: [0.1, -0.2, 0.3]}
+  accel: {type: Constant, value: [0.5, -0.4, 9.7]}
+  field: {type: Constant, value: [18.0, 3.0, -44.0]}
+  att: {type: AttitudeEstimator, kp: 2.0, use_magnetometer: true, inputs: [gyro, accel, field]}
+record: {q: att.quaternion, angles: att.angles}
+"""
+    batch = [{"att.field_world": [20.0, 0.0, -45.0]}, {"att.field_world": [0.0, 20.0, -45.0]},
+             {"att.field_world": [10.0, -10.0, 30.0]}]
+    plan = compile(load_text(text), batch=batch)
+    ref = Simulation(plan).run()
+    out = FusedSimulation(plan, generate(plan, batch=True)).run()
+    np.testing.assert_allclose(out.table(), ref.table(), rtol=1e-13, atol=1e-15)
+    assert not np.allclose(ref["q"][-1, 0], ref["q"][-1, 1])      # the fields differ, so do the estimates
