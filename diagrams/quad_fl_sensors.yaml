@@ -6,8 +6,9 @@ description: >
   joystick script and motors) on the full rigid body (QuadcopterRigidBody), with the
   controller fed by estimates from real sensors instead of the true states: IMU (gyro as the
   rates; gyro, accelerometer and magnetometer through a Mahony AttitudeEstimator for the
-  angles), GPS (horizontal position and velocity, 5 Hz, 0.1 s latency) and barometer (with
-  the accelerometer through a KalmanFilter for altitude and climb rate). use_estimates: 0
+  angles), GPS (horizontal position and velocity, 5 Hz, 0.1 s latency, with the accelerometer
+  through a KalmanFilter; horizontal_filter: 0 feeds the GPS straight through) and barometer
+  (with the accelerometer through a KalmanFilter for altitude and climb rate). use_estimates: 0
   flies the same diagram on the true states. docs/sensors.md gives the degradation.
 params:
   # Table 1 (SI units; Omega_idle converted from the table's rpm, ERRATA 3)
@@ -57,6 +58,12 @@ params:
   baro_ts: 0.02              # barometer sample time, also the altitude Kalman filter's [s]
   baro_std: 0.1              # barometer noise [m]
   accel_std: 1.0             # the altitude filter's process noise: vertical acceleration std, covering the attitude error [m/s^2]
+  horizontal_filter: 1       # 1: x, y and their rates from a Kalman filter of GPS and accelerometer; 0: the GPS alone
+  hf_ts: 0.02                # the horizontal filter's sample time [s]
+  gps_ts: 0.2                # the GPS fix interval [s] (the GPS block's default)
+  gps_pos_std: 2.5 / 1.1774  # GPS horizontal position noise, NEO-M8N [m]
+  gps_vel_std: 0.05          # GPS velocity noise, NEO-M8N [m/s]
+  hf_accel_std: 2.0          # the horizontal filter's process noise: acceleration std, covering the attitude error [m/s^2]
 simulation: {t_end: 25.0, dt: 1.0e-3, solver: rk4}
 blocks:
   joystick:
@@ -121,9 +128,46 @@ blocks:
     inputs: {u: accel_z, y: baro}
   gps_pos: {type: Demux, n: 3, inputs: [gps.position]}
   gps_vel: {type: Demux, n: 3, inputs: [gps.velocity]}
+  # horizontal acceleration in the world frame: the first two rows of R(q) f, from the estimate
+  accel_x:
+    type: Expression
+    expression: "(1 - 2 * (qy * qy + qz * qz)) * fx + 2 * (qx * qy - qw * qz) * fy + 2 * (qx * qz + qw * qy) * fz"
+    inputs: {qw: q_est.out1, qx: q_est.out2, qy: q_est.out3, qz: q_est.out4, fx: f_est.out1, fy: f_est.out2,
+             fz: f_est.out3}
+  accel_y:
+    type: Expression
+    expression: "2 * (qx * qy + qw * qz) * fx + (1 - 2 * (qx * qx + qz * qz)) * fy + 2 * (qy * qz - qw * qx) * fz"
+    inputs: {qw: q_est.out1, qx: q_est.out2, qy: q_est.out3, qz: q_est.out4, fx: f_est.out1, fy: f_est.out2,
+             fz: f_est.out3}
+  accel_xy: {type: Mux, n: 2, inputs: [accel_x, accel_y]}
+  gps_xy:   {type: Mux, n: 4, inputs: [gps_pos.out1, gps_pos.out2, gps_vel.out1, gps_vel.out2]}
+  # x, y, vx, vy: a Kalman filter driven by accel_xy, measuring the GPS. It runs every hf_ts and
+  # sees each held fix gps_ts / hf_ts times, so R is that many times the fix's variance (the
+  # information of one fix); the fix's latency is not modelled.
+  horizontal:
+    type: KalmanFilter
+    A: [[1.0, 0.0, hf_ts, 0.0], [0.0, 1.0, 0.0, hf_ts], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]
+    B: [[hf_ts ** 2 / 2, 0.0], [0.0, hf_ts ** 2 / 2], [hf_ts, 0.0], [0.0, hf_ts]]
+    C: [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]
+    Q: [[hf_accel_std ** 2 * hf_ts ** 4 / 4, 0.0, hf_accel_std ** 2 * hf_ts ** 3 / 2, 0.0],
+        [0.0, hf_accel_std ** 2 * hf_ts ** 4 / 4, 0.0, hf_accel_std ** 2 * hf_ts ** 3 / 2],
+        [hf_accel_std ** 2 * hf_ts ** 3 / 2, 0.0, hf_accel_std ** 2 * hf_ts ** 2, 0.0],
+        [0.0, hf_accel_std ** 2 * hf_ts ** 3 / 2, 0.0, hf_accel_std ** 2 * hf_ts ** 2]]
+    R: [[gps_pos_std ** 2 * gps_ts / hf_ts, 0.0, 0.0, 0.0], [0.0, gps_pos_std ** 2 * gps_ts / hf_ts, 0.0, 0.0],
+        [0.0, 0.0, gps_vel_std ** 2 * gps_ts / hf_ts, 0.0], [0.0, 0.0, 0.0, gps_vel_std ** 2 * gps_ts / hf_ts]]
+    P0: [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.01, 0.0], [0.0, 0.0, 0.0, 0.01]]
+    sample_time: hf_ts
+    inputs: {u: accel_xy, y: gps_xy}
+  hf_est: {type: Demux, n: 4, inputs: [horizontal.x]}
+  hf_on:  {type: Constant, value: horizontal_filter}
+  use_hf: {type: Compare, op: ">", constant: 0.5, inputs: [hf_on]}
+  x_est:  {type: Switch, inputs: [hf_est.out1, use_hf, gps_pos.out1]}
+  y_est:  {type: Switch, inputs: [hf_est.out2, use_hf, gps_pos.out2]}
+  vx_est: {type: Switch, inputs: [hf_est.out3, use_hf, gps_vel.out1]}
+  vy_est: {type: Switch, inputs: [hf_est.out4, use_hf, gps_vel.out2]}
   z_est:   {type: Demux, n: 2, inputs: [altitude.x]}
-  position_est: {type: Mux, n: 3, inputs: [gps_pos.out1, gps_pos.out2, z_est.out1]}
-  velocity_est: {type: Mux, n: 3, inputs: [gps_vel.out1, gps_vel.out2, z_est.out2]}
+  position_est: {type: Mux, n: 3, inputs: [x_est, y_est, z_est.out1]}
+  velocity_est: {type: Mux, n: 3, inputs: [vx_est, vy_est, z_est.out2]}
   # -- what the controller reads: the estimates, or the truth with use_estimates: 0
   estimates: {type: Constant, value: use_estimates}
   use_est:   {type: Compare, op: ">", constant: 0.5, inputs: [estimates]}

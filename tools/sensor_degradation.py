@@ -3,6 +3,7 @@
 
     python tools/sensor_degradation.py            # 8 seeds (the table in docs/sensors.md)
     python tools/sensor_degradation.py --seeds 3 --t-end 5
+    python tools/sensor_degradation.py --gps-only  # x, y from the GPS alone, no horizontal filter
 
 Flies diagrams/quad_fl_sensors.yaml as one batch on the fused backend: instance 0 on the true states
 (``use_estimates: 0``: ideal sensors), then one instance per noise seed on the estimates. For
@@ -32,9 +33,11 @@ def _wrap(a: np.ndarray) -> np.ndarray:
     return np.angle(np.exp(1j * a))
 
 
-def measure(seeds: int, t_end: float | None = None) -> list[dict[str, float]]:
-    """One row per seed: the RMS differences from the ideal flight and the estimate errors."""
-    batch = [{"use_estimates": 0}] + [{"seed": 10 * s} for s in range(seeds)]
+def measure(seeds: int, t_end: float | None = None, horizontal_filter: int = 1) -> list[dict[str, float]]:
+    """One row per seed: the RMS differences from the ideal flight and the estimate errors
+    (`horizontal_filter` 0: x and y from the GPS alone, without the Kalman filter)."""
+    batch = [{"use_estimates": 0}] + [{"seed": 10 * s, "horizontal_filter": horizontal_filter}
+                                      for s in range(seeds)]
     # the fused backend's batch code: the interpreter's numbers (the noise bit for bit, the
     # attitude estimator's trigonometry within its declared ulp), about 20 times faster
     rec = FusedSimulation(compile(load(DIAGRAM), batch=batch, t_end=t_end)).run()
@@ -57,9 +60,10 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", type=int, default=8, help="number of noise seeds (default 8)")
     ap.add_argument("--t-end", type=float, default=None, help="end time [s] (default: the diagram's 25 s)")
+    ap.add_argument("--gps-only", action="store_true", help="x and y from the GPS alone (horizontal_filter: 0)")
     args = ap.parse_args()
     start = time.perf_counter()
-    rows = measure(args.seeds, args.t_end)
+    rows = measure(args.seeds, args.t_end, 0 if args.gps_only else 1)
     keys = ["z_rms", "psi_rms_deg", "horizontal_rms", "attitude_rms_deg", "attitude_max_deg"]
     print("| seed | RMS z [m] | RMS psi [deg] | RMS horizontal [m] | attitude estimate RMS [deg] | max [deg] |")
     print("|---|---|---|---|---|---|")
