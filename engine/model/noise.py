@@ -46,10 +46,11 @@ def _u64(v: Any) -> Any:
 
 def splitmix64(x: Any) -> Any:
     """The splitmix64 finaliser of uint64 values: a bijective avalanche hash (mod 2**64)."""
-    x = x + _GOLDEN
-    x = (x ^ (x >> _U[30])) * _MIX1
-    x = (x ^ (x >> _U[27])) * _MIX2
-    return x ^ (x >> _U[31])
+    with np.errstate(over="ignore"):          # numpy scalars warn when uint64 arithmetic wraps
+        x = x + _GOLDEN
+        x = (x ^ (x >> _U[30])) * _MIX1
+        x = (x ^ (x >> _U[27])) * _MIX2
+        return x ^ (x >> _U[31])
 
 
 def _horner(coefficients: list[float], x: Any) -> Any:
@@ -91,11 +92,10 @@ def _cos_of_turn(bits: Any) -> Any:
 def normal_of_counters(s: Any, j: Any, e: Any) -> Any:
     """The standard normal number of uint64 counters seed s, sample j, element e (numpy
     arrays or traced values): the definition every backend runs (see the module docstring)."""
-    with np.errstate(over="ignore"):          # numpy scalars warn when uint64 arithmetic wraps
-        e2 = e << _U[1]
-        key = splitmix64(splitmix64(s) ^ j)
-        h1 = splitmix64(key ^ e2)
-        h2 = splitmix64(key ^ (e2 | _U[1]))
+    e2 = e << _U[1]
+    key = splitmix64(splitmix64(s) ^ j)
+    h1 = splitmix64(key ^ e2)
+    h2 = splitmix64(key ^ (e2 | _U[1]))
     u1_count = (h1 >> _U[11]).astype(np.float64) + 1.0
     return np.sqrt(-2.0 * _log_of_count(u1_count)) * _cos_of_turn(h2)
 
