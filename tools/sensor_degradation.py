@@ -1,16 +1,17 @@
 #!/usr/bin/env python3
 """Measure how much the real sensors degrade the Figure 4 flight (the table in docs/sensors.md).
 
-    python tools/sensor_degradation.py            # 8 seeds (the table in docs/sensors.md)
+    python tools/sensor_degradation.py                       # 8 seeds
+    python tools/sensor_degradation.py --seeds 16            # the table in docs/sensors.md
+    python tools/sensor_degradation.py --seeds 16 --gps-only # the same without the horizontal filter
     python tools/sensor_degradation.py --seeds 3 --t-end 5
-    python tools/sensor_degradation.py --gps-only  # x, y from the GPS alone, no horizontal filter
 
-Flies diagrams/quad_fl_sensors.yaml as one batch on the fused backend: instance 0 on the true states
-(``use_estimates: 0``: ideal sensors), then one instance per noise seed on the estimates. For
+Flies diagrams/quad_fl_sensors.yaml as one batch on the fused backend: instance 0 on the true
+states (``use_estimates: 0``: ideal sensors), then one instance per noise seed on the estimates. For
 each seeded flight it prints the RMS over the 25 s of the differences from the ideal flight:
-altitude z, yaw psi (wrapped) and horizontal position |(x, y)|, and the RMS and largest
-attitude-estimate errors (estimated minus true phi, theta, psi); then the mean and the
-spread over the seeds.
+altitude z, yaw psi (wrapped) and horizontal position |(x, y)|; the RMS of the horizontal
+estimate's error |(x_est - x, y_est - y)|; and the RMS and largest attitude-estimate errors
+(estimated minus true phi, theta, psi); then the mean and the spread over the seeds.
 """
 from __future__ import annotations
 
@@ -42,7 +43,7 @@ def measure(seeds: int, t_end: float | None = None, horizontal_filter: int = 1) 
     # attitude estimator's trigonometry within its declared ulp), about 20 times faster
     rec = FusedSimulation(compile(load(DIAGRAM), batch=batch, t_end=t_end)).run()
     c = {name: rec.column(name) for name in ("x", "y", "z", "psi", "phi", "theta", "phi_est", "theta_est",
-                                             "psi_est")}
+                                             "psi_est", "x_est", "y_est")}
     rows = []
     for i in range(1, len(batch)):
         att = np.stack([c["phi_est"][:, i] - c["phi"][:, i], c["theta_est"][:, i] - c["theta"][:, i],
@@ -51,6 +52,8 @@ def measure(seeds: int, t_end: float | None = None, horizontal_filter: int = 1) 
                      "z_rms": _rms(c["z"][:, i] - c["z"][:, 0]),
                      "psi_rms_deg": float(np.degrees(_rms(_wrap(c["psi"][:, i] - c["psi"][:, 0])))),
                      "horizontal_rms": _rms(np.hypot(c["x"][:, i] - c["x"][:, 0], c["y"][:, i] - c["y"][:, 0])),
+                     "horizontal_estimate_rms": _rms(np.hypot(c["x_est"][:, i] - c["x"][:, i],
+                                                              c["y_est"][:, i] - c["y"][:, i])),
                      "attitude_rms_deg": float(np.degrees(_rms(att))),
                      "attitude_max_deg": float(np.degrees(np.max(np.abs(att))))})
     return rows
@@ -64,9 +67,11 @@ def main() -> int:
     args = ap.parse_args()
     start = time.perf_counter()
     rows = measure(args.seeds, args.t_end, 0 if args.gps_only else 1)
-    keys = ["z_rms", "psi_rms_deg", "horizontal_rms", "attitude_rms_deg", "attitude_max_deg"]
-    print("| seed | RMS z [m] | RMS psi [deg] | RMS horizontal [m] | attitude estimate RMS [deg] | max [deg] |")
-    print("|---|---|---|---|---|---|")
+    keys = ["z_rms", "psi_rms_deg", "horizontal_rms", "horizontal_estimate_rms", "attitude_rms_deg",
+            "attitude_max_deg"]
+    print("| seed | RMS z [m] | RMS psi [deg] | RMS horizontal [m] | horizontal estimate error RMS [m] "
+          "| attitude estimate RMS [deg] | max [deg] |")
+    print("|---|---|---|---|---|---|---|")
     for r in rows:
         print(f"| {r['seed']:.0f} | " + " | ".join(f"{r[k]:.3f}" for k in keys) + " |")
     mean = {k: np.mean([r[k] for r in rows]) for k in keys}
