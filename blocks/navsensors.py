@@ -2,10 +2,11 @@
 
 Each is a sampled block with its own `sample_time` (a multiple of the base step, or -1 for
 the base step): it reads its inputs at its sample hits and holds its outputs in between.
-Noise comes from the project's counter-based generator (`blockrun.blocks.sensors`): draw e of
-sample j of an instance with seed s is ``gaussian_noise(s, j, e)``, a pure function, so a run
-repeats exactly, a snapshot replays the same noise and a batch equals separate runs; give each
-instance of a Monte Carlo batch its own `seed`.
+Noise comes from the engine's counter-based generator (``ops.gaussian``, engine/model/noise.py,
+also ``blockrun.blocks.sensors.gaussian_noise``): draw e of sample j of an instance with seed s
+is ``gaussian_noise(s, j, e)``, a pure function, so a run repeats exactly, a snapshot replays
+the same noise, a batch equals separate runs and every backend (numba included) draws the same
+numbers bit for bit; give each instance of a Monte Carlo batch its own `seed`.
 
 Noise as data sheets define it:
 - white noise of density N [unit/sqrt(Hz)] sampled at Ts has the per-sample standard deviation
