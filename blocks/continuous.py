@@ -5,13 +5,12 @@ numpy over a leading batch axis of N instances. Time is in seconds.
 """
 from __future__ import annotations
 
-import math
-from typing import Any, Optional
+from typing import Annotated, Any, Optional
 
 import numpy as np
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, model_validator
 
-from blockrun.engine import (Block, Matrix, ParamsModel, Port, Scalar, ScalarOrVector, ShapeError, Vector,
+from blockrun.engine import (Block, Bounds, Matrix, ParamsModel, Port, Scalar, ScalarOrVector, ShapeError, Vector,
                              broadcast, lift, ops, register)
 from blockrun.engine.model.block import shape_text
 from blockrun.engine.model.params import field_error
@@ -75,14 +74,14 @@ class Integrator(Block):
     def fallback_shapes(self):
         return [self.param_shape("initial")]
 
-    def state_shape(self):
-        return self.out_shapes[0]
+    def state_shape(self, p):
+        return p.out_shapes[0]
 
     def initial_state(self, p):
         return p.initial
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         p.lo = -np.inf if self.params.lower is None else float(self.params.lower)
         p.hi = np.inf if self.params.upper is None else float(self.params.upper)
         return p
@@ -139,12 +138,12 @@ class Derivative(Block):
     # weights sum to 1, so every solver integrates it to exactly (in(t_k) - in(t_k-1)).
     holds_within_step = True
 
-    def dstate_shape(self):
-        shape = self.out_shapes[0]
+    def dstate_shape(self, p):
+        shape = p.out_shapes[0]
         return (shape[0] + 1,) if shape else (2,)
 
     def initial_dstate(self, p):
-        return np.zeros(self.dstate_shape())
+        return np.zeros(self.dstate_shape(p))
 
     def output(self, t, u, x, xd, p):
         uk = u[0]
@@ -163,16 +162,9 @@ class Derivative(Block):
 
 
 class _LagParams(ParamsModel):
-    time_constant: Scalar = Field(1.0, description="time constant tau, > 0 [s]")
+    time_constant: Annotated[Scalar, Bounds(gt=0, unit="s")] = Field(1.0, description="time constant tau, > 0 [s]")
     gain: ScalarOrVector = Field(1.0, description="static gain K (scalar or vector) [output unit / input unit]")
     initial: ScalarOrVector = Field(0.0, description="initial output x(0) (scalar or vector) [output unit]")
-
-    @field_validator("time_constant")
-    @classmethod
-    def _positive(cls, v: float) -> float:
-        if not (v > 0 and math.isfinite(v)):
-            raise ValueError(f"time_constant must be a finite number > 0 s, got {v}")
-        return v
 
 
 @register
@@ -193,8 +185,8 @@ class FirstOrderLag(Block):
     def fallback_shapes(self):
         return [broadcast(self.param_shape("gain"), self.param_shape("initial"))]
 
-    def state_shape(self):
-        return self.out_shapes[0]
+    def state_shape(self, p):
+        return p.out_shapes[0]
 
     def initial_state(self, p):
         return p.initial
@@ -218,10 +210,13 @@ def _times_fast_pole(den: list[float], times: int, tau: float = 0.01) -> list[fl
 
 
 class _TFParams(ParamsModel):
-    num: Vector = Field(..., description="numerator coefficients, highest power of s first")
-    den: Vector = Field(..., description="denominator coefficients, highest power of s first; den[0] != 0")
+    num: Vector = Field(..., description="numerator coefficients, highest power of s first; "
+                                         "that of s^k in [output unit s^k / input unit]")
+    den: Vector = Field(..., description="denominator coefficients, highest power of s first; den[0] != 0; "
+                                         "that of s^k in [s^k]")
     initial: Optional[Vector] = Field(None, description="initial state of the controllable canonical "
-                                                        "realization (len(den) - 1 values); zeros if omitted")
+                                                        "realization (len(den) - 1 values); zeros if omitted "
+                                                        "[state unit]")
 
     @model_validator(mode="after")
     def _proper(self) -> "_TFParams":
@@ -284,15 +279,15 @@ class TransferFunction(Block):
     def fallback_shapes(self):
         return [()]
 
-    def state_shape(self):
+    def state_shape(self, p):
         return (len(self.params.den) - 1,)
 
     def initial_state(self, p):
         n = len(self.params.den) - 1
         return np.zeros(n) if self.params.initial is None else np.asarray(self.params.initial, dtype=float)
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         den = np.asarray(p.den, dtype=float).reshape(n, -1)
         num = np.asarray(p.num, dtype=float).reshape(n, -1)
         k = den.shape[1] - 1
@@ -344,7 +339,7 @@ class _SSParams(ParamsModel):
     C: Matrix = Field(..., description="output matrix, p x n [output unit / state unit]")
     D: Optional[Matrix] = Field(None, description="feedthrough matrix, p x m; zeros if omitted "
                                                   "[output unit / input unit]")
-    initial: Optional[Vector] = Field(None, description="initial state x(0), n values; zeros if omitted")
+    initial: Optional[Vector] = Field(None, description="initial state x(0), n values; zeros if omitted [state unit]")
 
     @model_validator(mode="after")
     def _shapes(self) -> "_SSParams":
@@ -408,15 +403,15 @@ class StateSpace(Block):
     def fallback_shapes(self):
         return [self.output_ports()[0].shape]
 
-    def state_shape(self):
+    def state_shape(self, p):
         return (self._sizes()[0],)
 
     def initial_state(self, p):
         n = self._sizes()[0]
         return np.zeros(n) if self.params.initial is None else np.asarray(self.params.initial, dtype=float)
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         nx, m, q = self._sizes()
         p.A = np.asarray(p.A, dtype=float).reshape(n, nx, nx)
         p.B = np.asarray(p.B, dtype=float).reshape(n, nx, m)
@@ -435,7 +430,7 @@ class StateSpace(Block):
         y = self._product(p.C, x)
         if p.feedthrough:
             y = y + self._product(p.D, u[0].reshape(p.batch_size, -1))
-        return y.reshape((p.batch_size, *self.out_shapes[0]))
+        return y.reshape((p.batch_size, *p.out_shapes[0]))
 
     def derivative(self, t, u, x, xd, p):
         return self._product(p.A, x) + self._product(p.B, u[0].reshape(p.batch_size, -1))

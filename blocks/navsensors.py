@@ -24,9 +24,9 @@ import math
 from typing import Annotated
 
 import numpy as np
-from pydantic import AfterValidator, Field, ValidationInfo
+from pydantic import Field
 
-from blockrun.engine import INHERIT, ParamsModel, Port, Scalar, ShapeError, register
+from blockrun.engine import INHERIT, Array, Bounds, Length, ParamsModel, Port, Scalar, ShapeError, register
 from blockrun.engine.base import limits
 from blockrun.engine.model.block import param_error, shape_text
 
@@ -74,21 +74,7 @@ MAG_NOISE_STD = 0.2
 FIELD_WORLD = [20.0, 0.0, -45.0]
 
 
-def _finite(unit: str):
-    def check(v: float, info: ValidationInfo) -> float:
-        if not math.isfinite(v):
-            raise ValueError(f"{info.field_name} must be a finite number [{unit}], got {v}")
-        return v
-    return Annotated[Scalar, AfterValidator(check)]
-
-
-def _finite_three(v, info: ValidationInfo):
-    if not np.all(np.isfinite(np.asarray(v, dtype=float))):
-        raise ValueError(f"{info.field_name} must be finite, got {v!r}")
-    return v
-
-
-Vec3 = Annotated[Offset, AfterValidator(_finite_three)]
+Vec3 = Offset
 
 _TS_DOC = "sample time Ts > 0 (a multiple of the base step), or -1 for the base step [s]"
 _SEED_DOC = "noise seed, a whole number; may differ per batch instance [-]"
@@ -117,8 +103,8 @@ class _NavSensor(_Sampled):
     def fallback_shapes(self):
         return [port.shape for port in self.output_ports()]
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         p.seed_col = p.seed.astype(np.uint64)[:, None]  # (N, 1) against the element axis
         return p
 
@@ -167,14 +153,15 @@ class IMU(_NavSensor):
     """
 
     example = {"sample_time": 0.01}
-    inputs = (Port("rates", shape=(3,), description="true body rates [rad/s]"),
-              Port("specific_force", shape=(3,), description="true specific force, body frame [m/s^2]"))
+    inputs = (Port("rates", shape=(3,), unit="rad/s", description="true body rates"),
+              Port("specific_force", shape=(3,), unit="m/s^2",
+                   description="true specific force, body frame"))
     outputs = (Port("gyro", shape=(3,), unit="rad/s"), Port("accel", shape=(3,), unit="m/s^2"))
     Params = _IMUParams
     broadcast_params = ("gyro_noise_density", "gyro_bias_random_walk", "gyro_bias", "gyro_range",
                         "accel_noise_density", "accel_bias_random_walk", "accel_bias", "accel_range")
 
-    def dstate_shape(self):
+    def dstate_shape(self, p):
         return (6,)
 
     def initial_dstate(self, p):
@@ -182,8 +169,8 @@ class IMU(_NavSensor):
         return np.concatenate([np.broadcast_to(p.gyro_bias, (n, 3)), np.broadcast_to(p.accel_bias, (n, 3))],
                               axis=1)
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         root = math.sqrt(p.Ts)
         with np.errstate(over="ignore"):  # an absurd density gives infinite noise: a fault the run names
             p.white = np.concatenate([np.broadcast_to(p.gyro_noise_density / root, (n, 3)),
@@ -237,7 +224,7 @@ class GPS(_NavSensor):
     ``position`` (vector of 3 [m]), ``velocity`` (vector of 3 [m/s]).
     """
 
-    inputs = (Port("position", shape=(3,)), Port("velocity", shape=(3,)))
+    inputs = (Port("position", shape=(3,), unit="m"), Port("velocity", shape=(3,), unit="m/s"))
     outputs = (Port("position", shape=(3,), unit="m"), Port("velocity", shape=(3,), unit="m/s"))
     Params = _GPSParams
     broadcast_params = ("position_std", "velocity_std")
@@ -245,8 +232,8 @@ class GPS(_NavSensor):
     def sample_time(self):
         return INHERIT  # the fixes are Ts apart, but latency is counted in base steps
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         ts = dt if float(self.params.sample_time) == INHERIT else float(self.params.sample_time)
         every = _whole_steps(ts, dt)
         if every is None:
@@ -273,11 +260,10 @@ class GPS(_NavSensor):
         p.every, p.delay = every, delay
         p.std = np.concatenate([np.broadcast_to(p.position_std, (n, 3)), np.broadcast_to(p.velocity_std, (n, 3))],
                                axis=1)
-        self._delay = delay
         return p
 
-    def dstate_shape(self):
-        return (6 * (1 + max(self._delay, 1)),)
+    def dstate_shape(self, p):
+        return (6 * (1 + max(p.delay, 1)),)
 
     def initial_dstate(self, p):
         return 0.0  # fix 0 is stored at the first step (k = 0); the line fills from then on
@@ -313,7 +299,7 @@ class _BarometerParams(ParamsModel):
                                                  "deviation per sample [m]")
     bias_random_walk: _non_negative("m/s/sqrt(Hz)") = Field(
         BARO_BIAS_RANDOM_WALK, description="altitude bias random walk K [m/s/sqrt(Hz)]")
-    bias: _finite("m") = Field(0.0, description="altitude bias at t = 0 [m]")
+    bias: Annotated[Scalar, Bounds()] = Field(0.0, description="altitude bias at t = 0 [m]")
     seed: Seed = Field(0.0, description=_SEED_DOC)
 
 
@@ -329,18 +315,18 @@ class Barometer(_NavSensor):
     Ports: ``position`` (float, vector of 3, world, Z up [m]) -> ``altitude`` (float, scalar [m]).
     """
 
-    inputs = (Port("position", shape=(3,)),)
+    inputs = (Port("position", shape=(3,), unit="m"),)
     outputs = (Port("altitude", shape=(), unit="m"),)
     Params = _BarometerParams
 
-    def dstate_shape(self):
+    def dstate_shape(self, p):
         return ()
 
     def initial_dstate(self, p):
         return p.bias
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         p.walk = p.bias_random_walk * math.sqrt(p.Ts)
         return p
 
@@ -354,15 +340,9 @@ class Barometer(_NavSensor):
 # -- Magnetometer ---------------------------------------------------------------------------------
 
 
-def _three_values(v, info: ValidationInfo):
-    if not (isinstance(v, list) and len(v) == 3):
-        raise ValueError(f"{info.field_name} must be a list of 3 numbers (x, y, z), got {v!r}")
-    return v
-
-
 class _MagnetometerParams(ParamsModel):
     sample_time: SampleTime = Field(MAG_SAMPLE_TIME, description=_TS_DOC)
-    field_world: Annotated[Vec3, AfterValidator(_three_values)] = Field(
+    field_world: Annotated[Array, Length(3), Bounds()] = Field(
         FIELD_WORLD, description="the magnetic field in the world frame (X_W magnetic north, Z_W up) [uT]")
     noise_std: Std = Field(MAG_NOISE_STD, description="noise standard deviation, a number or one per axis [uT]")
     bias: Vec3 = Field(0.0, description="constant offset (hard iron), a number or one per axis [uT]")
@@ -381,7 +361,7 @@ class Magnetometer(_NavSensor):
     Ports: ``quaternion`` (float, vector of 4: w, x, y, z [1]) -> ``field`` (vector of 3, body [uT]).
     """
 
-    inputs = (Port("quaternion", shape=(4,)),)
+    inputs = (Port("quaternion", shape=(4,), unit="1"),)
     outputs = (Port("field", shape=(3,), unit="uT"),)
     Params = _MagnetometerParams
     broadcast_params = ("noise_std", "bias")

@@ -15,9 +15,9 @@ import math
 from typing import Annotated, Any, Optional
 
 import numpy as np
-from pydantic import AfterValidator, Field, ValidationInfo, model_validator
+from pydantic import Field, model_validator
 
-from blockrun.engine import Block, ParamsModel, Port, Scalar, ScalarOrVector, ShapeError, Vector, ops, register
+from blockrun.engine import Block, Bounds, Length, ParamsModel, Port, Scalar, ScalarOrVector, ShapeError, Vector, ops, register
 from blockrun.engine.model.block import broadcast, shape_text
 from blockrun.engine.model.params import field_error
 
@@ -54,29 +54,17 @@ def motor_inertia(Ms: Any, tc: Any, Omega_idle: Any) -> Any:
 
 def _positive(unit: str) -> Any:
     """A Scalar param that must be finite and > 0 (`unit` for the message)."""
-    def check(v: float, info: ValidationInfo) -> float:
-        if not (math.isfinite(v) and v > 0):
-            raise ValueError(f"{info.field_name} must be a finite number > 0 [{unit}], got {v}")
-        return v
-    return Annotated[Scalar, AfterValidator(check)]
+    return Annotated[Scalar, Bounds(gt=0, unit=unit)]
 
 
 def _non_negative(unit: str) -> Any:
     """A Scalar param that must be finite and >= 0."""
-    def check(v: float, info: ValidationInfo) -> float:
-        if not (math.isfinite(v) and v >= 0):
-            raise ValueError(f"{info.field_name} must be a finite number >= 0 [{unit}], got {v}")
-        return v
-    return Annotated[Scalar, AfterValidator(check)]
+    return Annotated[Scalar, Bounds(ge=0, unit=unit)]
 
 
 def _vec3(unit: str) -> Any:
-    """A Vector param of exactly 3 values."""
-    def check(v: list, info: ValidationInfo) -> list:
-        if len(v) != 3:
-            raise ValueError(f"{info.field_name} must be a vector of 3 values [{unit}], got {len(v)}")
-        return v
-    return Annotated[Vector, AfterValidator(check)]
+    """A Vector param of exactly 3 finite values."""
+    return Annotated[Vector, Length(3), Bounds(unit=unit)]
 
 
 def _four_rotors(in_shapes) -> None:
@@ -114,7 +102,7 @@ class RotorForces(Block):
     """
 
     family = "quadcopter"
-    inputs = (Port("omega", shape=(4,), description="signed rotor speeds [rad/s]"),)
+    inputs = (Port("omega", shape=(4,), unit="rad/s", description="signed rotor speeds"),)
     outputs = (Port("thrust", shape=(), unit="N"), Port("torques", shape=(3,), unit="N*m"))
     Params = _RotorParams
 
@@ -177,7 +165,8 @@ class QuadcopterDynamics(Block):
     """
 
     family = "quadcopter"
-    inputs = (Port("omega", shape=(4,), feedthrough=False, description="signed rotor speeds [rad/s]"),)
+    inputs = (Port("omega", shape=(4,), feedthrough=False, unit="rad/s",
+                    description="signed rotor speeds"),)
     outputs = (Port("position", shape=(3,), unit="m"), Port("velocity", shape=(3,), unit="m/s"),
                Port("angles", shape=(3,), unit="rad"), Port("rates", shape=(3,), unit="rad/s"))
     Params = _DynamicsParams
@@ -189,7 +178,7 @@ class QuadcopterDynamics(Block):
     def fallback_shapes(self):
         return [(3,), (3,), (3,), (3,)]
 
-    def state_shape(self):
+    def state_shape(self, p):
         return (12,)
 
     def initial_state(self, p):
@@ -269,7 +258,7 @@ class ElectricMotor(Block):
     """
 
     family = "quadcopter"
-    inputs = (Port("voltage", feedthrough=False, description="normalized motor voltage [-]"),)
+    inputs = (Port("voltage", feedthrough=False, unit="-", description="normalized motor voltage"),)
     outputs = (Port("omega", unit="rad/s"),)
     Params = _MotorParams
     broadcast_params = ("Ms", "Omega_idle", "tc", "initial")
@@ -288,8 +277,8 @@ class ElectricMotor(Block):
     def fallback_shapes(self):
         return [self.param_shape("initial")]
 
-    def state_shape(self):
-        return self.out_shapes[0]
+    def state_shape(self, p):
+        return p.out_shapes[0]
 
     def initial_state(self, p):
         return p.initial
@@ -299,9 +288,9 @@ class ElectricMotor(Block):
         """Only a speed-limited motor clips its state after a step."""
         return self.params.omega_max is not None
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
-        rank = len(self.out_shapes[0]) if self.out_shapes else 0
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
+        rank = len(shapes.outputs[0]) if shapes.outputs else 0
         for name in ("u_max", "omega_max"):
             limit = getattr(p, name)
             if limit is not None:

@@ -28,9 +28,9 @@ from __future__ import annotations
 from typing import Annotated, Any, ClassVar, Literal, Optional
 
 import numpy as np
-from pydantic import AfterValidator, Field, ValidationInfo, model_validator
+from pydantic import Field, model_validator
 
-from blockrun.engine import INHERIT, Array, Block, ParamsModel, Port, Scalar, ShapeError, ops, register
+from blockrun.engine import INHERIT, Array, Block, Bounds, Length, ParamsModel, Port, Scalar, ShapeError, ops, register
 from blockrun.engine.model.block import shape_text
 from blockrun.engine.model.params import field_error
 
@@ -44,37 +44,11 @@ gaussian_noise = ops.gaussian
 # -- params -----------------------------------------------------------------------------------------
 
 
-def _three(v: Any, info: ValidationInfo) -> Any:
-    """A number or a list of 3 numbers (the sensors measure 3-vectors)."""
-    if isinstance(v, list) and (len(v) != 3 or any(isinstance(e, list) for e in v)):
-        raise ValueError(f"{info.field_name} must be a number or a list of 3 numbers (one per axis), "
-                         f"got {v!r}")
-    return v
-
-
-def _non_negative(v: Any, info: ValidationInfo) -> Any:
-    if not np.all(np.asarray(v, dtype=float) >= 0):
-        raise ValueError(f"{info.field_name} must be >= 0 (a standard deviation), got {v!r}")
-    return v
-
-
-def _check_seed(v: float) -> float:
-    if not (0 <= v < 2 ** 53 and v == int(v)):
-        raise ValueError(f"seed must be a whole number with 0 <= seed < 2**53, got {v!r}")
-    return v
-
-
-def _check_sample_time(v: Optional[float]) -> Optional[float]:
-    if v is not None and not ((v > 0 and np.isfinite(v)) or v == INHERIT):
-        raise ValueError(f"sample_time must be a finite number > 0 s, -1 for the base step, or unset "
-                         f"(continuous); got {v}")
-    return v
-
-
-Std = Annotated[Array, AfterValidator(_three), AfterValidator(_non_negative)]
-Offset = Annotated[Array, AfterValidator(_three)]
-Seed = Annotated[Scalar, AfterValidator(_check_seed)]
-SampleTime = Annotated[Optional[Scalar], AfterValidator(_check_sample_time)]
+#: The sensors measure 3-vectors: a number (every axis) or one value per axis.
+Std = Annotated[Array, Length(3, number=True), Bounds(ge=0)]
+Offset = Annotated[Array, Length(3, number=True), Bounds()]
+Seed = Annotated[Scalar, Bounds(ge=0, lt=2 ** 53, whole=True)]
+SampleTime = Annotated[Optional[Scalar], Bounds(gt=0, or_value=INHERIT)]
 
 _TS_DOC = ("sample time Ts > 0 (a multiple of the base step), -1 for the base step, or unset: "
            "continuous when ideal, the base step when noisy [s]")
@@ -120,8 +94,8 @@ class _Sensor(Block):
         noisy = any(np.any(np.asarray(getattr(self.params, f)) != 0) for f in self.noise_fields)
         return INHERIT if noisy or self._always_sampled() else None
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         name = type(self).type_name
         if "sample_time" in values and np.any(values["sample_time"] != float(self.params.sample_time)):
             raise ValueError(f"{name}: sample_time must be the same for every batch instance, "
@@ -204,7 +178,7 @@ class PositionSensor(_Sensor):
         return (Port("position", shape=(3,)),
                 Port("velocity", shape=(3,), feedthrough=not self._differentiate()))
 
-    def dstate_shape(self):
+    def dstate_shape(self, p):
         return (4,) if self._differentiate() else None
 
     def initial_dstate(self, p):
@@ -231,7 +205,7 @@ class AttitudeSensor(_Sensor):
     is not wrapped. Sampling, noise and seeds: see the module docstring.
     """
 
-    inputs = (Port("angles", shape=(3,)),)
+    inputs = (Port("angles", shape=(3,), unit="rad"),)
     outputs = (Port("angles", shape=(3,), unit="rad"),)
     Params = _SensorParams
 
@@ -248,7 +222,7 @@ class AngularRateSensor(_Sensor):
     seeds: see the module docstring.
     """
 
-    inputs = (Port("rates", shape=(3,)),)
+    inputs = (Port("rates", shape=(3,), unit="rad/s"),)
     outputs = (Port("rates", shape=(3,), unit="rad/s"),)
     Params = _SensorParams
 

@@ -15,9 +15,9 @@ from __future__ import annotations
 from typing import Annotated, Literal, Union
 
 import numpy as np
-from pydantic import AfterValidator, BeforeValidator, Field, WithJsonSchema, model_validator
+from pydantic import BeforeValidator, Field, WithJsonSchema, model_validator
 
-from blockrun.engine import Block, ParamsModel, Port, Scalar, ScalarOrVector, Vector, ops, register
+from blockrun.engine import Block, Bounds, ParamsModel, Port, Scalar, ScalarOrVector, Vector, ops, register
 from blockrun.engine.model.params import _EXPR_SCHEMA, NUMERIC, _num_schema, _reject_bool, _vec_schema, field_error
 
 #: Relative tolerance of jump times (see the module docstring).
@@ -57,14 +57,6 @@ def pick(cells: list, k: str) -> str:
 
 
 
-def _finite_times(value, info):
-    """Jump and breakpoint times are instants of the run: an infinite one would make the
-    tolerance of `_jump_edge` (or an interpolation weight) NaN."""
-    if not np.all(np.isfinite(value)):
-        raise ValueError(f"{info.field_name} must be finite [s], got {value!r}")
-    return value
-
-
 def check_increasing(model, name: str, times) -> None:
     """Raise a located error on field `name` of `model` unless `times` is strictly increasing."""
     for i in range(1, len(times)):
@@ -73,9 +65,10 @@ def check_increasing(model, name: str, times) -> None:
                                            f"is not greater than {name}[{i - 1}] = {times[i - 1]}")
 
 
-#: A time (or times) at which a source changes [s].
-Time = Annotated[Scalar, AfterValidator(_finite_times)]
-Times = Annotated[Vector, AfterValidator(_finite_times)]
+#: A time (or times) at which a source changes [s]: finite, an instant of the run (an infinite
+#: one would make the tolerance of `_jump_edge`, or an interpolation weight, NaN).
+Time = Annotated[Scalar, Bounds()]
+Times = Annotated[Vector, Bounds()]
 
 
 class _ConstantParams(ParamsModel):
@@ -121,8 +114,8 @@ class Step(Block):
     broadcast_params = ("time", "before", "after")
     holds_within_step = True
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         p.edge = _jump_edge(p.time)
         return p
 
@@ -260,8 +253,8 @@ class Timeline(Block):
         first = self.params.values[0]
         return [(len(first),) if isinstance(first, list) else ()]
 
-    def bind(self, values, n, dt):
-        p = super().bind(values, n, dt)
+    def bind(self, values, n, dt, shapes):
+        p = super().bind(values, n, dt, shapes)
         p.edges = _jump_edge(p.times) if self.holds_within_step else p.times  # (N, T)
         # When every instance has the same breakpoints, one binary search serves the batch.
         p.shared = bool(np.all(p.edges == p.edges[:1]))
@@ -290,20 +283,20 @@ class Timeline(Block):
         if not p.shared:  # breakpoints that vary per instance: the numpy method
             return NotImplemented
         n_t = p.times.shape[1]
-        k = e.let(count_le(e.c(p.edges[:1]), e.t))
+        k = e.let(count_le(e.cells(p.edges[:1]), e.t))
         # tables over k = 0..n_t (the count of breakpoints <= t), as the numpy method indexes;
         # in batch mode some entries may be literals, so the selected cell is made an array
         ks = np.arange(n_t + 1)
         lo, hi = np.maximum(ks - 1, 0), np.minimum(ks, p.last)
         vals = p.values.reshape(p.batch_size, n_t, -1)
         m = vals.shape[2]
-        v0 = e.c(vals[:, lo, :])  # cell of (k, j) at k * m + j
+        v0 = e.cells(vals[:, lo, :])  # cell of (k, j) at k * m + j
         if self.holds_within_step:
             e.out(0, batch_cells(e, p, [pick(v0[j::m], k) for j in range(m)]))
             return
-        t0 = e.c(p.times[:1, lo])
-        span = e.c(p.times[:1, hi] - p.times[:1, lo])  # the same subtraction as at run time
-        dv = e.c(vals[:, hi, :] - vals[:, lo, :])
+        t0 = e.cells(p.times[:1, lo])
+        span = e.cells(p.times[:1, hi] - p.times[:1, lo])  # the same subtraction as at run time
+        dv = e.cells(vals[:, hi, :] - vals[:, lo, :])
         w = e.let(f"(({e.t} - {pick(t0, k)}) / {pick(span, k)} if 0 < {k} < {n_t} else 0.0)")
         cells = [f"({pick(v0[j::m], k)} + {w} * {pick(dv[j::m], k)})" for j in range(m)]
         e.out(0, batch_cells(e, p, cells))

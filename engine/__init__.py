@@ -1,15 +1,16 @@
 """blockrun's engine: load a YAML diagram, compile it once, step it cheaply."""
 from __future__ import annotations
 
-from .model.block import INHERIT, Block, Port, ShapeError, broadcast, lift
+from .model.block import INHERIT, Block, Port, PortShapes, ShapeError, broadcast, lift
 from .base.errors import DiagramError, DiagramWarning, Location, SimulationFault
+from .model.constraints import Bounds, Length
 from .model.params import Array, Boolean, Integer, Matrix, ParamsModel, PortCount, Scalar, ScalarOrVector, Vector
 from .model.registry import register
 from .model.traceops import ops
 
 __all__ = [
-    "INHERIT", "Block", "Port", "ShapeError", "broadcast", "lift", "DiagramError", "DiagramWarning", "Location",
-    "SimulationFault",
+    "INHERIT", "Block", "Port", "PortShapes", "ShapeError", "broadcast", "lift", "DiagramError", "DiagramWarning",
+    "Location", "SimulationFault", "Bounds", "Length",
     "Array", "Boolean", "Integer", "Matrix", "ParamsModel", "PortCount", "Scalar", "ScalarOrVector", "Vector", "register",
     "ops",
 ]
@@ -22,6 +23,9 @@ def __getattr__(name: str):  # lazy: keeps `import blockrun.engine` light for bl
     if name == "compile":
         from .plan.compiler import compile
         return compile
+    if name == "start":
+        from .backends import start
+        return start
     if name == "Simulation":
         from .backends.simulation import Simulation
         return Simulation

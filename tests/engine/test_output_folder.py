@@ -195,7 +195,7 @@ def test_a_planted_leftover_of_another_user_is_not_adopted(tmp_path: Path) -> No
 # -- summary.csv of an interrupted sweep (item 19) ---------------------------------------------------
 
 def test_every_summary_row_has_every_column(tmp_path: Path) -> None:
-    from blockrun.engine.app.runner import _write_summary
+    from blockrun.engine.app.runwrite import write_summary as _write_summary
     path = tmp_path / "summary.csv"
     _write_summary(path, [{"w": "1"}, {"w": "2"}, {"w": "3"}], ["interrupted", "not run", "not run"],
                    [[1.0, 2.0], [], []], ["time", "x", "v"])
@@ -235,12 +235,12 @@ class _FullAfter:
 @pytest.fixture
 def disk_full_after(monkeypatch: pytest.MonkeyPatch):
     """Call with a byte count: every file blockrun writes then fails once that many bytes are written."""
-    from blockrun.engine.output import recording
+    from blockrun.engine.output import atomic
     real = os.fdopen
 
     def arm(limit: int) -> None:
         _FullAfter.budget = limit
-        monkeypatch.setattr(recording.os, "fdopen", lambda *a, **k: _FullAfter(real(*a, **k)))
+        monkeypatch.setattr(atomic.os, "fdopen", lambda *a, **k: _FullAfter(real(*a, **k)))
     yield arm
 
 

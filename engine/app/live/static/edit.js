@@ -8,7 +8,8 @@
   const HEADER = 30, PITCH = 18, PAD = 40;
   const query = new URLSearchParams(location.search);
   const token = query.get("token");
-  const state = {level: query.get("level") || "", model: null, st: null, selected: null, notice: "", busy: 0,
+  // `selected`: the one block whose form is shown; `group`: the blocks selected together (two or more)
+  const state = {level: query.get("level") || "", model: null, st: null, selected: null, group: new Set(), notice: "", busy: 0,
                  zoom: null, size: [0, 0]};
   const $ = (id) => document.getElementById(id);
   const canvas = $("canvas");
@@ -23,6 +24,7 @@
 
   async function call(path, body) {
     state.busy++;
+    const started = performance.now();
     try {
       const opts = body === undefined ? {} : {method: "POST", headers: {"Content-Type": "application/json"},
                                               body: JSON.stringify(Object.assign({level: state.level}, body))};
@@ -30,6 +32,7 @@
       const data = await r.json();
       if (!r.ok) throw new Error(data.error || r.statusText);
       show(data);
+      state.callMs = performance.now() - started;
       return data;
     } catch (err) {
       notice(String(err.message || err));
@@ -53,6 +56,8 @@
     else if (data.note) notice(data.note, "info");
     else notice("");
     if (state.selected && state.model && !state.model.blocks.some((b) => b.name === state.selected)) state.selected = null;
+    if (state.model) state.group = new Set([...state.group].filter((n) => state.model.blocks.some((b) => b.name === n)));
+    if (state.group.size < 2) state.group.clear();
     render();
   }
 
@@ -131,6 +136,11 @@
   }
 
   function render() {
+    const started = performance.now();
+    try { draw(); } finally { state.renderMs = performance.now() - started; }
+  }
+
+  function draw() {
     const m = state.model, st = state.st;
     $("file").textContent = st ? st.file : "";
     $("undo").disabled = !(st && st.can_undo);
@@ -162,7 +172,7 @@
 
   function drawBlock(b, bad) {
     const kind = b.subsystem ? " subsystem" : b.type === "Inport" ? " inport" : b.type === "Outport" ? " outport" : "";
-    const g = el("g", {class: "block" + kind + (bad ? " error" : "") + (state.selected === b.name ? " selected" : ""),
+    const g = el("g", {class: "block" + kind + (bad ? " error" : "") + (selection().includes(b.name) ? " selected" : ""),
                        transform: `translate(${b.x},${b.y})`, "data-testid": "block-" + b.name}, canvas);
     el("rect", {class: "box", width: b.w, height: b.h, rx: b.subsystem ? 6 : 3}, g);
     el("text", {class: "type", x: b.w / 2, y: 14, "text-anchor": "middle"}, g).textContent = b.type;
@@ -240,6 +250,26 @@
     form.append(row);
   }
 
+  function rowsField(form, f, rows, onset) {  // each element on its own line; the file keeps its comments
+    const l = h("label", f.name + " (one element a line)");
+    l.title = f.description || "";
+    const area = document.createElement("textarea");
+    area.value = area.defaultValue = rows.join("\n");
+    area.rows = Math.min(12, rows.length + 1);
+    area.spellcheck = false;
+    area.dataset.testid = "param-" + f.name;
+    const commit = () => {
+      if (area.value === area.defaultValue) return;
+      const lines = area.value.split("\n").map((t) => t.trim()).filter(Boolean);
+      onset(lines.length ? "[" + lines.join(", ") + "]" : null);
+    };
+    area.addEventListener("change", commit);
+    area.addEventListener("keydown", (ev) => { if (ev.key === "Enter" && (ev.ctrlKey || ev.metaKey)) { ev.preventDefault(); commit(); } });
+    const row = h("div", "", "field rows");
+    row.append(l, area);
+    form.append(row);
+  }
+
   function h(tag, text, cls) {
     const e = document.createElement(tag);
     e.textContent = text;
@@ -254,6 +284,7 @@
     if (!m) return;
     const b = state.selected && block(state.selected);
     const set = (path, value) => apply([{op: "set", path: prefix() + path, value}]);
+    if (state.group.size) return groupForm(form);
     if (!b) {
       form.append(h("h3", `Parameters of ${m.chain.length ? m.chain.join("/") : m.name}`),
                   h("div", m.file + (m.chain.length ? " (the subsystem block's params override these)" : ""), "doc"));
@@ -262,6 +293,7 @@
         form.append(h("h3", "Simulation"));
         const hints = {t_end: "end time [s]", dt: "base step [s]", solver: "euler, heun or rk4"};
         for (const k of ["t_end", "dt", "solver"]) field(form, k, m.simulation[k], "sim-" + k, (val) => set("simulation." + k, val), "", hints[k]);
+        renderRecord(form, m);
       }
       return;
     }
@@ -272,12 +304,13 @@
     const del = h("button", "Delete block");
     del.dataset.testid = "delete";
     del.title = "delete the block (Delete); the inputs it fed stay unconnected";
-    del.onclick = () => removeBlock(b.name);
+    del.onclick = () => removeBlocks([b.name]);
     const dup = h("button", "Duplicate");
     dup.dataset.testid = "duplicate";
     dup.title = "a copy of the block, its parameters as written, its inputs unconnected";
     dup.onclick = () => addBlock(b.type, b.name + "_copy", b.params);
     form.append(del, " ", dup);
+    recordButtons(form, b);
     for (const f of b.fields) {
       const v = b.params[f.name];
       if (f.name === "diagram" && v !== null && typeof v === "object") {
@@ -289,21 +322,116 @@
         for (const [k, kv] of Object.entries(v)) field(form, "  " + k, kv, `param-${f.name}.${k}`, (val) => set(`blocks.${b.name}.${f.name}.${k}`, val));
         continue;
       }
+      if (b.rows && b.rows[f.name]) {   // a list written over lines: one row each, so a change is that row's
+        rowsField(form, f, b.rows[f.name], (val) => set(`blocks.${b.name}.${f.name}`, val));
+        continue;
+      }
       const hint = (f.description || "") + (f.choices && f.choices.length ? ` (one of ${f.choices.join(", ")})` : "");
       field(form, f.name, v, "param-" + f.name, (val) => set(`blocks.${b.name}.${f.name}`, val),
             f.default !== undefined && f.default !== null ? JSON.stringify(f.default) : (f.required ? "required" : ""), hint);
     }
   }
 
-  function removeBlock(name) {
-    state.selected = null;
-    apply([{op: "delete_block", name: prefix() + name}]);
+  // -- the record list: the columns a run writes (top level), added, removed and reordered --
+  function button(text, testid, title, onclick) {
+    const b = h("button", text);
+    b.dataset.testid = testid;
+    b.title = title;
+    b.onclick = onclick;
+    return b;
   }
 
-  function select(name) {  // no redraw: a double-click's second click must find the same element
-    state.selected = name;
-    for (const g of canvas.querySelectorAll("g.block")) g.classList.toggle("selected", g.dataset.testid === "block-" + name);
+  function renderRecord(form, m) {
+    form.append(h("h3", "Recorded signals"));
+    const list = document.createElement("ol");
+    list.className = "record";
+    list.dataset.testid = "record";
+    const n = m.record.length;
+    m.record.forEach((r, i) => {
+      const li = document.createElement("li");
+      li.dataset.testid = "record-" + r.column;
+      const label = h("span", r.column === r.signal ? r.column : `${r.column}: ${r.signal}`, "signal");
+      label.title = `column ${r.column} of signals.csv: signal ${r.signal}` + (r.unit ? ` [${r.unit}]` : "");
+      const move = (to) => apply([{op: "record_move", column: r.column, to}]);
+      const up = button("↑", "record-up-" + r.column, "earlier in the record", () => move(i - 1));
+      const down = button("↓", "record-down-" + r.column, "later in the record", () => move(i + 1));
+      up.disabled = i === 0; down.disabled = i === n - 1;
+      li.append(label, up, down, button("✕", "record-remove-" + r.column,
+        "stop recording it (the plots of it go too)", () => apply([{op: "record_remove", column: r.column}])));
+      list.append(li);
+    });
+    if (!n) list.append(h("li", "nothing is recorded yet", "dim"));
+    form.append(list);
+    const row = document.createElement("div");
+    row.className = "record-add";
+    const signal = document.createElement("input"), as = document.createElement("input");
+    Object.assign(signal, {placeholder: "signal, e.g. quad.position", spellcheck: false});
+    Object.assign(as, {placeholder: "column (optional)", spellcheck: false});
+    signal.dataset.testid = "record-signal"; as.dataset.testid = "record-as";
+    const add = () => { if (signal.value.trim()) recordAdd(signal.value.trim(), as.value.trim()); };
+    for (const input of [signal, as]) input.addEventListener("keydown", (ev) => { if (ev.key === "Enter") add(); });
+    row.append(signal, as, button("Add", "record-add", "record this signal (a run writes it as a column)", add));
+    form.append(row);
+  }
+
+  function recordAdd(signal, column) {
+    const op = {op: "record_add", signal};
+    if (column) op.as = column;
+    return apply([op], {refuse_invalid: true});
+  }
+
+  function recordButtons(form, b) {  // record an output of the selected block (at any level, by its path)
+    const path = state.level ? state.level.split("/") : [];
+    const row = h("div", "record: ", "doc");
+    row.dataset.testid = "record-outputs";
+    for (const p of b.outputs) {
+      const signal = [...path, b.name].join(".") + (b.outputs.length === 1 && !b.subsystem ? "" : "." + p.name);
+      const column = [...path, b.name].join("_") + (b.outputs.length === 1 ? "" : "_" + p.name);
+      const done = !path.length && state.model.record.some((r) => r.signal === signal || r.signal === `${b.name}.${p.name}`);
+      const btn = button(p.name, `record-port-${p.name}`, `record ${signal} as column ${column}`, () => recordAdd(signal, column));
+      btn.disabled = done;
+      row.append(btn, " ");
+    }
+    if (b.outputs.length) form.append(row);
+  }
+
+  function groupForm(form) {  // several blocks selected: what they share, delete
+    const names = selection();
+    form.append(h("h3", `${names.length} blocks selected`), h("div", names.join(", "), "doc"),
+                h("div", "drag one of them to move them all; Shift-click a block to add it or take it out", "doc"));
+    form.append(button(`Delete ${names.length} blocks`, "delete", "delete them all (Delete), as one edit", () => removeBlocks(names)));
+  }
+
+  function removeBlocks(names) {  // one apply: one step of undo
+    state.selected = null;
+    state.group.clear();
+    apply(names.map((name) => ({op: "delete_block", name: prefix() + name})));
+  }
+
+  const selection = () => (state.group.size ? [...state.group] : state.selected ? [state.selected] : []);
+
+  function select(name, additive) {  // no redraw: a double-click's second click must find the same element
+    if (additive && name) {
+      const now = new Set(selection());
+      if (now.has(name)) now.delete(name); else now.add(name);
+      state.group = now.size > 1 ? now : new Set();
+      state.selected = now.size === 1 ? [...now][0] : null;
+    } else {
+      state.group = new Set();
+      state.selected = name;
+    }
+    const b = state.selected && block(state.selected);
+    if (b) showReference(b.type);
+    const chosen = new Set(selection());
+    for (const g of canvas.querySelectorAll("g.block")) g.classList.toggle("selected", chosen.has(g.dataset.testid.slice(6)));
     renderForm();
+  }
+
+  function selectInside(x1, y1, x2, y2) {  // Shift-drag on the background: the blocks the rectangle touches
+    const [ax, bx, ay, by] = [Math.min(x1, x2), Math.max(x1, x2), Math.min(y1, y2), Math.max(y1, y2)];
+    const inside = state.model.blocks.filter((b) => b.x < bx && b.x + b.w > ax && b.y < by && b.y + b.h > ay).map((b) => b.name);
+    select(null);
+    for (const name of inside) select(name, true);
   }
 
   // -- pointer gestures ---------------------------------------------------------------------
@@ -330,20 +458,28 @@
     if (ev.button !== 0 || ev.target.closest(".port.out")) return;
     ev.preventDefault();
     const [px, py] = svgPoint(ev);
-    const x0 = b.x, y0 = b.y;
+    const additive = ev.shiftKey || ev.ctrlKey || ev.metaKey;
+    // dragging a block of the group moves the group; any other block moves alone
+    const moving = (state.group.has(b.name) && !additive ? selection() : [b.name]).map((n) => {
+      const m = block(n);
+      return {b: m, x0: m.x, y0: m.y, g: canvas.querySelector(`g.block[data-testid="block-${n}"]`)};
+    });
+    const own = moving.find((m) => m.b === b);
     let moved = false;
     const move = (e) => {
       const [qx, qy] = svgPoint(e);
-      b.x = Math.max(0, Math.round(x0 + qx - px)); b.y = Math.max(0, Math.round(y0 + qy - py));
-      moved = moved || Math.abs(b.x - x0) + Math.abs(b.y - y0) > 3;
-      g.setAttribute("transform", `translate(${b.x},${b.y})`);
+      for (const m of moving) {
+        m.b.x = Math.max(0, Math.round(m.x0 + qx - px)); m.b.y = Math.max(0, Math.round(m.y0 + qy - py));
+        m.g.setAttribute("transform", `translate(${m.b.x},${m.b.y})`);
+      }
+      moved = moved || Math.abs(b.x - own.x0) + Math.abs(b.y - own.y0) > 3;
       drawWires(canvas.querySelector("g.wires"));
     };
     const up = () => {
       window.removeEventListener("pointermove", move);
       window.removeEventListener("pointerup", up);
-      if (moved) apply([{op: "move", name: prefix() + b.name, x: b.x, y: b.y}]);
-      else select(b.name);
+      if (moved) apply(moving.map((m) => ({op: "move", name: prefix() + m.b.name, x: m.b.x, y: m.b.y})));
+      else select(b.name, additive);
     };
     window.addEventListener("pointermove", move);
     window.addEventListener("pointerup", up);
@@ -453,6 +589,7 @@
         if (b.family !== family) { family = b.family; list.append(h("div", family, "family")); }
         const item = h("div", b.type, "item");
         item.title = b.summary;
+        item.addEventListener("mouseenter", () => showReference(b.type));
         item.dataset.testid = "palette-" + b.type;
         item.onclick = () => addBlock(b.type);
         list.append(item);
@@ -476,15 +613,118 @@
     apply([add, {op: "move", name: prefix() + name, x: 20, y}]);
   }
 
+  // -- run: the diagram as edited, through blockrun run's runner; its plots, or its record signals --
+  const COLOURS = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf"];
+
+  function runStatus(text, failed) {
+    const el = $("run-status");
+    el.textContent = text;
+    el.className = failed ? "failed" : "";
+  }
+
+  async function run() {
+    $("results").hidden = false;
+    $("figures").replaceChildren();
+    $("run").disabled = true;
+    $("run-stop").disabled = false;
+    runStatus("running…");
+    state.run = null;
+    state.busy++;
+    try {
+      const r = await fetch(url("api/run"), {method: "POST", headers: {"Content-Type": "application/json"}, body: "{}"});
+      const data = await r.json();
+      if (!r.ok) throw new Error(data.error || r.statusText);
+      showRun(data.run);
+    } catch (err) {
+      runStatus(String(err.message || err), true);
+    } finally {
+      state.busy--;
+      $("run").disabled = false;
+      $("run-stop").disabled = true;
+    }
+  }
+
+  function showRun(res) {
+    state.run = res;
+    const ok = res.status === "ok";
+    const summary = res.steps !== undefined
+      ? `${res.status}: ${res.steps} steps to t = ${res.t_final} s in ${res.wall_s} s; wrote ${res.out}/` : res.status;
+    runStatus(summary + (res.message ? "\n" + res.message : "") + (res.note ? "\n" + res.note : ""), !ok);
+    const box = $("figures");
+    for (const f of res.figures || []) {
+      const img = document.createElement("img");
+      img.src = f.png;
+      img.alt = img.title = f.name;
+      img.dataset.testid = "figure-" + f.name;
+      box.append(img);
+    }
+    for (const c of res.charts || []) box.append(chart(c));
+  }
+
+  function chart(c) {  // one record column against time: a line per element, its range on the axis
+    const W = 560, H = 170, L = 56, R = 10, T = 18, B = 24;
+    const svg = el("svg", {class: "chart", width: W, height: H, "data-testid": "chart-" + c.column});
+    const all = c.values.flat().filter((v) => v !== null);
+    let lo = Math.min(...all), hi = Math.max(...all);
+    if (!all.length) { lo = -1; hi = 1; } else if (lo === hi) { lo -= 1; hi += 1; }
+    const t0 = c.time[0] || 0, t1 = c.time[c.time.length - 1] || 1;
+    const x = (t) => L + (W - L - R) * (t - t0) / ((t1 - t0) || 1);
+    const y = (v) => T + (H - T - B) * (hi - v) / (hi - lo);
+    el("rect", {class: "axis", x: L, y: T, width: W - L - R, height: H - T - B}, svg);
+    el("text", {x: L, y: 12}, svg).textContent = c.column + (c.unit ? ` [${c.unit}]` : "") +
+      (c.labels.length > 1 ? "  (" + c.labels.join(", ") + ")" : "");
+    el("text", {x: L - 4, y: T + 8, "text-anchor": "end"}, svg).textContent = hi.toPrecision(3);
+    el("text", {x: L - 4, y: H - B, "text-anchor": "end"}, svg).textContent = lo.toPrecision(3);
+    el("text", {x: L, y: H - 8}, svg).textContent = t0.toPrecision(3);
+    el("text", {x: W - R, y: H - 8, "text-anchor": "end"}, svg).textContent = `${t1.toPrecision(3)} s`;
+    c.values.forEach((vals, j) => {
+      const pts = vals.map((v, i) => (v === null ? null : `${x(c.time[i]).toFixed(1)},${y(v).toFixed(1)}`)).filter(Boolean);
+      el("polyline", {points: pts.join(" "), stroke: COLOURS[j % COLOURS.length]}, svg);
+    });
+    return svg;
+  }
+
+  async function fly() {
+    const r = await call("api/fly", {});
+    const f = r.fly;
+    if (f.url) {
+      window.open(f.url, "_blank");
+      notice(`blockrun fly ${f.started ? "started" : "is running"}: ${f.url}\n(the same as: ${f.command})`, "info");
+    } else {
+      notice(f.message, "", [["Copy the command", () => navigator.clipboard && navigator.clipboard.writeText(f.command)]]);
+    }
+  }
+
+  $("run").onclick = run;
+  $("run-stop").onclick = () => fetch(url("api/run/stop"), {method: "POST", headers: {"Content-Type": "application/json"}, body: "{}"});
+  $("results-close").onclick = () => { $("results").hidden = true; };
+  $("fly").onclick = fly;
+
+  // -- a block type's reference text (its docs/blocks page), for the palette and the selected block --
+  const references = {};
+  async function showReference(type) {
+    const pre = $("reference");
+    if (!type) { pre.hidden = true; return; }
+    if (!references[type]) {
+      const r = await fetch(url("api/reference", {type}));
+      const data = await r.json();
+      references[type] = data.text || `${data.error}${data.hint ? "\n" + data.hint : ""}`;
+    }
+    pre.textContent = references[type];
+    pre.dataset.type = type;
+    pre.hidden = false;
+  }
+
   $("save").onclick = () => save(false);
   $("fit").onclick = () => zoomTo(fitZoom());
   $("zoom-in").onclick = () => zoomTo(Math.min(2, state.zoom * 1.25));
   $("zoom-out").onclick = () => zoomTo(Math.max(0.2, state.zoom / 1.25));
   $("undo").onclick = () => call("api/undo", {});
   $("redo").onclick = () => call("api/redo", {});
-  canvas.addEventListener("pointerdown", (ev) => {  // the background: deselect, and drag to pan
+  canvas.addEventListener("pointerdown", (ev) => {  // the background: deselect, and drag to pan (Shift: select)
     if (ev.target !== canvas || ev.button !== 0) return;
     select(null);
+    if (ev.shiftKey) return startBand(ev);
     const wrap = $("canvas-wrap");
     const [x0, y0, left, top] = [ev.clientX, ev.clientY, wrap.scrollLeft, wrap.scrollTop];
     const move = (e) => { wrap.scrollLeft = left - (e.clientX - x0); wrap.scrollTop = top - (e.clientY - y0); };
@@ -492,15 +732,34 @@
     window.addEventListener("pointermove", move);
     window.addEventListener("pointerup", up);
   });
+  function startBand(ev) {
+    ev.preventDefault();
+    const [x1, y1] = svgPoint(ev);
+    const band = el("rect", {class: "band", x: x1, y: y1, width: 0, height: 0}, canvas);
+    const move = (e) => {
+      const [x2, y2] = svgPoint(e);
+      for (const [k, v] of [["x", Math.min(x1, x2)], ["y", Math.min(y1, y2)], ["width", Math.abs(x2 - x1)], ["height", Math.abs(y2 - y1)]]) band.setAttribute(k, v);
+    };
+    const up = (e) => {
+      window.removeEventListener("pointermove", move);
+      window.removeEventListener("pointerup", up);
+      band.remove();
+      const [x2, y2] = svgPoint(e);
+      selectInside(x1, y1, x2, y2);
+    };
+    window.addEventListener("pointermove", move);
+    window.addEventListener("pointerup", up);
+  }
+
   $("canvas-wrap").addEventListener("wheel", (ev) => {  // Ctrl + wheel zooms; the wheel alone scrolls
     if (!ev.ctrlKey) return;
     ev.preventDefault();
     zoomTo(Math.min(2, Math.max(0.2, state.zoom * (ev.deltaY < 0 ? 1.1 : 1 / 1.1))));
   }, {passive: false});
   window.addEventListener("keydown", (ev) => {
-    if (ev.target.tagName === "INPUT") return;  // an input's own undo
+    if (ev.target.tagName === "INPUT" || ev.target.tagName === "TEXTAREA") return;  // a field's own undo
     const key = ev.key.toLowerCase();
-    if ((key === "delete" || key === "backspace") && state.selected) { ev.preventDefault(); return removeBlock(state.selected); }
+    if ((key === "delete" || key === "backspace") && selection().length) { ev.preventDefault(); return removeBlocks(selection()); }
     if (!(ev.ctrlKey || ev.metaKey)) return;
     if (key === "z" && !ev.shiftKey) { ev.preventDefault(); call("api/undo", {}); }
     else if (key === "y" || (key === "z" && ev.shiftKey)) { ev.preventDefault(); call("api/redo", {}); }
@@ -514,6 +773,10 @@
     zoom: () => state.zoom,
     idle: () => state.busy === 0 && state.model !== null,
     model: () => state.model,
+    run: () => state.run,
+    selection: () => selection(),
+    renderMs: () => state.renderMs,   // the last redraw of the canvas and the form [ms]
+    callMs: () => state.callMs,       // the last request, from sent to its answer drawn [ms]
     state: () => state.st,
   }};
   const t0 = performance.now();
