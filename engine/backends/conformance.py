@@ -146,11 +146,23 @@ def runs(case_list: list[dict], numba_cache: Path | None = None, with_numba: boo
         numba_plan = plan_of(numba_cases)
         out["numba"] = (Simulation(numba_plan).run(), NumbaSimulation(numba_plan, cache_dir=numba_cache).run(),
                         numba_cases)
-    if with_c and numba_cases:
+    c_cases = [c for c in numba_cases if not c_refuses(c)]
+    if with_c and c_cases:
         from .c_backend import CSimulation
-        c_plan = plan_of(numba_cases)
-        out["c"] = (Simulation(c_plan).run(), CSimulation(c_plan, cache_dir=c_cache).run(), numba_cases)
+        c_plan = plan_of(c_cases)
+        out["c"] = (Simulation(c_plan).run(), CSimulation(c_plan, cache_dir=c_cache).run(), c_cases)
     return out
+
+
+def c_refuses(case: dict) -> str:
+    """Why the C generator has no code for `case`'s block ("" when it has): the C backend runs
+    the traced code of numba's cases that it can translate (docs/fmi.md, limitations)."""
+    from ..plan.ccode import CUnavailable, generate_c
+    try:
+        generate_c(plan_of([case]))
+    except CUnavailable as exc:
+        return str(exc)
+    return ""
 
 
 def disagreements(ran: dict[str, tuple], backend: str) -> list[str]:

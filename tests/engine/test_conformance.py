@@ -43,13 +43,43 @@ def test_backends_agree_with_the_interpreter(runs, backend):
     assert not found, "\n".join(found)
 
 
-@pytest.mark.parametrize("type_name", sorted(n for n, c in TYPES.items() if conformance.calls_numpy(c)))
-def test_numba_refuses_a_block_that_is_called_through_numpy(type_name):
-    (case,) = [c for c in CASES if c["type"] == type_name][:1]
-    with pytest.raises(BackendUnavailable, match=type_name):
-        NumbaSimulation(conformance.plan_of([case]))
-    with pytest.raises(BackendUnavailable, match=type_name):
-        CSimulation(conformance.plan_of([case]))
+def test_numba_and_c_refuse_a_block_that_is_called_through_numpy(monkeypatch):
+    """No library block is called through numpy since the sensors' noise is traced; a block that
+    declares `not_traced` (here Abs, told so) is refused by numba and C, naming it."""
+    cls = registry.get("Abs")
+    monkeypatch.setattr(cls, "not_traced", "a test's declaration")
+    assert conformance.calls_numpy(cls)
+    (case,) = conformance.cases(["Abs"])[:1]
+    plan = conformance.plan_of([case])
+    for backend in (NumbaSimulation, CSimulation):
+        with pytest.raises(BackendUnavailable, match="Abs"):
+            backend(plan)
+
+
+def test_the_sensors_and_the_kalman_filter_run_on_every_backend():
+    numba_types = {c["type"] for c in CASES if not conformance.calls_numpy(TYPES[c["type"]])}
+    wanted = {"IMU", "GPS", "Barometer", "Magnetometer", "PositionSensor", "AttitudeSensor",
+              "AngularRateSensor", "KalmanFilter"}
+    assert wanted <= numba_types
+    # with noise: the navigation sensors by default, the virtual ones by their `example`
+    for c in CASES:
+        if c["type"] in wanted - {"KalmanFilter"}:
+            spec = next(b for b in c["blocks"].values() if b["type"] == c["type"])
+            cls = TYPES[c["type"]]
+            std = spec.get("noise_std", cls.Params.model_fields["noise_std"].default if "noise_std" in
+                           cls.Params.model_fields else cls.Params.model_fields["gyro_noise_density"].default
+                           if c["type"] == "IMU" else cls.Params.model_fields["position_std"].default)
+            assert np.any(np.asarray(std) != 0), c["type"]
+
+
+def test_the_blocks_without_c_code_are_the_ones_using_traced_noise():
+    # the C translator has no code yet for the noise draw (ops.gaussian) and round(t / Ts) of
+    # the sampled sensors; every other traced block runs on C in `runs` (docs/fmi.md)
+    refused = {c["type"]: conformance.c_refuses(c) for c in CASES if not conformance.calls_numpy(TYPES[c["type"]])}
+    refused = {name: why for name, why in refused.items() if why}
+    assert set(refused) == {"IMU", "GPS", "Barometer", "Magnetometer", "PositionSensor", "AttitudeSensor",
+                            "AngularRateSensor"}, refused
+    assert all("round(" in why or "gaussian" in why for why in refused.values()), refused
 
 
 def test_generated_code_calls_numpy_only_for_declared_blocks():

@@ -21,8 +21,9 @@ from blockrun.engine.plan.ccode import generate_c
 
 ROOT = Path(__file__).resolve().parents[2]
 DIAGRAMS = ROOT / "diagrams"
-#: shipped diagrams with a block that fused code calls through numpy (no C code for it)
-WITHOUT_C = {"quad_fl_sensors.yaml": {"imu", "gps", "baro", "mag", "altitude"}}
+#: shipped diagrams with a block the C translator has no code for: the sensors' traced noise
+#: (ops.gaussian) and sample count (round(t / Ts)); the first such block is named
+WITHOUT_C = {"quad_fl_sensors.yaml": {"imu"}}
 
 
 @pytest.fixture(scope="module")
@@ -42,7 +43,7 @@ def test_every_shipped_diagram_gives_the_fused_rows_bit_for_bit(path, cache):
         with pytest.raises(BackendUnavailable) as info:
             CSimulation(plan, cache_dir=cache)
         assert set(info.value.blocks) == WITHOUT_C[path.name]
-        assert "IMU: its noise is" in str(info.value)
+        assert "imu (IMU.output): no C for 'round(t / 0.001)'" in str(info.value)
         return
     fused, c = FusedSimulation(plan), CSimulation(plan, cache_dir=cache)
     _same(fused.run(), c.run())

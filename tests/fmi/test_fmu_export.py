@@ -26,7 +26,7 @@ from blockrun.engine.backends.fused import FusedSimulation
 
 ROOT = Path(__file__).resolve().parents[2]
 DIAGRAMS = ROOT / "diagrams"
-NOT_EXPORTABLE = {"quad_fl_sensors.yaml"}  # IMU, GPS, ... are called through numpy: no C code
+NOT_EXPORTABLE = {"quad_fl_sensors.yaml"}  # the sensors' traced noise has no C translation yet
 EXPORTABLE = sorted(p for p in DIAGRAMS.glob("*.yaml") if p.name not in NOT_EXPORTABLE)
 
 
@@ -143,7 +143,7 @@ def test_a_diagram_with_a_block_without_c_code_is_refused_naming_it(tmp_path, ca
     code = main(["export", "fmu", str(DIAGRAMS / "quad_fl_sensors.yaml"), "-o", str(tmp_path / "s.fmu")])
     err = capfd.readouterr().err
     assert code == 2 and "Traceback" not in err
-    assert "cannot export diagram 'quad_fl_sensors' as an FMU" in err and "imu (IMU:" in err
+    assert "cannot export diagram 'quad_fl_sensors' as an FMU" in err and "imu (IMU.output)" in err
     assert "quad_fl_sensors.yaml:" in err.splitlines()[0]  # located at the block
     assert not (tmp_path / "s.fmu").exists()
 
