@@ -349,13 +349,16 @@ def test_batch_mode_matches_the_interpreter(case):
                not np.array_equal(a.column(n)[:, 1], a.column(n)[:, 2]) for n in a.names)
 
 
-def test_noisy_sensors_use_their_numpy_methods():
+def test_noisy_sensors_are_traced_and_draw_the_interpreters_noise():
+    # their noise is ops.gaussian (engine/model/noise.py): straight-line code, no numpy call
     case = next(c for c in CASES if c.id == "sensors_noisy")
     plan = _plan(case, batch=False)
     source = generate(plan).source
-    for nd in plan.nodes:
-        if nd.path in ("ps", "as", "rs"):
-            assert f"_b{nd.index}.output(" in source
+    sensors = [nd for nd in plan.nodes if nd.path in ("ps", "as", "rs")]
+    assert len(sensors) == 3
+    for nd in sensors:
+        assert f"_b{nd.index}." not in source
+    _compare(case, plan)
 
 
 def test_timeline_search_covers_every_interval():

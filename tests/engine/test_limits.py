@@ -21,8 +21,10 @@ from blockrun.engine.app.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 # CPU seconds of this process (not wall time: a loaded machine must not fail the test); a refusal
-# that does the work it refuses (parsing 5 MB, expanding a million aliases) takes far longer.
-REFUSAL_SECONDS = 1.0
+# that does the work it refuses (parsing 5 MB, expanding a million aliases) takes far longer. A
+# refusal takes about 0.05 s on a quiet machine; a 2-core machine running the whole suite next to
+# other work measured 1.37 s once, so the bound leaves room for that.
+REFUSAL_SECONDS = 5.0
 
 
 @dataclass
