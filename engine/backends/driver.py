@@ -260,3 +260,35 @@ def check_finite(sim: Backend) -> None:
         exc = _Reference(sim).at().fault()
     if exc is not None:
         raise exc
+
+
+class Driven:
+    """`step`, `check_finite` and `run` of every backend: the driver does them (a backend class
+    lists this mixin and implements the `Backend` protocol)."""
+
+    faults = 0                                       # of the last `run` with on_fault="warn"
+    first_fault: SimulationFault | None = None
+
+    def step(self, n: int = 1) -> None:
+        """Advance `n` steps of dt. If the state became NaN or Inf, raise the `SimulationFault`
+        that names the block (and port) at the current time: the state is checked once after the
+        n steps (cheap in a host loop); a NaN that reaches no state is found by `check_finite`
+        or by `run`, which checks every recorded row too."""
+        step(self, n)  # type: ignore[arg-type]
+
+    def check_finite(self) -> None:
+        """Raise `SimulationFault` naming the first block/port whose value is NaN or Inf."""
+        check_finite(self)  # type: ignore[arg-type]
+
+    def run(self, t_end: float | None = None, *, record_every: int = 1, recording: Recording | None = None,
+            progress: Callable[[int, int], None] | None = None, stop: Callable[[], bool] | None = None,
+            on_fault: str = "stop") -> Recording:
+        """Step to `t_end` (default: the plan's) from the current time, recording the diagram's
+        `record` signals every `record_every` steps (and at the start and the end). Numeric
+        faults raise `SimulationFault`; what was recorded up to then stays in `recording`. With
+        ``on_fault="warn"`` the run goes on instead: `faults` counts the checked steps that had a
+        NaN/Inf and `first_fault` keeps the first one's `SimulationFault`. `progress(k, end)` is
+        called and `stop` polled every `CHUNK` steps: when `stop` returns True the run ends early
+        (after recording that step)."""
+        return run(self, t_end, record_every=record_every, recording=recording,  # type: ignore[arg-type]
+                   progress=progress, stop=stop, on_fault=on_fault)

@@ -19,12 +19,10 @@ from .simulation import Simulation, signal_id
 from ..model.block import NUMPY_DTYPES
 from ..plan.codegen import FusedCode, generate
 from ..plan.compiler import Plan
-from ..base.errors import SimulationFault
 from ..plan.layout import State, initial_state
-from ..output.recording import Recording
 
 
-class FusedSimulation:
+class FusedSimulation(driver.Driven):
     """Steps a `Plan` with fused generated code. API as `Simulation`."""
 
     backend = "fused"
@@ -138,28 +136,9 @@ class FusedSimulation:
 
     # -- stepping -----------------------------------------------------------------------------------
 
-    faults = 0                                # of the last `run` with on_fault="warn"
-    first_fault: SimulationFault | None = None
 
     #: Steps between checks for NaN/Inf (a fault is then located exactly by replaying the chunk).
     CHUNK = 1000
-
-    def step(self, n: int = 1) -> None:
-        """Advance `n` steps of dt; a state that became NaN/Inf raises the located
-        `SimulationFault` (checked once, after the n steps: see `Simulation.step`)."""
-        driver.step(self, n)
-
-    def check_finite(self) -> None:
-        driver.check_finite(self)
-
-    def run(self, t_end: float | None = None, *, record_every: int = 1,
-            recording: Recording | None = None,
-            progress: Callable[[int, int], None] | None = None,
-            stop: Callable[[], bool] | None = None, on_fault: str = "stop") -> Recording:
-        """Step to `t_end`, recording every `record_every` steps; API as `Simulation.run`
-        (`progress` is called and `stop` polled after every chunk of `CHUNK` steps)."""
-        return driver.run(self, t_end, record_every=record_every, recording=recording, progress=progress,
-                          stop=stop, on_fault=on_fault)
 
     # -- the backend protocol (driver.py) ---------------------------------------------------------
 

@@ -28,7 +28,6 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from ..model.block import NUMPY_DTYPES
-from ..output.recording import Recording
 from ..plan.codegen import check_size
 from ..plan.compiler import Plan
 from ..plan.layout import State, initial_state
@@ -116,7 +115,7 @@ def compile_numba(plan: Plan, directory: Path | None = None) -> NumbaCode:
 # -- the simulation ------------------------------------------------------------------------------------
 
 
-class NumbaSimulation:
+class NumbaSimulation(driver.Driven):
     """Steps a `Plan` with numba-compiled fused code. API as `Simulation` (N = 1 only)."""
 
     backend = "numba"
@@ -214,26 +213,6 @@ class NumbaSimulation:
 
     # -- stepping ---------------------------------------------------------------------------------------
 
-    faults = 0                                # of the last `run` with on_fault="warn"
-    first_fault: Any = None
-
-    def step(self, n: int = 1) -> None:
-        """Advance `n` steps of dt; a state that became NaN/Inf raises the located
-        `SimulationFault` (checked once, after the n steps: see `Simulation.step`)."""
-        driver.step(self, n)
-
-    def check_finite(self) -> None:
-        driver.check_finite(self)
-
-    def run(self, t_end: float | None = None, *, record_every: int = 1,
-            recording: Recording | None = None,
-            progress: Callable[[int, int], None] | None = None,
-            stop: Callable[[], bool] | None = None, on_fault: str = "stop") -> Recording:
-        """Step to `t_end`, recording every `record_every` steps; API as `Simulation.run`.
-        The steps run in compiled chunks of `CHUNK` (`progress` is called and `stop` polled
-        after each one); faults are located by the run driver (`blockrun.engine.backends.driver`)."""
-        return driver.run(self, t_end, record_every=record_every, recording=recording, progress=progress,
-                          stop=stop, on_fault=on_fault)
 
     # -- the backend protocol (driver.py) ---------------------------------------------------------------
 

@@ -24,7 +24,6 @@ from ..model.block import NUMPY_DTYPES
 from ..plan.compiler import Node, Plan
 from ..base.errors import SimulationFault
 from ..plan.layout import State, initial_state
-from ..output.recording import Recording
 
 
 @dataclass(frozen=True)
@@ -39,12 +38,10 @@ class Snapshot:
     valid: bool
 
 
-class Simulation:
+class Simulation(driver.Driven):
     """Steps a `Plan`. Several simulations can share one plan; each owns its state."""
 
     backend = "interpreted"
-    faults = 0                                # of the last `run` with on_fault="warn"
-    first_fault: SimulationFault | None = None
 
     def __init__(self, plan: Plan) -> None:
         self.plan = plan
@@ -182,13 +179,6 @@ class Simulation:
             d(t, x, dx)
         return dx
 
-    def step(self, n: int = 1) -> None:
-        """Advance `n` steps of dt. If the state became NaN or Inf, raise the `SimulationFault`
-        that names the block (and port) at the current time: the state is checked once after the
-        n steps (cheap in a host loop); a NaN that reaches no state is found by `check_finite`
-        or by `run`, which checks every recorded row too."""
-        driver.step(self, n)
-
     def _advance(self) -> None:
         plan = self.plan
         self._ensure_major()
@@ -288,25 +278,6 @@ class Simulation:
         return None
 
     # -- runs ---------------------------------------------------------------------------------------
-
-    def check_finite(self) -> None:
-        """Raise `SimulationFault` naming the first block/port whose value is NaN or Inf."""
-        driver.check_finite(self)
-
-    def run(self, t_end: float | None = None, *, record_every: int = 1,
-            recording: Recording | None = None,
-            progress: Callable[[int, int], None] | None = None,
-            stop: Callable[[], bool] | None = None, on_fault: str = "stop") -> Recording:
-        """Step to `t_end` (default: the plan's) from the current time, recording the diagram's
-        `record` signals every `record_every` steps (and at the start and the end). Numeric
-        faults raise `SimulationFault`; what was recorded up to then stays in `recording`. With
-        ``on_fault="warn"`` the run goes on instead: `faults` counts the checked steps that had a
-        NaN/Inf and `first_fault` keeps the first one's `SimulationFault`. `stop` is polled
-        every `CHUNK` steps: when it returns True the run ends early (after recording that
-        step). The same driver runs every backend (`blockrun.engine.backends.driver.run`)."""
-        return driver.run(self, t_end, record_every=record_every, recording=recording, progress=progress,
-                          stop=stop, on_fault=on_fault)
-
 
 def signal_id(plan: Plan, name: str) -> int:
     """The signal `name` names: a top-level Outport or `record` column, else 'block.port'."""
