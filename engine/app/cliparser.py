@@ -9,6 +9,7 @@ import argparse
 import sys
 from typing import Any
 
+from ..backends import BACKENDS
 from ..model.solvers import SOLVER_NAMES
 from .runinfo import version
 from .runner import EXIT_USAGE
@@ -63,7 +64,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", "-q", action="store_true",
                      help="print nothing but errors (no summary, no progress bar) and the warning that "
                           "a cache folder is not used")
-    run.add_argument("--backend", choices=("fused", "interpreted", "numba", "c"), default="fused",
+    run.add_argument("--backend", choices=BACKENDS, default="fused",
                      help="fused: generated straight-line code (default); interpreted: the reference "
                           "interpreter, block by block; numba: the fused code compiled to machine code "
                           "(pip install 'blockrun[fast]'; cached on disk in a private folder: docs/semantics.md); "
@@ -119,8 +120,9 @@ def build_parser() -> argparse.ArgumentParser:
     fly.add_argument("--open", action="store_true", help="open the page in the default browser")
     fly.add_argument("--out", metavar="DIR", help="where the flights are recorded (default out/<diagram name>-live/)")
     fly.add_argument("--format", choices=("csv", "parquet"), default="csv", help="signals file format")
-    fly.add_argument("--backend", choices=("fused", "numba", "interpreted"), default="fused",
-                     help="fused (default), numba (pip install 'blockrun[fast]') or interpreted")
+    fly.add_argument("--backend", choices=BACKENDS, default="fused",
+                     help="fused (default), numba (pip install 'blockrun[fast]'), c (the system C compiler) "
+                          "or interpreted, as for run")
     fly.add_argument("--failsafe", default="0.5", metavar="S",
                      help="seconds without a message from the controlling page before every input returns "
                           "to neutral (default 0.5)")

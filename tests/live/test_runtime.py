@@ -190,7 +190,7 @@ def test_boundary_rows_keep_one_row_per_step_the_later_one(simple):
     assert np.array_equal(rec["x"], [1.0, 2.0, 2.0, 3.0])
 
 
-@pytest.mark.parametrize("backend", ["fused", "numba"])
+@pytest.mark.parametrize("backend", ["fused", "numba", "c"])
 def test_a_flight_replays_bit_for_bit(quad, backend, tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))   # numba's cache: not the user's
     rt = LiveRuntime(quad, speed=10.0, failsafe_s=None, backend=backend, t_end=1.0).start()
