@@ -181,6 +181,12 @@ def _pale(colour: str, amount: float = 0.55) -> tuple[float, float, float]:
 # largest horizontal one (a 1 m climb against 25 m of flight): then z is stretched, and the
 # figure says by how much.
 MIN_Z_SHARE = 0.25
+#: A panel whose values span less than this share of their magnitude (or of 1 near zero) is
+#: flat: round-off like 1e-16 is drawn as a flat line, not autoscaled into a wiggle.
+FLAT_SPAN = 1e-9
+#: A flat panel's half-height as a share of its level's magnitude (of 1 at zero), as matplotlib
+#: draws a constant line.
+FLAT_HALF_HEIGHT = 0.05
 
 
 def _true_proportions(ax: Any, vals: list) -> float:
@@ -193,6 +199,24 @@ def _true_proportions(ax: Any, vals: list) -> float:
     stretch = max(1.0, MIN_Z_SHARE * max(xy) / z)
     ax.set_box_aspect((xy[0], xy[1], z * stretch))
     return stretch
+
+
+def _floor_flat_span(ax: Any) -> None:
+    """Give a panel whose lines are flat to round-off a readable span around their level."""
+    ys = [np.asarray(line.get_ydata(), dtype=float) for line in ax.get_lines()]
+    ys = [y[np.isfinite(y)] for y in ys]
+    ys = [y for y in ys if y.size]
+    if not ys:
+        return
+    lo, hi = min(float(y.min()) for y in ys), max(float(y.max()) for y in ys)
+    level = 0.5 * (lo + hi)
+    scale = max(abs(level), 1.0)
+    if hi - lo >= FLAT_SPAN * scale:
+        return
+    if abs(level) < FLAT_SPAN:
+        level = 0.0
+    half = FLAT_HALF_HEIGHT * max(abs(level), 1.0)
+    ax.set_ylim(level - half, level + half)
 
 
 def time_figure(spec: PlotSpec, signals: Signals, title: str, reference: Signals | None = None) -> Any:
@@ -223,6 +247,7 @@ def time_figure(spec: PlotSpec, signals: Signals, title: str, reference: Signals
         # a panel without a unit shows the recorded one (values are not converted then)
         ax.set_ylabel(axis_label(panel.label, panel.unit or signals.unit_of(panel.signals)))
         ax.grid(True, lw=0.4, alpha=0.6)
+        _floor_flat_span(ax)
         if len(ax.get_lines()) > 1:
             ax.legend(loc="best", fontsize=8, ncol=min(4, len(ax.get_lines())))
     axes[-1].set_xlabel(axis_label("time", "s"))

@@ -498,3 +498,23 @@ def test_color_by_names_a_summary_column(tmp_path, capsys):
     assert main([str(diagram), "--sweep", "phi_d.value=0.1,0.2", "--out", str(out), "-q"]) == 0
     assert main(["plot", str(out), "--color-by", "nosuch"]) == 2
     assert "--color-by nosuch: summary.csv has no column 'nosuch'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("level, noise, expected", [
+    (0.0, 1e-16, (-0.05, 0.05)),        # an altitude held at zero: round-off is not a wiggle
+    (2.0, 4e-16, (1.9, 2.1)),           # a held level: 5 % either side, as for a constant line
+    (0.0, 0.0, (-0.05, 0.05)),
+])
+def test_a_panel_flat_to_round_off_is_drawn_flat(level, noise, expected):
+    t = np.arange(100) * 0.01
+    z = level + noise * np.sin(37.0 * t)
+    sig = Signals(t, {"z": z[:, None]}, units={"z": "m"})
+    fig = figures(default_plots(sig), sig)["signals"]
+    assert fig.axes[0].get_ylim() == pytest.approx(expected)
+
+
+def test_a_panel_that_moves_keeps_matplotlib_autoscaling():
+    t = np.arange(100) * 0.01
+    sig = Signals(t, {"z": (1e-6 * t)[:, None]}, units={"z": "m"})     # small but real: 1 um over 1 s
+    lo, hi = figures(default_plots(sig), sig)["signals"].axes[0].get_ylim()
+    assert hi - lo < 2e-6 and lo <= 0.0 and hi >= 0.99e-6
