@@ -5,20 +5,23 @@ fused backend (engine/plan/codegen.py, engine/plan/tracegen.py) and translates i
 that the C computes what the Python computes, operation by operation, in the same order and
 in the same IEEE double arithmetic (the same libm functions: Python's math module calls the
 C library). Each local gets the C type of the Python value it holds: ``double`` for a float,
-``int64_t`` for an int, ``bool`` for a bool (`Types`); Python's semantics are kept where C's
-differ: ``/`` always divides doubles, ``//`` and ``%`` floor (helpers `br_*` in `PRELUDE`),
+``int64_t`` for an int, ``bool`` for a bool, ``uint64_t`` for the counters of the noise hash
+(engine/model/noise.py: Python ints kept in [0, 2**64) by ``& (2**64 - 1)`` after every +, -,
+* and <<, which C's uint64_t arithmetic does by itself) (`Types`); Python's semantics are
+kept where C's differ: ``/`` always divides doubles, ``//`` and ``%`` floor (helpers `br_*` in `PRELUDE`),
 ``int(x)`` of a NaN or an out-of-range float gives INT64_MIN as numpy's cast does (Python
 raises there, and the fused backend then does the step on the interpreter, whose numpy
-gives INT64_MIN). A construct without a C form raises `CTranslateError` with its text.
+gives INT64_MIN), ``round(x)`` of a float rounds half to even as Python's round does.
+``_gaussian(s, j, e)`` calls the noise draw `ccode` writes as ``br_gaussian``. A construct without a C form raises `CTranslateError` with its text.
 """
 from __future__ import annotations
 
 import ast
 from typing import Callable
 
-#: C type of each Python scalar kind: b(ool) < i(nt) < f(loat), Python's numeric tower
-CTYPE = {"b": "bool", "i": "int64_t", "f": "double"}
-_RANK = {"b": 0, "i": 1, "f": 2}
+#: C type of each Python scalar kind: b(ool) < i(nt) < u(int64, a hash counter) < f(loat)
+CTYPE = {"b": "bool", "i": "int64_t", "u": "uint64_t", "f": "double"}
+_RANK = {"b": 0, "i": 1, "u": 2, "f": 3}
 
 #: math functions that are the C library's of the same name (float -> float)
 _LIBM = {"sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "sqrt", "exp",
@@ -64,6 +67,9 @@ static inline int64_t br_imod(int64_t a, int64_t b) {       /* Python's a % b of
 static inline int64_t br_f2i(double v) {                    /* int(v), numpy's cast for nan/inf */
     if (!(v > -9223372036854775808.0 && v < 9223372036854775808.0)) return INT64_MIN;
     return (int64_t)v;
+}
+static inline int64_t br_round(double v) {                 /* round(v): nearest, half to even */
+    return br_f2i(nearbyint(v));                              /* (the default rounding mode) */
 }
 static inline int64_t br_iabs(int64_t v) { return v < 0 ? (int64_t)(0u - (uint64_t)v) : v; }
 static inline int64_t br_ipow(int64_t b, int64_t e) {       /* b ** e of ints, e >= 0 */
@@ -131,6 +137,8 @@ class _Expr:
         if isinstance(v, bool):
             return ("true" if v else "false"), "b"
         if isinstance(v, int):
+            if 2**63 <= v < 2**64:  # a uint64 constant of the noise hash
+                return f"UINT64_C({v})", "u"
             if not -2**63 <= v < 2**63:
                 raise CTranslateError(f"the integer {v} does not fit in int64")
             return (f"INT64_C({v})" if abs(v) > 2**31 - 1 else str(v)), "i"
@@ -164,9 +172,14 @@ class _Expr:
         (a, ka), (b, kb) = self.expr(node.left), self.expr(node.right)
         op = type(node.op)
         ints = ka != "f" and kb != "f"
+        unsigned = "u" in (ka, kb)
         if op in (ast.Add, ast.Sub, ast.Mult):
             sign = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*"}[op]
-            return f"({a} {sign} {b})", ("i" if ints else "f")
+            return f"({a} {sign} {b})", (("u" if unsigned else "i") if ints else "f")
+        if op in (ast.LShift, ast.RShift) and unsigned and ints:  # Python's, of values in [0, 2**64)
+            return f"({a} {'<<' if op is ast.LShift else '>>'} {b})", "u"
+        if unsigned and op not in (ast.Div, ast.BitAnd, ast.BitOr, ast.BitXor):
+            raise CTranslateError(f"no C for {ast.unparse(node)!r} of uint64 values")
         if op is ast.Div:
             return f"((double)({a}) / (double)({b}))", "f"
         if op is ast.FloorDiv:
@@ -179,7 +192,7 @@ class _Expr:
             return f"pow({a}, {b})", "f"
         if op in (ast.BitAnd, ast.BitOr, ast.BitXor) and ints:
             sign = {ast.BitAnd: "&", ast.BitOr: "|", ast.BitXor: "^"}[op]
-            return f"({a} {sign} {b})", ("b" if ka == kb == "b" else "i")
+            return f"({a} {sign} {b})", ("b" if ka == kb == "b" else "u" if unsigned else "i")
         raise CTranslateError(f"no C for {ast.unparse(node)!r}")
 
     def _UnaryOp(self, node: ast.UnaryOp) -> tuple[str, str]:
@@ -190,6 +203,8 @@ class _Expr:
             return a, ka
         if isinstance(node.op, ast.Not):
             return f"(!{a})", "b"
+        if isinstance(node.op, ast.Invert) and ka == "u":
+            return f"(~{a})", "u"
         if isinstance(node.op, ast.Invert) and ka != "f":
             return f"(~(int64_t){a})", "i"
         raise CTranslateError(f"no C for {ast.unparse(node)!r}")
@@ -236,9 +251,13 @@ class _Expr:
                 return f"(isnan({args[0][0]}) != 0)", "b"
             if name in _LIBM:
                 return f"{name}({', '.join(t for t, _ in args)})", "f"
+        elif isinstance(f, ast.Name) and f.id == "_gaussian" and len(args) == 3:
+            return "br_gaussian(" + ", ".join(f"(uint64_t)({t})" for t, _ in args) + ")", "f"
         elif isinstance(f, ast.Name) and len(args) == 1:
             (a, k), = args
-            if f.id == "abs":
+            if f.id == "round" and k == "f":
+                return f"br_round({a})", "i"
+            if f.id == "abs" and k != "u":
                 return {"f": (f"fabs({a})", "f"), "i": (f"br_iabs({a})", "i"), "b": (f"((int64_t){a})", "i")}[k]
             if f.id == "float":
                 return f"((double)({a}))", "f"
@@ -325,7 +344,7 @@ def _assign(text: str, types: Types) -> str:
 def declarations(types: Types) -> list[str]:
     """Declarations of the locals `body` found, one line per C type."""
     out = []
-    for kind in ("f", "i", "b"):
+    for kind in ("f", "i", "u", "b"):
         names = sorted((n for n, k in types.items() if k == kind), key=_natural)
         for j in range(0, len(names), 12):
             out.append(f"    {CTYPE[kind]} {', '.join(names[j:j + 12])};")

@@ -225,15 +225,22 @@ class _FunctionBody:
         self.lines.append("    " + code)
 
 
-def gaussian_source(uint64_typed: bool) -> str:
-    """Source of ``_gaussian(s, j, e)``: engine/model/noise.py's `normal_of_counters` traced on
-    three uint64 arguments and written as scalar code (for numba: typed and decorated)."""
+def gaussian_body(uint64_typed: bool) -> tuple[list[str], str]:
+    """(lines, returned expression) of ``_gaussian(s, j, e)``: engine/model/noise.py's
+    `normal_of_counters` traced on three uint64 arguments and written as scalar code (the C
+    generator translates the same lines, engine/plan/ccode.py)."""
     s, j, e = (refs([name], (), np.uint64, 1, batched=False) for name in ("s", "j", "e"))
     cell = normal_of_counters(s, j, e).cells[()]
     body = _FunctionBody(uint64_typed)
     value = _Renderer(body, [cell]).render(cell)[0]
+    return body.lines, value
+
+
+def gaussian_source(uint64_typed: bool) -> str:
+    """Source of ``_gaussian(s, j, e)`` (`gaussian_body`; for numba: typed and decorated)."""
+    lines, value = gaussian_body(uint64_typed)
     head = '@_njit("float64(uint64, uint64, uint64)")\n' if uint64_typed else ""
-    return f"{head}def _gaussian(s, j, e):\n" + "\n".join(body.lines) + f"\n    return {value}\n"
+    return f"{head}def _gaussian(s, j, e):\n" + "\n".join(lines) + f"\n    return {value}\n"
 
 
 def gaussian_function(gen: Any) -> str:

@@ -128,8 +128,6 @@ CASES: list[tuple[str, str, list[str], str]] = [
     ("graph", "--expand", [MASS, "-o", "{tmp}/g.svg", "--expand=all"], "ignored explicit argument 'all'"),
     ("graph", "--quiet", [MASS, "-o", "{tmp}/g.svg", "--quiet=no"], "ignored explicit argument 'no'"),
     ("graph", "--limit", [MASS, "-o", "{tmp}/g.svg", "--limit", "blocks=2"], "more than 2 blocks"),
-    ("run", "--backend", [str(ROOT / "diagrams" / "quad_fl_sensors.yaml"), "--backend", "c", "--out", "{tmp}/o"],
-     "--backend c: the C backend cannot run diagram 'quad_fl_sensors'"),
     ("export", "<kind>", ["ssp", MASS, "-o", "{tmp}/m.fmu"], "argument kind: invalid choice: 'ssp'"),
     ("export", "<diagram>", ["fmu", "{tmp}/missing.yaml", "-o", "{tmp}/m.fmu"], "file not found"),
     ("export", "--output", ["fmu", MASS], "the following arguments are required: -o/--output"),

@@ -72,14 +72,11 @@ def test_the_sensors_and_the_kalman_filter_run_on_every_backend():
             assert np.any(np.asarray(std) != 0), c["type"]
 
 
-def test_the_blocks_without_c_code_are_the_ones_using_traced_noise():
-    # the C translator has no code yet for the noise draw (ops.gaussian) and round(t / Ts) of
-    # the sampled sensors; every other traced block runs on C in `runs` (docs/fmi.md)
+def test_every_traced_block_has_c_code():
+    """The sensors' noise draw (ops.gaussian, uint64 hashing) and sample count (round(t / Ts))
+    are translated too: the C backend runs every case numba runs (in `runs`, bit for bit)."""
     refused = {c["type"]: conformance.c_refuses(c) for c in CASES if not conformance.calls_numpy(TYPES[c["type"]])}
-    refused = {name: why for name, why in refused.items() if why}
-    assert set(refused) == {"IMU", "GPS", "Barometer", "Magnetometer", "PositionSensor", "AttitudeSensor",
-                            "AngularRateSensor"}, refused
-    assert all("round(" in why or "gaussian" in why for why in refused.values()), refused
+    assert {name: why for name, why in refused.items() if why} == {}
 
 
 def test_generated_code_calls_numpy_only_for_declared_blocks():

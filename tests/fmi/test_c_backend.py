@@ -21,11 +21,6 @@ from blockrun.engine.plan.ccode import generate_c
 
 ROOT = Path(__file__).resolve().parents[2]
 DIAGRAMS = ROOT / "diagrams"
-#: shipped diagrams with a block the C translator has no code for: the sensors' traced noise
-#: (ops.gaussian) and sample count (round(t / Ts)); the first such block is named
-WITHOUT_C = {"quad_fl_sensors.yaml": {"imu"}}
-
-
 @pytest.fixture(scope="module")
 def cache(tmp_path_factory) -> Path:
     return tmp_path_factory.mktemp("c-cache")
@@ -39,12 +34,6 @@ def _same(a, b) -> None:
 @pytest.mark.parametrize("path", sorted(DIAGRAMS.glob("*.yaml")), ids=lambda p: p.name)
 def test_every_shipped_diagram_gives_the_fused_rows_bit_for_bit(path, cache):
     plan = compile(load(path))
-    if path.name in WITHOUT_C:
-        with pytest.raises(BackendUnavailable) as info:
-            CSimulation(plan, cache_dir=cache)
-        assert set(info.value.blocks) == WITHOUT_C[path.name]
-        assert "imu (IMU.output): no C for 'round(t / 0.001)'" in str(info.value)
-        return
     fused, c = FusedSimulation(plan), CSimulation(plan, cache_dir=cache)
     _same(fused.run(), c.run())
     assert c.k == fused.k and np.array_equal(c.x, fused.x)
@@ -167,8 +156,9 @@ def test_the_c_source_names_each_block():
 EXPRESSIONS = ["a // b", "a % b", "int(a) // int(b)", "int(a) % int(b)", "float(int(a * 3.7))",
                "(a if a < b else b) ** 3", "abs(a) ** 0.5", "(a < b < 2.0) and (b != a)",
                "(1.5, 2.5, a, b,)[(0 if a < 0.0 else (1 if a < 1.0 else 2))]", "math.atan2(a, b) - math.fmod(a, b)",
-               "abs(int(a) - int(b) * 2)", "(a != a) or math.isfinite(b)"]
-VALUES = [(-7.5, 2.0), (7.5, -2.0), (-6.0, 3.0), (5.25, -1.75), (-9.0, 4.25), (-0.0, 1.5), (3.0, -1.0), (1e15, 3.0), (2.5e-310, -3.0)]
+               "abs(int(a) - int(b) * 2)", "(a != a) or math.isfinite(b)", "round(a) + round(b / 0.5)",
+               "float(((int(abs(a)) + 18446744073709551557) & 18446744073709551615) >> 3)"]
+VALUES = [(-7.5, 2.0), (7.5, -2.0), (2.5, 3.25), (-0.5, 1.75), (-6.0, 3.0), (5.25, -1.75), (-9.0, 4.25), (-0.0, 1.5), (3.0, -1.0), (1e15, 3.0), (2.5e-310, -3.0)]
 
 
 def test_python_arithmetic_is_kept_in_c(tmp_path):
@@ -206,3 +196,25 @@ def test_without_a_c_compiler_the_backend_and_the_export_say_so(monkeypatch, tmp
     assert main(["export", "fmu", str(DIAGRAMS / "mass_spring.yaml"), "-o", str(tmp_path / "m.fmu")]) == 2
     err = capfd.readouterr().err
     assert "cannot build an FMU: no C compiler" in err and "hint: install a C compiler" in err
+
+
+def test_the_noise_draw_in_c_is_the_python_draw_bit_for_bit(tmp_path):
+    """br_gaussian (the scalar code's _gaussian translated, uint64 counters) against
+    engine/model/noise.py's numpy definition, on counters from 0 to near 2**64."""
+    from blockrun.engine.model.noise import normal_of_counters
+    from blockrun.engine.plan.ccode import gaussian_c
+    src = tmp_path / "g.c"
+    src.write_text("#include <math.h>\n#include <stdint.h>\n#include <stdbool.h>\n" + cexpr.PRELUDE + gaussian_c()
+                   + "\ndouble draw(uint64_t s, uint64_t j, uint64_t e) { return br_gaussian(s, j, e); }\n")
+    build_shared([src], tmp_path / "g.so")
+    draw = ctypes.CDLL(str(tmp_path / "g.so")).draw
+    draw.argtypes, draw.restype = [ctypes.c_uint64] * 3, ctypes.c_double
+    rng = np.random.default_rng(7)
+    counters = np.concatenate([rng.integers(0, 2**63, (2000, 3), dtype=np.uint64) * np.uint64(2)
+                               + rng.integers(0, 2, (2000, 3), dtype=np.uint64),
+                               np.array([[0, 0, 0], [2**53 - 1, 25000, 7], [2**64 - 1, 2**64 - 1, 2**64 - 1]],
+                                        dtype=np.uint64)])
+    want = normal_of_counters(counters[:, 0], counters[:, 1], counters[:, 2])
+    got = np.array([draw(int(s), int(j), int(e)) for s, j, e in counters])
+    assert np.array_equal(got, want)
+    assert 0.9 < float(np.std(got)) < 1.1
