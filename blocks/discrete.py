@@ -178,6 +178,7 @@ class RateLimiter(_Sampled):
     outputs = (Port("out"),)
     Params = _RateLimiterParams
     broadcast_params = ("rising", "falling", "initial")
+    runtime_params = ("rising", "falling")  # _Sampled.bind sets Ts only
 
     def dstate_shape(self, p):
         return p.out_shapes[0]

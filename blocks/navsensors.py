@@ -92,6 +92,7 @@ class _NavSensor(_Sampled):
     """Shape checks, seeds and noise draws shared by the navigation sensors (not registered)."""
 
     family = "sensors"
+    runtime_params = ("seed",)  # bind casts it to the uint64 counter seed_col
 
     def infer_shapes(self, in_shapes):
         for port, s in zip(self.input_ports(), in_shapes):

@@ -262,6 +262,11 @@ class ElectricMotor(Block):
     outputs = (Port("omega", unit="rad/s"),)
     Params = _MotorParams
     broadcast_params = ("Ms", "Omega_idle", "tc", "initial")
+    runtime_params = ("Ms", "Omega_idle", "tc", "initial")  # bind reshapes u_max and omega_max only
+
+    def runtime_bounds(self, name):
+        limit = self.params.omega_max
+        return [Bounds(ge=-limit, le=limit, unit="rad/s")] if name == "initial" and limit is not None else []
 
     def infer_shapes(self, in_shapes):
         v = in_shapes[0]

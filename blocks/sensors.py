@@ -75,6 +75,7 @@ class _Sensor(Block):
     broadcast_params = ("noise_std", "bias")
     #: Params whose nonzero value makes the sensor noisy (hence sampled).
     noise_fields: ClassVar[tuple[str, ...]] = ("noise_std",)
+    runtime_params = ("seed",)  # bind casts it to the uint64 counter seed_col
 
     def _always_sampled(self) -> bool:
         return False

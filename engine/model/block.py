@@ -129,6 +129,11 @@ class Block:
     holds_within_step: ClassVar[bool] = False
     #: Parameters for the reference's example when the defaults are not a valid block.
     example: ClassVar[dict] = {}
+    #: Params that the block's own `bind` and validators only copy or cast (a noise seed), or
+    #: check as `runtime_bounds` says, beyond their declared `Bounds`: exported code may read them
+    #: at run time (FMU parameters, engine/app/fmi/tunable.py). Other params of a block with its
+    #: own `bind` or model validators stay compiled in.
+    runtime_params: ClassVar[tuple[str, ...]] = ()
     #: Set on structural blocks (Inport, Outport, Subsystem) handled by the engine itself.
     structural: ClassVar[bool] = False
     #: Inputs whose unit the outputs without a declared unit carry, when those inputs agree
@@ -314,6 +319,11 @@ class Block:
     #: it is derived. A block that sets it is called through its numpy methods by the fused
     #: backend (and is refused by numba) unless it writes its output code by hand (``emit_output``).
     not_traced: ClassVar[str] = ""
+
+    def runtime_bounds(self, name: str) -> list:
+        """The checks this block's validators make of its `runtime_params` entry `name` beyond the
+        field's declared `Bounds`, as `Bounds` an exported FMU checks at run time (default none)."""
+        return []
 
     def untraced_reason(self, p: Any) -> str:
         """Why this instance's code cannot be derived (default: the class's `not_traced`);

@@ -8,7 +8,9 @@
   own name is its input variable; a name taken already gets ``record.`` or ``outport.`` before it);
 - **parameters**: the diagram's top-level ``params`` (elements of a list param as
   ``name[1]`` ...), with the values they have in the exported code; those `tunable.find`
-  found are settable before initialisation, the others fixed at that value.
+  found are settable before initialisation, those defined by an expression of others are
+  calculated (FMI's ``calculatedParameter``), the others fixed at that value (the reason is
+  in the variable's description).
 
 Each variable says where the FMU finds it: ``("host", j)`` is ``HOST[j]``, ``("signal", j)``
 is ``S[j]`` of the observed signals, ``("param", j)`` is the j-th parameter value.
@@ -45,14 +47,26 @@ def _element_names(name: str, shape: tuple) -> list[str]:
 
 
 def _variability(fmi_type: str, causality: str) -> str:
-    if causality == "parameter":
+    if causality in ("parameter", "calculatedParameter"):
         return "fixed"
     return "continuous" if fmi_type == "Real" else "discrete"
 
 
-def variables(plan: Any, host_slices: dict, sig_offsets: dict, tunable: Any = ()) -> list[Variable]:
+def _param_text(name: str, params: Any) -> tuple[str, str]:
+    """(causality, description) of top-level param `name` (`params`: `tunable.Parameters`)."""
+    if name in params.tunable:
+        return "parameter", f"diagram param {name} (settable before initialisation)"
+    if name in params.calculated:
+        return "calculatedParameter", f"diagram param {name} = {params.formulas.get(name, '')} (calculated)"
+    why = params.fixed.get(name, "")
+    return "parameter", f"diagram param {name} (fixed at its exported value{': ' + why if why else ''})"
+
+
+def variables(plan: Any, host_slices: dict, sig_offsets: dict, params: Any = None) -> list[Variable]:
     """The FMU's variables, value references 1, 2, ... in this order: inputs, outputs, parameters
-    (`tunable`: the names of the params the FMU takes at run time)."""
+    (`params`: `tunable.Parameters`, which params the FMU takes at run time or calculates)."""
+    from .tunable import Parameters
+    params = params if params is not None else Parameters()
     out: list[Variable] = []
     taken: set[str] = set()
 
@@ -102,8 +116,9 @@ def variables(plan: Any, host_slices: dict, sig_offsets: dict, tunable: Any = ()
     for name, value in plan.params[0].items():
         arr = np.asarray(value, dtype=np.float64).reshape(-1)
         shape = np.shape(value)
+        causality, description = _param_text(name, params)
         for j, elem in enumerate(_element_names(name, shape)):
-            how = "settable before initialisation" if name in tunable else "fixed at its exported value"
-            add(elem, "Real", "parameter", ("param", pos), float(arr[j]), description=f"diagram param {name} ({how})")
+            start = float(arr[j]) if causality == "parameter" else None
+            add(elem, "Real", causality, ("param", pos), start, description=description)
             pos += 1
     return out

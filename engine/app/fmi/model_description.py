@@ -39,6 +39,8 @@ def _scalar(v: Variable) -> str:
         attrs += ' initial="calculated"'
     elif v.causality == "parameter":
         attrs += ' initial="exact"'
+    elif v.causality == "calculatedParameter":
+        attrs += ' initial="calculated"'
     if v.description:
         attrs += f" description={quoteattr(v.description)}"
     unit = f" unit={quoteattr(v.unit)}" if v.unit and v.fmi_type == "Real" else ""
@@ -50,6 +52,7 @@ def model_description(*, model_name: str, model_identifier: str, description: st
                       sources: Sequence[str]) -> str:
     units = sorted({v.unit for v in variables if v.unit and v.fmi_type == "Real"})
     outputs = [i + 1 for i, v in enumerate(variables) if v.causality == "output"]
+    initial = [i + 1 for i, v in enumerate(variables) if v.causality in ("output", "calculatedParameter")]
     lines = ['<?xml version="1.0" encoding="UTF-8"?>',
              f'<fmiModelDescription fmiVersion="2.0" modelName={quoteattr(model_name)} guid="{guid_text}"'
              f' description={quoteattr(description)} generationTool={quoteattr(tool)}'
@@ -69,8 +72,9 @@ def model_description(*, model_name: str, model_identifier: str, description: st
               '  <ModelVariables>', *(_scalar(v) for v in variables), '  </ModelVariables>',
               '  <ModelStructure>']
     if outputs:
-        lines += ['    <Outputs>', *(f'      <Unknown index="{i}"/>' for i in outputs), '    </Outputs>',
-                  '    <InitialUnknowns>', *(f'      <Unknown index="{i}"/>' for i in outputs),
+        lines += ['    <Outputs>', *(f'      <Unknown index="{i}"/>' for i in outputs), '    </Outputs>']
+    if initial:  # FMI 2.0.4 section 2.2.8: the outputs and the calculated parameters
+        lines += ['    <InitialUnknowns>', *(f'      <Unknown index="{i}"/>' for i in initial),
                   '    </InitialUnknowns>']
     lines += ['  </ModelStructure>', '</fmiModelDescription>', '']
     return "\n".join(lines)

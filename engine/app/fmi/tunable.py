@@ -1,16 +1,22 @@
-"""Which top-level params an exported FMU can take at run time, found by recompiling.
+"""Which top-level params an exported FMU can take at run time, and what it computes from them.
 
 The code generator binds every parameter into the step code as a literal. A top-level param
-can still be an FMU parameter that the importer sets before initialisation when the FMU can
-compute everything it changes: here, when every bound value it changes is the param itself
-or its negation (``gain: k1_z``, ``gain: -c``, ``initial: z0``), in a block whose params are
-checked only by rules the FMU can check too (a value > 0, >= 0, finite). That is decided
-by compiling the diagram again with the param set to two other values (as ``--set`` would)
-and comparing the bound params, initial states and generated C cell by cell; the cells it
-drives are then read from the FMU's parameter array P at run time (`ccode.generate_c`'s
-``param_refs``), and the generated C of a recompiled variant must be the same text. Every
-other param (one that enters a derived param like ``omega_hover: sqrt(m * g / (4 * k))``, a
-block's own precomputation, a sample time, the structure) stays fixed at its exported value.
+that is a number can still be an FMU parameter, set before initialisation, when the FMU can
+compute every bound value it changes. That is decided by compiling the diagram again with
+the param set to two other values (as ``--set`` would) and comparing the bound params, the
+initial states and the generated C cell by cell: each value it changes must be the value of
+the diagram's own expression for that cell (engine/app/fmi/symbolic.py: ``gain: k1_z``,
+``gain: Iz - Iy``, ``initial: (1 - rotors_at_rest) * omega_hover``), checked by evaluating it,
+in a block that checks the value only by rules the FMU checks too (its declared `Bounds`) and
+does not precompute from it (its own ``bind``, model validators or hand-written emitters:
+fixed, unless it declares the param in ``runtime_params``). The cells are then read from the
+FMU's array P at run time (`ccode.generate_c`'s ``param_refs``): P holds the settable params,
+then the values computed from them (``derive``: C that runs whenever a param is set).
+
+A top-level param defined by an expression of others (``omega_hover: sqrt(m * g / (4 * k))``)
+is a *calculated* parameter: the FMU computes it (FMI's ``calculatedParameter``). Every other
+param (one that changes a sample time or the structure, or that a block precomputes from)
+stays fixed at its exported value, with the reason.
 """
 from __future__ import annotations
 
@@ -22,74 +28,90 @@ import numpy as np
 from ...base.errors import DiagramError
 from ...model.block import Block
 from ...model.constraints import Bounds
+from ...plan.tracegen import literal
+from . import symbolic
 
-#: AfterValidator functions of block params whose rule the FMU checks: qualname -> (bound, strict)
-_RULES = {"_positive.<locals>.check": (0.0, True), "_non_negative.<locals>.check": (0.0, False),
-          "_non_negative": (0.0, False)}
-
-
-def _bounds_rules(b: Bounds) -> list[tuple[float, bool, int]] | None:
-    """A declared `Bounds` as rules ``value * side > bound`` (or >=) the FMU checks, None when it
-    says more than a range (a whole number, a value allowed outside the range)."""
-    if b.whole or b.or_value is not None:
-        return None
-    rules = [(v, strict, 1) for v, strict in ((b.gt, True), (b.ge, False)) if v is not None]
-    return rules + [(-v, strict, -1) for v, strict in ((b.lt, True), (b.le, False)) if v is not None]
 #: validators that check a shape or a type only, never a value the FMU could be given
 _HARMLESS = {"_scalar_or_vector", "_reject_bool", "_finite_times", "_evaluate"}
+
+
+@dataclass
+class Rule:
+    """What a value must be: > lower (or >=), < upper (or <=), whole, finite; `where` names it."""
+
+    lower: float = -np.inf
+    lower_strict: bool = False
+    upper: float = np.inf
+    upper_strict: bool = False
+    whole: bool = False
+    finite: bool = False
+    where: str = ""
+
+    def add(self, b: Bounds, where: str, sign: float = 1.0) -> None:
+        """Add `b`'s rules of a value v applied to sign * v (sign -1: a negated param)."""
+        lo, hi = (b.lower(), b.gt is not None), (b.upper(), b.lt is not None)
+        if sign < 0:
+            lo, hi = ((-hi[0] if hi[0] is not None else None), hi[1]), ((-lo[0] if lo[0] is not None else None), lo[1])
+        if lo[0] is not None and (lo[0] > self.lower or lo[0] == self.lower and lo[1]):
+            self.lower, self.lower_strict, self.where = lo[0], lo[1], where
+        if hi[0] is not None and (hi[0] < self.upper or hi[0] == self.upper and hi[1]):
+            self.upper, self.upper_strict, self.where = hi[0], hi[1], where
+        if b.whole or b.finite:
+            self.whole, self.finite = self.whole or b.whole, True
+            self.where = self.where or where
 
 
 @dataclass
 class Tunable:
     name: str
     slot: int                       # its index in P
-    lower: float = -np.inf          # the value must be > lower (strict) or >= lower
-    lower_strict: bool = False
-    upper: float = np.inf
-    upper_strict: bool = False
-    rule: str = ""                  # where the bounds come from, for the refusal message
+    rule: Rule = field(default_factory=Rule)
 
 
 @dataclass
 class Parameters:
     tunable: dict = field(default_factory=dict)      # name -> Tunable
+    calculated: dict = field(default_factory=dict)   # name -> its slot in P (computed by `derive`)
+    formulas: dict = field(default_factory=dict)     # calculated name -> its expression as written
     fixed: dict = field(default_factory=dict)        # name -> why it is fixed
-    refs: dict = field(default_factory=dict)         # node index -> field -> {cell: "P[j]" or "(-P[j])"}
-    x0: list = field(default_factory=list)           # (x index, slot, sign)
+    refs: dict = field(default_factory=dict)         # node index -> field -> {cell: "P[j]"}
+    x0: list = field(default_factory=list)           # (x index, slot in P)
+    derive: list = field(default_factory=list)       # Python lines ``P[j] = ...`` (ccode translates them)
+    checks: list = field(default_factory=list)       # (slot, Rule) of computed values a block checks
+    n_slots: int = 0
 
 
-def _validators_ok(cls: type, name: str) -> tuple[bool, list[tuple[float, bool, int]]]:
-    """Whether block class `cls` checks its param `name` only by rules the FMU can check, and those
-    rules: (bound, strict, side) for ``value * side > bound`` (>= when not strict)."""
-    if cls.bind is not Block.bind or cls.Params.__pydantic_decorators__.model_validators:
-        return False, []
-    if any(name in v.info.fields for v in cls.Params.__pydantic_decorators__.field_validators.values()):
-        return False, []
-    if any(hasattr(cls, m) for m in ("emit_output", "emit_derivative", "emit_update", "emit_project")):
-        return False, []
+def _validators_ok(cls: type, name: str) -> tuple[str, list[Bounds]]:
+    """("" or why not, its Bounds): whether block class `cls` checks its param `name` only by
+    declared `Bounds` (which the FMU checks too) and computes nothing from it."""
+    declared = name in cls.runtime_params
+    decorators = cls.Params.__pydantic_decorators__
+    if not declared and cls.bind is not Block.bind:
+        return "its own bind may check or precompute from it", []
+    if not declared and decorators.model_validators:
+        return "a validator checks it against its other params", []
+    if any(name in v.info.fields for v in decorators.field_validators.values()):
+        return "a validator checks it", []
+    if not declared and any(hasattr(cls, m) for m in ("emit_output", "emit_derivative", "emit_update",
+                                                      "emit_project")):
+        return "its hand-written code generator precomputes from it", []
+    if name not in cls.Params.model_fields:
+        return "it is computed by the block", []
     rules = []
     for meta in cls.Params.model_fields[name].metadata:
         if isinstance(meta, Bounds):
-            declared = _bounds_rules(meta)
-            if declared is None:
-                return False, []
-            rules += declared
-            continue
-        func = getattr(meta, "func", None)
-        if func is None:
-            continue
-        qual = getattr(func, "__qualname__", "")
-        if qual in _RULES:
-            rules.append((*_RULES[qual], 1))
-        elif qual not in _HARMLESS:
-            return False, []
-    return True, rules
+            if meta.or_value is not None:
+                return "it allows one value outside its range", []
+            rules.append(meta)
+        elif getattr(meta, "func", None) is not None and meta.func.__qualname__ not in _HARMLESS:
+            return "a validator checks it", []
+    return "", rules
 
 
 def _changed(a: Any, b: Any) -> np.ndarray | None:
     """Flat indices where bound values a and b differ; None if they cannot be compared cell by cell."""
     if isinstance(a, np.ndarray) and isinstance(b, np.ndarray):
-        if a.shape != b.shape or a.dtype.kind not in "fib" or b.dtype.kind not in "fib":
+        if a.shape != b.shape or a.dtype.kind not in "fibu" or b.dtype.kind not in "fibu":
             return None if not np.array_equal(a, b) else np.array([], dtype=int)
         return np.flatnonzero(a.reshape(-1) != b.reshape(-1))
     try:
@@ -99,15 +121,6 @@ def _changed(a: Any, b: Any) -> np.ndarray | None:
     return np.array([], dtype=int) if same else None
 
 
-def _signs(values: list[np.ndarray], cells: np.ndarray, thetas: list[float]) -> np.ndarray | None:
-    """+1/-1 per cell when each cell is theta (or -theta) in every variant, else None."""
-    signs = np.zeros(len(cells))
-    for s in (1.0, -1.0):
-        hit = np.all([v.reshape(-1)[cells] == s * th for v, th in zip(values, thetas)], axis=0)
-        signs[(signs == 0) & hit] = s
-    return signs if np.all(signs != 0) else None
-
-
 def _structure(plan: Any) -> tuple:
     return (plan.dt, plan.n_steps, plan.nx, tuple((nd.path, nd.type, nd.period, nd.x_shape, nd.xd_shape)
                                                   for nd in plan.nodes),
@@ -115,102 +128,200 @@ def _structure(plan: Any) -> tuple:
             tuple((k, h.shape, h.dtype, np.asarray(h.default).tobytes()) for k, h in plan.inports.items()))
 
 
-def find(plan: Any, recompile: Callable[[str, float], Any], generate: Callable[[Any, dict], str]) -> Parameters:
-    """The tunable and fixed top-level params of `plan`. `recompile(name, value)` compiles the
-    diagram with the param set (raising `DiagramError` if refused); `generate(plan, refs)` gives
-    the C source with those param refs."""
-    out = Parameters()
+def _flat(value: Any) -> np.ndarray:
+    return np.asarray(value, dtype=np.float64).reshape(-1)
+
+
+@dataclass
+class _Use:
+    """The cells of one bound param (or initial state) that a top-level param changes."""
+
+    key: tuple                      # (node index, field) or ("x0", index)
+    cells: dict                     # flat cell -> symbolic node
+    values: list                    # the flat bound values in each variant
+    rules: list                     # Bounds the block checks them by
+    where: str
+
+
+def _uses(plan: Any, variants: list, sym: symbolic.Symbolic, name: str) -> tuple[str, list[_Use]]:
+    """(why `name` cannot be set at run time or "", the values it changes)."""
     base = _structure(plan)
-    found: dict = {}      # name -> (refs {(node, field): (cells, signs)}, x0 [(i, sign)], rules)
-    for name, value in plan.params[0].items():
-        if np.ndim(value) != 0:
-            out.fixed[name] = "a list param"
-            continue
-        v0 = float(value)
-        thetas = [v0, v0 * 1.25 + 0.375, v0 * 1.5 + 0.75]
-        try:
-            variants = [plan] + [recompile(name, th) for th in thetas[1:]]
-        except DiagramError as exc:
-            out.fixed[name] = f"other values are refused at compile ({exc.message})"
-            continue
-        why, refs, x0, rules = _compare(plan, variants, thetas, base)
-        if why:
-            out.fixed[name] = why
-            continue
-        if refs and generate(variants[1], _texts(refs, 0)) != generate(plan, _texts(refs, 0)):
-            out.fixed[name] = "it changes more of the generated code than the values it sets"
-            continue
-        found[name] = (refs, x0, rules)
-    # a value two params set (omega0: omega_hover sets omega0's cells from either) stays fixed
-    claims: dict = {}
-    for name, (refs, x0, _) in found.items():
-        for (index, fname), (cells, _) in refs.items():
-            for c in cells:
-                claims.setdefault((index, fname, int(c)), []).append(name)
-        for i, _ in x0:
-            claims.setdefault(("x0", int(i)), []).append(name)
-    shared = {n for names in claims.values() if len(names) > 1 for n in names}
-    for name in shared:
-        others = sorted({m for names in claims.values() if name in names for m in names} - {name})
-        out.fixed[name] = f"{', '.join(others)} set{'s' if len(others) == 1 else ''} the same values"
-    for name, (refs, x0, rules) in found.items():
-        if name in shared:
-            continue
-        t = Tunable(name, len(out.tunable))
-        for bound, strict, sign, where in rules:  # value * sign must be > (or >=) bound
-            if sign > 0 and (bound > t.lower or bound == t.lower and strict):
-                t.lower, t.lower_strict, t.rule = bound, strict, where
-            elif sign < 0 and (-bound < t.upper or -bound == t.upper and strict):
-                t.upper, t.upper_strict, t.rule = -bound, strict, where
-        out.tunable[name] = t
-        for index, fields in _texts(refs, t.slot).items():
-            for fname, cells in fields.items():
-                out.refs.setdefault(index, {}).setdefault(fname, {}).update(cells)
-        out.x0 += [(int(i), t.slot, s) for i, s in x0]
-    return out
-
-
-def _texts(refs: dict, slot: int) -> dict:
-    """node index -> field -> {cell: "P[slot]" or "(-P[slot])"}."""
-    text = {1.0: f"P[{slot}]", -1.0: f"(-P[{slot}])"}
-    out: dict = {}
-    for (index, fname), (cells, signs) in refs.items():
-        out.setdefault(index, {})[fname] = {int(c): text[s] for c, s in zip(cells, signs)}
-    return out
-
-
-def _compare(plan: Any, variants: list, thetas: list[float], base: tuple) -> tuple[str, dict, list, list]:
-    """(why not tunable or "", {(node, field): (cells, signs)}, [(x index, sign)], [(bound, strict, sign, where)])."""
     if any(_structure(v) != base for v in variants[1:]):
-        return "it changes the step, a sample time, a shape or an input's default", {}, [], []
-    refs, rules = {}, []
+        return "it changes the step, a sample time, a shape or an input's default", []
+    uses: list[_Use] = []
     for nodes in zip(*(v.nodes for v in variants)):
         nd = nodes[0]
+        spec = sym.blocks.get(nd.path, {})
         for fname, value in vars(nd.p).items():
             diffs = [_changed(value, vars(other.p).get(fname)) for other in nodes[1:]]
             if any(d is None for d in diffs):
-                return f"it changes the param {fname} of block {nd.path} other than by value", {}, [], []
+                return f"it changes the param {fname} of block {nd.path} other than by value", []
             cells = np.union1d(*diffs) if len(diffs) > 1 else diffs[0]
             if not len(cells):
                 continue
-            signs = _signs([vars(o.p)[fname] for o in nodes], cells, thetas)
-            if signs is None:
-                return f"block {nd.path} computes its {fname} from it", {}, [], []
-            ok, found = _validators_ok(type(nd.block), fname)
-            if not ok:
-                return f"block {nd.path} ({nd.type}) checks or precomputes its {fname} in ways the FMU cannot", {}, [], []
-            for s in set(signs.tolist()):
-                rules += [(b, strict, s * side, f"{nd.path}.{fname}") for b, strict, side in found]
-            refs[(nd.index, fname)] = (cells, signs)
+            values = [_flat(vars(o.p)[fname]) for o in nodes]
+            source = fname if fname in spec else next(
+                (f for f in type(nd.block).runtime_params if f in spec and f in vars(nd.p)
+                 and all(np.array_equal(np.broadcast_to(_flat(vars(o.p)[f]), v.shape), v)
+                         for o, v in zip(nodes, values))), None)
+            why, rules = _validators_ok(type(nd.block), source or fname)
+            if why:
+                return f"it sets {fname} of block {nd.path} ({nd.type}), and {why}", []
+            rules = rules + list(nd.block.runtime_bounds(source or fname))
+            exprs = symbolic.cells(spec.get(source) if source else None, np.shape(value)[1:] if np.ndim(value) else ())
+            if exprs is None or exprs.size != values[0].size:
+                return f"block {nd.path} computes its {fname} from it", []
+            flat = exprs.reshape(-1)
+            uses.append(_Use((nd.index, fname), {int(c): flat[c] for c in cells}, values, rules,
+                             f"{nd.path}.{source}"))
     x0s = [v.x0.reshape(-1) for v in variants]
-    cells = np.flatnonzero(np.any([x != x0s[0] for x in x0s[1:]], axis=0))
-    x0 = []
-    if len(cells):
-        signs = _signs(x0s, cells, thetas)
-        if signs is None:
-            return "an initial state is computed from it", {}, [], []
-        x0 = list(zip(cells.tolist(), signs.tolist()))
+    changed = np.flatnonzero(np.any([x != x0s[0] for x in x0s[1:]], axis=0))
+    if len(changed):
+        found = {}
+        for i in changed.tolist():
+            found[i] = next((u.cells[c] for u in uses for c in u.cells
+                             if all(v[c] == x[i] for v, x in zip(u.values, x0s))), None)
+            if found[i] is None:
+                return "an initial state is computed from it", []
+        uses.append(_Use(("x0", 0), found, x0s, [], "the initial state"))
     for a, b in zip(plan.xd0, variants[1].xd0):
         if (a is None) != (b is None) or a is not None and not np.array_equal(a, b):
-            return "a discrete initial state depends on it", {}, [], []
-    return "", refs, x0, rules
+            return "a discrete initial state depends on it", []
+    return "", uses
+
+
+def _variants(plan: Any, name: str, recompile: Callable[[str, float], Any]) -> tuple[list, list]:
+    """The plan recompiled with `name` set to two other values (whole numbers if others are refused)."""
+    v0 = float(plan.params[0][name])
+    try:
+        thetas = [v0 * 1.25 + 0.375, v0 * 1.5 + 0.75]
+        return [plan] + [recompile(name, th) for th in thetas], [v0, *thetas]
+    except DiagramError:
+        thetas = [v0 + 1.0, v0 + 2.0]
+        return [plan] + [recompile(name, th) for th in thetas], [v0, *thetas]
+
+
+def find(plan: Any, d: Any, sets: dict, recompile: Callable[[str, float], Any],
+         generate: Callable[[Any, dict], str]) -> Parameters:
+    """The settable, calculated and fixed top-level params of `plan` (diagram `d` compiled with
+    `sets`). `recompile(name, value)` compiles the diagram with the param set (raising
+    `DiagramError` if refused); `generate(plan, refs)` gives the C source with those param refs."""
+    out = Parameters()
+    raw = {**dict(d.params), **{k: v for k, v in sets.items() if "." not in k}}
+    values = plan.params[0]
+    scalars = [n for n, v in values.items() if np.ndim(v) == 0]
+    for n in values:
+        if n not in scalars:
+            out.fixed[n] = "a list param"
+    independent = [n for n in scalars if not symbolic.is_calculated(raw.get(n))]
+    sym = symbolic.Symbolic(d, sets, frozenset(independent))
+    found: dict[str, tuple[list, list]] = {}
+    for name in independent:
+        try:
+            variants, _ = _variants(plan, name, recompile)
+        except DiagramError as exc:
+            out.fixed[name] = f"other values are refused at compile ({exc.message})"
+            continue
+        why, uses = _uses(plan, variants, sym, name)
+        if not why and uses:
+            probe = _refs({u.key: {c: "P[0]" for c in u.cells} for u in uses if u.key[0] != "x0"})
+            if generate(variants[1], probe) != generate(plan, probe):
+                why = "it changes more of the generated code than the values it sets"
+        if why:
+            out.fixed[name] = why
+            continue
+        found[name] = (uses, variants)
+    _unexplained(found, sym, out)
+    _check_values(found, independent, values, out)
+    _assign(found, sym, [n for n in scalars if n not in independent], values, raw, out)
+    return out
+
+
+def _refs(cells_by_key: dict) -> dict:
+    out: dict = {}
+    for (index, fname), cells in cells_by_key.items():
+        out.setdefault(index, {})[fname] = cells
+    return out
+
+
+def _unexplained(found: dict, sym: symbolic.Symbolic, out: Parameters) -> None:
+    """A param some block param's expression reads but whose probes did not change it (max(k, 5)
+    with k below 5) cannot be set: the FMU would not see where it matters."""
+    for name, (uses, variants) in list(found.items()):
+        seen = {u.key for u in uses}
+        for nd in variants[0].nodes:
+            for fname, value in sym.blocks.get(nd.path, {}).items():
+                if (nd.index, fname) in seen or fname not in vars(nd.p):
+                    continue
+                exprs = symbolic.cells(value, np.shape(vars(nd.p)[fname])[1:] if np.ndim(vars(nd.p)[fname]) else ())
+                if exprs is not None and any(name in symbolic.symbols_of(e) for e in exprs.reshape(-1)):
+                    out.fixed[name] = f"block {nd.path}'s {fname} depends on it where the FMU cannot follow"
+                    del found[name]
+                    break
+            if name not in found:
+                break
+
+
+def _check_values(found: dict, independent: list, values: dict, out: Parameters) -> None:
+    """Keep the params whose changed cells the expressions give exactly, in every variant."""
+    for name, (uses, variants) in list(found.items()):
+        names = {symbolic.symbol(n): f"P[{i}]" for i, n in enumerate(independent)}
+        nodes = [node for u in uses for node in u.cells.values()]
+        lines = symbolic.render(nodes, names, [f"P[{len(independent) + i}]" for i in range(len(nodes))])
+        for k, variant in enumerate(variants):
+            P = [float(variant.params[0][n]) for n in independent]
+            got = symbolic.evaluate(lines, P + [0.0] * len(nodes))[len(P):]
+            want = [float(u.values[k][c]) for u in uses for c in u.cells]
+            if not np.array_equal(np.array(got), np.array(want), equal_nan=True):
+                out.fixed[name] = "a block's value computed from it is not its expression's value in the FMU's arithmetic"
+                del found[name]
+                break
+
+
+def _assign(found: dict, sym: symbolic.Symbolic, calculated: list, values: dict, raw: dict,
+            out: Parameters) -> None:
+    """Slots in P (settable params first, then computed values), refs, checks and `derive`."""
+    for name in found:
+        out.tunable[name] = Tunable(name, len(out.tunable))
+    names = {symbolic.symbol(n): f"P[{t.slot}]" for n, t in out.tunable.items()}
+    for n, v in values.items():
+        if n not in out.tunable and np.ndim(v) == 0:
+            names.setdefault(symbolic.symbol(n), literal(float(v)))
+    slot_of: dict[str, int] = {}
+    nodes, targets = [], []
+
+    def slot(node: Any) -> int:
+        if node.op == "ref" and node.value in names and node.value[2:] in out.tunable:
+            return out.tunable[node.value[2:]].slot
+        key = "\n".join(symbolic.render([node], names, ["_"]))
+        if key not in slot_of:
+            slot_of[key] = len(out.tunable) + len(slot_of)
+            nodes.append(node)
+            targets.append(f"P[{slot_of[key]}]")
+        return slot_of[key]
+
+    checked: dict[int, Rule] = {}
+    for name, (uses, _) in found.items():
+        for u in uses:
+            for c, node in u.cells.items():
+                j = slot(node)
+                if u.key[0] == "x0":
+                    out.x0.append((c, j))
+                    continue
+                out.refs.setdefault(u.key[0], {}).setdefault(u.key[1], {})[c] = f"P[{j}]"
+                direct = node.op == "ref" and j < len(out.tunable)
+                rule = out.tunable[node.value[2:]].rule if direct else checked.setdefault(j, Rule())
+                for b in u.rules:
+                    rule.add(b, u.where)
+    out.x0 = sorted(set(out.x0))
+    for n in calculated:
+        top = sym.top.get(n)
+        cells = symbolic.cells(top, ())
+        if cells is None:
+            out.fixed[n] = "it is computed from other params in a way the FMU cannot follow"
+            continue
+        out.calculated[n] = slot(cells[()])
+        out.formulas[n] = str(raw[n])
+    out.checks = sorted((j, r) for j, r in checked.items() if r != Rule())
+    out.derive = symbolic.render(nodes, names, targets)
+    out.n_slots = len(out.tunable) + len(slot_of)

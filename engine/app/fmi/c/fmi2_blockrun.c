@@ -6,9 +6,11 @@
    The FMU steps with the diagram's fixed step dt (simulation.dt): a communication step
    must be a whole number of steps, and a communication point the FMU's own time k * dt.
    Parameters are the diagram's top-level params. Those the exporter found settable (see
-   engine/app/fmi/tunable.py) are read by model.c from P at run time and can be set before
-   fmi2ExitInitializationMode, checked by the rules --set applies; the others are compiled
-   into model.c and can only be "set" to their exported value (export again with --set). */
+   engine/app/fmi/tunable.py) are held in P and can be set before fmi2ExitInitializationMode,
+   checked by the rules --set applies; br_derive (model_data.h) then computes from them the
+   rest of P, the values model.c reads at run time (a gain Iz - Iy, the calculated params),
+   and the values a block checks are checked. The other params are compiled into model.c and
+   can only be "set" to their exported value (export again with --set). */
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -18,6 +20,13 @@
 
 #include "fmi2Functions.h"
 #include "model.c"
+
+/* what --set checks of a value: > lower (>= unless strict), < upper, a whole number, finite;
+   `where` is the block param it comes from */
+typedef struct { double lower; int lower_strict; double upper; int upper_strict; int whole; int finite;
+                 const char *where; } Rule;
+enum { PARAM_FIXED = 0, PARAM_SETTABLE = 1, PARAM_CALCULATED = 2 };
+
 #include "model_data.h"
 
 #define ALLOC(n) ((n) > 0 ? (n) : 1)
@@ -34,8 +43,7 @@ typedef struct {
 typedef struct {
     Snapshot s;
     double S[ALLOC(BR_NSIG)];
-    double P[ALLOC(BR_NP)];        /* the settable parameters, as model.c reads them */
-    double param[ALLOC(BR_NPARAM)];  /* every parameter's value */
+    double P[ALLOC(BR_NP)];    /* the settable parameters, then what br_derive computes from them */
     int observed;              /* S holds the signals of the current step and inputs */
     int mode;
     int logging;
@@ -73,38 +81,79 @@ static void initial_state(Instance *in) {
     if (BR_NX) memcpy(in->s.X, br_x0, sizeof(double) * BR_NX);
     if (BR_NXD) memcpy(in->s.XD, br_xd0, sizeof(double) * BR_NXD);
     if (BR_NHOST) memcpy(in->s.HOST, br_host0, sizeof(double) * BR_NHOST);
-    for (i = 0; i < BR_NX0_PARAM; i++) in->s.X[br_x0_param[i].x] = br_x0_param[i].sign * in->P[br_x0_param[i].slot];
+    for (i = 0; i < BR_NX0_PARAM; i++) in->s.X[br_x0_param[i].x] = in->P[br_x0_param[i].slot];
     in->observed = 0;
 }
 
 static void default_parameters(Instance *in) {
     int i;
-    for (i = 0; i < BR_NPARAM; i++) {
-        in->param[i] = br_param0[i];
-        if (br_params[i].slot >= 0) in->P[br_params[i].slot] = br_param0[i];
-    }
+    for (i = 0; i < BR_NPARAM; i++)
+        if (br_params[i].how == PARAM_SETTABLE) in->P[br_params[i].slot] = br_param0[i];
+    br_derive(in->P);
 }
 
-/* Whether parameter i may take `value` (the rules --set applies); says why not. */
-static int parameter_ok(Instance *in, int i, const char *name, double value) {
-    const char *rule = br_params[i].rule[0] ? br_params[i].rule : "the diagram";
-    if (!isfinite(value)) {
-        say(in, fmi2Error, "logStatusError", "parameter '%s' = %.17g refused: it must be a finite number", name, value);
-        return 0;
-    }
-    if (value < br_params[i].lower || (br_params[i].lower_strict && value == br_params[i].lower)) {
-        say(in, fmi2Error, "logStatusError", "parameter '%s' = %.17g refused: it must be %s %.17g (%s, as "
-            "'blockrun run --set %s=%.17g' refuses it)", name, value, br_params[i].lower_strict ? ">" : ">=",
-            br_params[i].lower, rule, name, value);
-        return 0;
-    }
-    if (value > br_params[i].upper || (br_params[i].upper_strict && value == br_params[i].upper)) {
-        say(in, fmi2Error, "logStatusError", "parameter '%s' = %.17g refused: it must be %s %.17g (%s, as "
-            "'blockrun run --set %s=%.17g' refuses it)", name, value, br_params[i].upper_strict ? "<" : "<=",
-            br_params[i].upper, rule, name, value);
-        return 0;
-    }
+static double parameter_value(const Instance *in, int i) {
+    return br_params[i].how == PARAM_FIXED ? br_param0[i] : in->P[br_params[i].slot];
+}
+
+/* Whether v breaks rule r; if so, why (into why[n]). */
+static int broken(const Rule *r, double v, char *why, size_t n) {
+    if (isnan(v)) snprintf(why, n, "it must be a number");
+    else if ((r->finite || r->whole) && !isfinite(v)) snprintf(why, n, "it must be a finite number");
+    else if (v < r->lower || (r->lower_strict && v == r->lower))
+        snprintf(why, n, "it must be %s %.17g", r->lower_strict ? ">" : ">=", r->lower);
+    else if (v > r->upper || (r->upper_strict && v == r->upper))
+        snprintf(why, n, "it must be %s %.17g", r->upper_strict ? "<" : "<=", r->upper);
+    else if (r->whole && v != floor(v)) snprintf(why, n, "it must be a whole number");
+    else return 0;
     return 1;
+}
+
+#define AS_SET_REFUSES "as 'blockrun run --set %s=%.17g' refuses it"
+
+/* Parameter i (variable `name`) set to `value` before initialisation, or refused with the words
+   of --set, leaving every parameter as it was. */
+static fmi2Status set_parameter(Instance *in, int i, const char *name, double value) {
+    char why[256];
+    double saved[ALLOC(BR_NP)];
+    int c;
+    if (br_params[i].how == PARAM_CALCULATED)
+        return refuse(in, "parameter '%s' is calculated from other parameters (its causality is "
+                      "calculatedParameter): set those instead", name);
+    if (br_params[i].how == PARAM_FIXED) {
+        if (value == br_param0[i]) return fmi2OK;
+        say(in, fmi2Error, "logStatusError", "parameter '%s' = %.17g refused: it is compiled into this FMU's code as "
+            "%.17g; export it again with 'blockrun export fmu DIAGRAM.yaml --set %s=VALUE' to change it", name, value,
+            br_param0[i], name);
+        return fmi2Error;
+    }
+    if (broken(&br_params[i].rule, value, why, sizeof why)) {
+        say(in, fmi2Error, "logStatusError", "parameter '%s' = %.17g refused: %s (%s, " AS_SET_REFUSES ")", name,
+            value, why, br_params[i].rule.where[0] ? br_params[i].rule.where : "the diagram", name, value);
+        return fmi2Error;
+    }
+    memcpy(saved, in->P, sizeof saved);
+    in->P[br_params[i].slot] = value;
+    br_derive(in->P);
+    for (c = 0; c < BR_NCHECKS; c++) {
+        double v = in->P[br_checks[c].slot];
+        if (broken(&br_checks[c].rule, v, why, sizeof why)) {
+            memcpy(in->P, saved, sizeof saved);
+            say(in, fmi2Error, "logStatusError", "parameter '%s' = %.17g refused: it makes %s = %.17g, and %s ("
+                AS_SET_REFUSES ")", name, value, br_checks[c].rule.where, v, why, name, value);
+            return fmi2Error;
+        }
+    }
+    for (c = BR_NTUNABLE; c < BR_NP; c++) {
+        if (isnan(in->P[c])) {
+            memcpy(in->P, saved, sizeof saved);
+            say(in, fmi2Error, "logStatusError", "parameter '%s' = %.17g refused: a value the diagram computes from "
+                "it is not a number (" AS_SET_REFUSES ")", name, value, name, value);
+            return fmi2Error;
+        }
+    }
+    initial_state(in);  /* before initialisation: an initial state may be this parameter */
+    return fmi2OK;
 }
 
 static const double *signals(Instance *in) {
@@ -252,7 +301,7 @@ static fmi2Status get_values(Instance *in, const fmi2ValueReference vr[], size_t
         switch (br_vars[v].kind) {
         case KIND_HOST: out[i] = in->s.HOST[br_vars[v].index]; break;
         case KIND_SIGNAL: out[i] = signals(in)[br_vars[v].index]; break;
-        default: out[i] = in->param[br_vars[v].index]; break;
+        default: out[i] = parameter_value(in, br_vars[v].index); break;
         }
     }
     return fmi2OK;
@@ -271,26 +320,11 @@ static fmi2Status set_values(Instance *in, const fmi2ValueReference vr[], size_t
             in->s.HOST[br_vars[v].index] = value[i];
             in->observed = 0;
             break;
-        case KIND_PARAM: {
-            int p = br_vars[v].index;
+        case KIND_PARAM:
             if (in->mode != MODE_INSTANTIATED && in->mode != MODE_INITIALIZATION)
                 return refuse(in, "parameter '%s' can be set only before fmi2ExitInitializationMode", br_vars[v].name);
-            if (br_params[p].slot >= 0) {
-                if (!parameter_ok(in, p, br_vars[v].name, value[i])) return fmi2Error;
-                in->param[p] = value[i];
-                in->P[br_params[p].slot] = value[i];
-                initial_state(in);  /* before initialisation: an initial state may be this parameter */
-                break;
-            }
-            if (value[i] != br_param0[p]) {
-                say(in, fmi2Error, "logStatusError", "parameter '%s' = %.17g refused: it is compiled "
-                    "into this FMU's code as %.17g; export it again with "
-                    "'blockrun export fmu DIAGRAM.yaml --set %s=VALUE' to change it", br_vars[v].name, value[i],
-                    br_param0[p], br_vars[v].name);
-                return fmi2Error;
-            }
+            if (set_parameter(in, br_vars[v].index, br_vars[v].name, value[i]) != fmi2OK) return fmi2Error;
             break;
-        }
         default:
             return refuse(in, "'%s' is an output: it cannot be set", br_vars[v].name);
         }
@@ -298,61 +332,48 @@ static fmi2Status set_values(Instance *in, const fmi2ValueReference vr[], size_t
     return fmi2OK;
 }
 
-#define BUFFERED(N, BODY) do { double buf_[64]; size_t done_ = 0; \
-    while (done_ < (N)) { size_t m_ = (N) - done_ > 64 ? 64 : (N) - done_; BODY; done_ += m_; } } while (0)
-
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
     return get_values((Instance *)c, vr, nvr, TYPE_REAL, value);
-}
-
-fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
-    fmi2Status st = fmi2OK;
-    BUFFERED(nvr, {
-        size_t j;
-        if ((st = get_values((Instance *)c, vr + done_, m_, TYPE_INTEGER, buf_)) != fmi2OK) return st;
-        for (j = 0; j < m_; j++) value[done_ + j] = (fmi2Integer)buf_[j];
-    });
-    return st;
-}
-
-fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
-    fmi2Status st = fmi2OK;
-    BUFFERED(nvr, {
-        size_t j;
-        if ((st = get_values((Instance *)c, vr + done_, m_, TYPE_BOOLEAN, buf_)) != fmi2OK) return st;
-        for (j = 0; j < m_; j++) value[done_ + j] = buf_[j] != 0.0 ? fmi2True : fmi2False;
-    });
-    return st;
-}
-
-fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
-    (void)vr; (void)value;
-    if (nvr == 0) return fmi2OK;
-    return refuse((Instance *)c, "%s: this FMU has no String variables", "fmi2GetString");
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
     return set_values((Instance *)c, vr, nvr, TYPE_REAL, value);
 }
 
-fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
-    fmi2Status st = fmi2OK;
-    BUFFERED(nvr, {
-        size_t j;
-        for (j = 0; j < m_; j++) buf_[j] = (double)value[done_ + j];
-        if ((st = set_values((Instance *)c, vr + done_, m_, TYPE_INTEGER, buf_)) != fmi2OK) return st;
-    });
-    return st;
+/* fmi2Get/SetInteger and fmi2Get/SetBoolean: the values pass through doubles, 64 at a time */
+#define INTEGER_OF(v) ((fmi2Integer)(v))
+#define BOOLEAN_OF(v) ((v) != 0.0 ? fmi2True : fmi2False)
+#define DOUBLE_OF_INTEGER(v) ((double)(v))
+#define DOUBLE_OF_BOOLEAN(v) ((v) ? 1.0 : 0.0)
+#define GET_AND_SET(NAME, ID)                                                                                 \
+fmi2Status fmi2Get##NAME(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2##NAME value[]) { \
+    double buf[64];                                                                                        \
+    size_t done, j, m;                                                                                     \
+    for (done = 0; done < nvr; done += m) {                                                                \
+        m = nvr - done > 64 ? 64 : nvr - done;                                                             \
+        if (get_values((Instance *)c, vr + done, m, TYPE_##ID, buf) != fmi2OK) return fmi2Error;           \
+        for (j = 0; j < m; j++) value[done + j] = ID##_OF(buf[j]);                                         \
+    }                                                                                                      \
+    return fmi2OK;                                                                                         \
+}                                                                                                          \
+fmi2Status fmi2Set##NAME(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,                       \
+                         const fmi2##NAME value[]) {                                                       \
+    double buf[64];                                                                                        \
+    size_t done, j, m;                                                                                     \
+    for (done = 0; done < nvr; done += m) {                                                                \
+        m = nvr - done > 64 ? 64 : nvr - done;                                                             \
+        for (j = 0; j < m; j++) buf[j] = DOUBLE_OF_##ID(value[done + j]);                                  \
+        if (set_values((Instance *)c, vr + done, m, TYPE_##ID, buf) != fmi2OK) return fmi2Error;           \
+    }                                                                                                      \
+    return fmi2OK;                                                                                         \
 }
+GET_AND_SET(Integer, INTEGER)
+GET_AND_SET(Boolean, BOOLEAN)
 
-fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
-    fmi2Status st = fmi2OK;
-    BUFFERED(nvr, {
-        size_t j;
-        for (j = 0; j < m_; j++) buf_[j] = value[done_ + j] ? 1.0 : 0.0;
-        if ((st = set_values((Instance *)c, vr + done_, m_, TYPE_BOOLEAN, buf_)) != fmi2OK) return st;
-    });
-    return st;
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
+    (void)vr; (void)value;
+    if (nvr == 0) return fmi2OK;
+    return refuse((Instance *)c, "%s: this FMU has no String variables", "fmi2GetString");
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
