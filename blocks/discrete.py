@@ -128,6 +128,7 @@ class DiscreteIntegrator(_Sampled):
     outputs = (Port("out"),)
     Params = _DIntParams
     broadcast_params = ("gain", "initial")
+    runtime_params = ("gain",)  # _Sampled.bind sets Ts only
 
     def fallback_shapes(self):
         return [broadcast(self.param_shape("gain"), self.param_shape("initial"))]

@@ -26,8 +26,7 @@ from blockrun.engine.backends.fused import FusedSimulation
 
 ROOT = Path(__file__).resolve().parents[2]
 DIAGRAMS = ROOT / "diagrams"
-NOT_EXPORTABLE = {"quad_fl_sensors.yaml"}  # the sensors' traced noise has no C translation yet
-EXPORTABLE = sorted(p for p in DIAGRAMS.glob("*.yaml") if p.name not in NOT_EXPORTABLE)
+EXPORTABLE = sorted(DIAGRAMS.glob("*.yaml"))  # every shipped diagram, the noisy sensors' included
 
 
 @pytest.fixture(scope="module")
@@ -139,12 +138,24 @@ def test_a_changed_parameter_exported_with_set_gives_blockruns_run_with_set(tmp_
 # -- refused, never a crash ---------------------------------------------------------------------------
 
 
-def test_a_diagram_with_a_block_without_c_code_is_refused_naming_it(tmp_path, capfd):
-    code = main(["export", "fmu", str(DIAGRAMS / "quad_fl_sensors.yaml"), "-o", str(tmp_path / "s.fmu")])
+def test_a_diagram_with_a_block_without_c_code_is_refused_naming_it(tmp_path, capfd, monkeypatch):
+    """Every library block has C code; one declared `not_traced` (here Abs, told so) is refused."""
+    from blockrun.engine.model import registry
+    monkeypatch.setattr(registry.get("Abs"), "not_traced", "a test's declaration")
+    src = tmp_path / "absolute.yaml"
+    src.write_text("""blockrun: 1
+name: absolute
+simulation: {t_end: 0.1, dt: 0.01}
+blocks:
+  s: {type: Sine}
+  a: {type: Abs, inputs: [s]}
+record: {a: a}
+""")
+    code = main(["export", "fmu", str(src), "-o", str(tmp_path / "s.fmu")])
     err = capfd.readouterr().err
     assert code == 2 and "Traceback" not in err
-    assert "cannot export diagram 'quad_fl_sensors' as an FMU" in err and "imu (IMU.output)" in err
-    assert "quad_fl_sensors.yaml:" in err.splitlines()[0]  # located at the block
+    assert "cannot export diagram 'absolute' as an FMU" in err and "a (Abs: a test's declaration)" in err
+    assert "absolute.yaml:6:" in err.splitlines()[0]  # located at the block
     assert not (tmp_path / "s.fmu").exists()
 
 
@@ -162,31 +173,125 @@ def test_a_multiple_of_dt_is_a_communication_step(fmus):
     np.testing.assert_array_equal(res["x"], rec["x"][::50])
 
 
+def _variables(fmu: str) -> dict:
+    return {v.name: v for v in fmpy.read_model_description(fmu).modelVariables}
+
+
 def test_parameters_set_through_fmpy_give_blockruns_run_with_set(fmus):
-    """k1_z and k2_psi are gains (gain: k1_z): the FMU reads them at run time."""
+    """k1_z and k2_psi are gains (gain: k1_z); m, Iz and k_m enter gains through the diagram's
+    expressions (1 / m, Iz - Iy, the voltage map of k_m) and the motors' initial speed through
+    omega_hover: the FMU computes those from them at run time."""
     fmu = str(fmus["quad_fl.yaml"])
-    settable = {v.name for v in fmpy.read_model_description(fmu).modelVariables
-                if v.causality == "parameter" and "settable" in v.description}
-    assert {"k1_z", "k2_z", "k1_psi", "k2_psi", "climb_rate_max", "yaw_rate_max"} <= settable
-    assert not {"m", "k", "tc", "omega_hover"} & settable  # they enter derived params or motor models
-    res = fmpy.simulate_fmu(fmu, output_interval=1e-3, output=["z", "psi", "phi"], stop_time=5.0,
-                            start_values={"k1_z": 6.0, "k2_psi": 3.5})
-    rec = FusedSimulation(compile(load(DIAGRAMS / "quad_fl.yaml"), params={"k1_z": "6", "k2_psi": "3.5"},
+    variables = _variables(fmu)
+    settable = {n for n, v in variables.items() if v.causality == "parameter" and "settable" in v.description}
+    assert {"k1_z", "k2_z", "k1_psi", "k2_psi", "climb_rate_max", "yaw_rate_max", "m", "g", "k", "Ix", "Iz", "k_m",
+            "tc", "Omega_idle", "rotors_at_rest"} <= settable
+    assert len(settable) == 30
+    assert {n for n, v in variables.items() if v.causality == "calculatedParameter"} == {"omega_hover", "omega0"}
+    fixed = {n: v.description for n, v in variables.items() if v.causality == "parameter" and n not in settable}
+    assert set(fixed) == {"tilt_max", "deadband"}
+    assert "Saturation" in fixed["tilt_max"] and "Joystick" in fixed["deadband"]  # the reason, per param
+    sets = {"k1_z": 6.0, "k2_psi": 3.5, "m": 5.4, "Iz": 0.15, "k_m": 180.0}
+    res = fmpy.simulate_fmu(fmu, output_interval=1e-3, output=["z", "psi", "phi", "x"], stop_time=5.0,
+                            start_values=sets)
+    rec = FusedSimulation(compile(load(DIAGRAMS / "quad_fl.yaml"), params={k: repr(v) for k, v in sets.items()},
                                   t_end=5.0)).run()
-    for name in ("z", "psi", "phi"):
+    for name in ("z", "psi", "phi", "x"):
         np.testing.assert_array_equal(res[name], rec[name], err_msg=name)
     default = fmpy.simulate_fmu(fmu, output_interval=1e-3, output=["z"], stop_time=5.0)
     assert not np.array_equal(default["z"], res["z"])
 
 
-def test_a_fixed_parameter_set_through_fmi_to_another_value_is_refused(fmus, capfd):
-    """cart's m enters as 1 / m: it is compiled into the code."""
+def test_a_calculated_parameter_follows_the_ones_it_is_computed_from(fmus):
+    """omega_hover: sqrt(m * g / (4 * k)): read after m is set, it is blockrun's value for --set m."""
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Slave
+    fmu = str(fmus["quad_fl.yaml"])
+    md = fmpy.read_model_description(fmu)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(fmu), modelIdentifier=md.coSimulation.modelIdentifier)
+    slave.instantiate()
+    slave.setReal([vr["m"], vr["rotors_at_rest"]], [5.5, 0.25])
+    got = slave.getReal([vr["omega_hover"], vr["omega0"]])
+    plan = compile(load(DIAGRAMS / "quad_fl.yaml"), params={"m": "5.5", "rotors_at_rest": "0.25"})
+    assert got == [float(plan.params[0]["omega_hover"]), float(plan.params[0]["omega0"])]
+    with pytest.raises(FMICallException):
+        slave.setReal([vr["omega_hover"]], [200.0])
+    slave.freeInstance()
+
+
+def test_a_value_computed_from_a_parameter_is_checked_as_set_checks_it(fmus, capfd):
+    """A tiny lift constant k makes the motors' initial speed omega0 = sqrt(m g / 4k) exceed
+    their speed limit omega_max: refused, as blockrun refuses --set k=1e-9."""
+    assert main(["validate", str(DIAGRAMS / "quad_fl.yaml"), "--set", "k=1e-9"]) == 2
+    capfd.readouterr()
     with pytest.raises(FMICallException, match="fmi2SetReal failed"):
-        fmpy.simulate_fmu(str(fmus["cart.yaml"]), start_values={"m": -1.0}, stop_time=0.1)
+        fmpy.simulate_fmu(str(fmus["quad_fl.yaml"]), start_values={"k": 1e-9}, stop_time=0.01)
     out = capfd.readouterr().out
-    assert "parameter 'm' = -1 refused: it is compiled into this FMU's code as 2" in out
-    assert "--set m=VALUE" in out
-    res = fmpy.simulate_fmu(str(fmus["cart.yaml"]), start_values={"m": 2.0}, stop_time=0.1)  # its own value
+    assert "parameter 'k' = 1.0000000000000001e-09 refused: it makes motor1.initial = 110679.7" in out
+    assert "it must be <= 679.84" in out and "as 'blockrun run --set k=1.0000000000000001e-09' refuses it" in out
+
+
+def test_the_noise_seed_is_a_parameter_of_a_noisy_fmu(fmus, capfd):
+    fmu = str(fmus["quad_fl_sensors.yaml"])
+    seed = _variables(fmu)["seed"]
+    assert seed.causality == "parameter" and "settable" in seed.description
+    res = fmpy.simulate_fmu(fmu, output_interval=1e-3, output=["z", "x"], stop_time=1.0, start_values={"seed": 3.0})
+    rec = FusedSimulation(compile(load(DIAGRAMS / "quad_fl_sensors.yaml"), params={"seed": "3"}, t_end=1.0)).run()
+    np.testing.assert_array_equal(res["z"], rec["z"])
+    np.testing.assert_array_equal(res["x"], rec["x"])
+    default = fmpy.simulate_fmu(fmu, output_interval=1e-3, output=["x"], stop_time=1.0)
+    assert not np.array_equal(default["x"], res["x"])  # other noise
+    capfd.readouterr()
+    with pytest.raises(FMICallException):
+        fmpy.simulate_fmu(fmu, start_values={"seed": 0.5}, stop_time=0.01)
+    assert "parameter 'seed' = 0.5 refused: it must be a whole number (imu.seed" in capfd.readouterr().out
+
+
+RATE = """
+blockrun: 1
+name: rate
+params: {r: 2.0, k: 1.9851e-4}
+simulation: {t_end: 0.5, dt: 0.01}
+blocks:
+  s:     {type: Step, time: 0.1, after: 5.0}
+  lim:   {type: RateLimiter, rising: r, inputs: [s]}
+  speed: {type: Constant, value: [100.0, 100.0, 100.0, 100.0]}
+  rotors: {type: RotorForces, k: k, b: 7.4e-6, lx: 0.2, ly: 0.25, inputs: [speed]}
+record: {y: lim, thrust: rotors.thrust}
+"""
+
+
+def test_a_parameter_whose_bounds_allow_infinity_may_be_set_to_it(tmp_path, capfd):
+    """RateLimiter's rising has Bounds(ge=0, finite=False): inf (no limit) is taken, as --set r=inf
+    takes it; RotorForces' k must be finite."""
+    src = tmp_path / "rate.yaml"
+    src.write_text(RATE)
+    target = tmp_path / "rate.fmu"
+    assert main(["export", "fmu", str(src), "-o", str(target), "-q"]) == 0
+    res = fmpy.simulate_fmu(str(target), output_interval=0.01, output=["y"], start_values={"r": float("inf")})
+    rec = FusedSimulation(compile(load(src), params={"r": "inf"})).run()
+    np.testing.assert_array_equal(res["y"], rec["y"])
+    assert res["y"][-1] == 5.0 and res["y"][11] == 5.0  # a jump, not a ramp
+    capfd.readouterr()
+    for name, value, message in (("r", -1.0, "parameter 'r' = -1 refused: it must be >= 0 (lim.rising"),
+                                 ("k", float("inf"), "parameter 'k' = inf refused: it must be a finite number")):
+        with pytest.raises(FMICallException):
+            fmpy.simulate_fmu(str(target), start_values={name: value}, stop_time=0.01)
+        assert message in capfd.readouterr().out
+
+
+def test_a_fixed_parameter_set_through_fmi_to_another_value_is_refused(fmus, capfd):
+    """quad_fl's tilt_max sets a Saturation's lower and upper limits, which the block checks
+    against each other: it is compiled into the code."""
+    fmu = str(fmus["quad_fl.yaml"])
+    with pytest.raises(FMICallException, match="fmi2SetReal failed"):
+        fmpy.simulate_fmu(fmu, start_values={"tilt_max": 1.0}, stop_time=0.01)
+    out = capfd.readouterr().out
+    assert "parameter 'tilt_max' = 1 refused: it is compiled into this FMU's code as 0.52359877559829" in out
+    assert "--set tilt_max=VALUE" in out
+    own = float(_variables(fmu)["tilt_max"].start)
+    res = fmpy.simulate_fmu(fmu, start_values={"tilt_max": own}, stop_time=0.01)  # its own value
     assert len(res) == 11
 
 
@@ -300,9 +405,8 @@ def test_the_sources_in_the_fmu_build_a_library_by_themselves(fmus, tmp_path):
     assert lib.fmi2GetVersion() == b"2.0" and hasattr(lib, "fmi2DoStep")
 
 
-def test_a_value_two_params_set_keeps_both_fixed(tmp_path):
-    """omega0: omega_hover: --set omega_hover changes omega0's cells too, so neither is the cells' one param."""
-    from blockrun.engine.app.export import export_fmu
+def test_a_param_defined_by_another_is_calculated(tmp_path):
+    """b: a is computed from a (FMI's calculatedParameter): a is settable and sets b's cells."""
     from blockrun.engine import load_text
     d = load_text("""
 blockrun: 1
@@ -316,8 +420,10 @@ blocks:
 record: {g: g, h: h}
 """, "<test>")
     params = export_fmu(d, tmp_path / "s.fmu")["parameters"]
-    assert set(params.tunable) == {"k"}
-    assert "b sets the same values" in params.fixed["a"] and "a sets the same values" in params.fixed["b"]
+    assert set(params.tunable) == {"a", "k"} and set(params.calculated) == {"b"} and params.formulas["b"] == "a"
+    res = fmpy.simulate_fmu(str(tmp_path / "s.fmu"), output_interval=0.01, output=["g", "h"], start_values={"a": 4.5})
+    assert list(res["g"]) == [4.5] * 6 and list(res["h"]) == [3.0] * 6
+    assert fmpy.read_model_description(str(tmp_path / "s.fmu")).modelVariables[-2].causality == "calculatedParameter"
 
 
 def test_a_negated_parameter_is_settable(fmus):

@@ -89,7 +89,7 @@ def _validators_ok(cls: type, name: str) -> tuple[str, list[Bounds]]:
     if not declared and cls.bind is not Block.bind:
         return "its own bind may check or precompute from it", []
     if not declared and decorators.model_validators:
-        return "a validator checks it against its other params", []
+        return "a validator checks or computes it with its other params", []
     if any(name in v.info.fields for v in decorators.field_validators.values()):
         return "a validator checks it", []
     if not declared and any(hasattr(cls, m) for m in ("emit_output", "emit_derivative", "emit_update",
