@@ -439,3 +439,36 @@ def test_a_negated_parameter_is_settable(fmus):
         sim.step()
         want.append(float(sim.output("v")))
     np.testing.assert_array_equal(res["v"], want)
+
+
+FORMULAS = """
+blockrun: 1
+name: formulas
+params: {a: 0.3, b: 2.0, c: 0.4}
+simulation: {t_end: 0.02, dt: 0.01}
+blocks:
+  u:  {type: Constant, value: 1.0}
+  g1: {type: Gain, gain: "abs(-a) + sign(a - 1) + floor(b * 1.7) + ceil(a) + clip(a, 0.1, 0.2) + sqrt(b) / a", inputs: [u]}
+  g2: {type: Gain, gain: "min(a, b, 0.5) + max(a, 1) + deg(a) + rpm(b) + b % 0.7 - a * b", inputs: [u]}
+  g3: {type: Gain, gain: "(a if a > 0.25 else 2 * a) + (1 if a < b else 0) - pi * e", inputs: [u]}
+  g4: {type: Gain, gain: "tan(c)", inputs: [u]}
+record: {g1: g1, g2: g2, g3: g3, g4: g4}
+"""
+
+
+def test_the_fmu_computes_a_params_formulas_as_blockrun_does(tmp_path):
+    """The formulas of a param (engine/app/fmi/symbolic.py) in C give blockrun's values bit for
+    bit; a param that enters a formula through tan stays fixed: numpy may compute tan by its own
+    SIMD code (AVX-512), an ulp away from the C library's tan."""
+    src = tmp_path / "formulas.yaml"
+    src.write_text(FORMULAS)
+    target = tmp_path / "formulas.fmu"
+    assert main(["export", "fmu", str(src), "-o", str(target), "-q"]) == 0
+    variables = _variables(str(target))
+    assert {n for n, v in variables.items() if "settable" in v.description} == {"a", "b"}
+    assert "np.tan" in variables["c"].description
+    for a, b in ((0.45, 3.1), (0.2, 0.9)):
+        res = fmpy.simulate_fmu(str(target), output_interval=0.01, start_values={"a": a, "b": b})
+        rec = FusedSimulation(compile(load(src), params={"a": repr(a), "b": repr(b)})).run()
+        for name in ("g1", "g2", "g3", "g4"):
+            np.testing.assert_array_equal(res[name], rec[name], err_msg=f"{name} a={a} b={b}")

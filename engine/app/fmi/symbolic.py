@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from ...base import expr as _expr
-from ...model.trace import Node, Traced
+from ...model.trace import Node, TraceError, Traced
 from ...plan.tracegen import _FunctionBody, _Renderer
 
 #: the ref text of top-level param `name` in a symbolic value (rendered as its slot in P)
@@ -72,8 +72,11 @@ class _Level:
                 return None
             if any(v is None for v in env.values()):
                 return None
-            with np.errstate(all="ignore"):
-                return parsed(env)
+            try:
+                with np.errstate(all="ignore"):
+                    return parsed(env)
+            except (TraceError, TypeError, ValueError):  # a function the tracer does not follow
+                return None
         if isinstance(source, list):
             items = [self.value(v) for v in source]
             return None if any(v is None for v in items) else items
@@ -90,6 +93,21 @@ class Symbolic:
         self.top = {name: self.top_level.get(name) for name in raw}
         self.blocks: dict[str, dict[str, Any]] = {}
         self._walk(d, "", self.top_level, {k: v for k, v in sets.items() if "." in k})
+        self._cells: dict[tuple, Any] = {}
+        self._reads: dict[int, set[str]] = {}
+
+    def cells(self, path: str, field: str, shape: tuple) -> np.ndarray | None:
+        """`cells` of block `path`'s param `field` (kept: every param's probe asks again)."""
+        key = (path, field, shape)
+        if key not in self._cells:
+            self._cells[key] = cells(self.blocks.get(path, {}).get(field), shape)
+        return self._cells[key]
+
+    def reads(self, node: Node) -> set[str]:
+        """`symbols_of` a node (kept)."""
+        if id(node) not in self._reads:
+            self._reads[id(node)] = symbols_of(node)
+        return self._reads[id(node)]
 
     def _walk(self, d: Any, prefix: str, level: _Level, sets: dict) -> None:
         for name, spec in d.blocks.items():
@@ -145,6 +163,29 @@ def symbols_of(node: Node) -> set[str]:
             out.add(n.value[2:])
         todo.extend(n.args)
     return out
+
+
+#: node ops whose result IEEE 754 fixes (correctly rounded, or exact), so the C gives numpy's
+#: value: numpy may compute sin, exp, pow, hypot ... by its own SIMD code (AVX-512), an ulp away
+#: from the C library's
+EXACT = {"lit", "ref", "cast", "add", "subtract", "multiply", "true_divide", "divide", "negative", "absolute",
+         "fabs", "sqrt", "square", "remainder", "fmod", "floor", "ceil", "sign", "minimum", "maximum", "clip",
+         "where", "less", "less_equal", "greater", "greater_equal", "equal", "not_equal", "logical_and",
+         "logical_or", "logical_not", "logical_xor", "isnan", "isfinite"}
+
+
+def inexact(node: Node) -> str:
+    """The first op of `node` outside `EXACT` ("" if none)."""
+    todo, seen = [node], set()
+    while todo:
+        n = todo.pop()
+        if id(n) in seen:
+            continue
+        seen.add(id(n))
+        if n.op not in EXACT:
+            return n.op
+        todo.extend(n.args)
+    return ""
 
 
 def render(nodes: list[Node], names: dict[str, str], targets: list[str]) -> list[str]:

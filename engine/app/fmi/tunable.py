@@ -156,23 +156,35 @@ def _uses(plan: Any, variants: list, sym: symbolic.Symbolic, name: str) -> tuple
             diffs = [_changed(value, vars(other.p).get(fname)) for other in nodes[1:]]
             if any(d is None for d in diffs):
                 return f"it changes the param {fname} of block {nd.path} other than by value", []
-            cells = np.union1d(*diffs) if len(diffs) > 1 else diffs[0]
-            if not len(cells):
-                continue
+            if not (isinstance(value, np.ndarray) and value.dtype.kind in "fibu"
+                    or isinstance(value, (int, float, np.number, np.bool_))):
+                continue  # not a number (a mode, a script): the same in every variant
             values = [_flat(vars(o.p)[fname]) for o in nodes]
             source = fname if fname in spec else next(
                 (f for f in type(nd.block).runtime_params if f in spec and f in vars(nd.p)
                  and all(np.array_equal(np.broadcast_to(_flat(vars(o.p)[f]), v.shape), v)
                          for o, v in zip(nodes, values))), None)
+            exprs = sym.cells(nd.path, source, np.shape(value)[1:] if np.ndim(value) else ()) if source else None
+            if exprs is not None and exprs.size != values[0].size:
+                exprs = None
+            # the cells it changes, and those whose formula reads it (a < b may not change)
+            cells = set(np.union1d(*diffs).tolist() if len(diffs) > 1 else diffs[0].tolist())
+            if exprs is not None:
+                cells |= {c for c, e in enumerate(exprs.reshape(-1)) if name in sym.reads(e)}
+            if not cells:
+                continue
             why, rules = _validators_ok(type(nd.block), source or fname)
             if why:
                 return f"it sets {fname} of block {nd.path} ({nd.type}), and {why}", []
             rules = rules + list(nd.block.runtime_bounds(source or fname))
-            exprs = symbolic.cells(spec.get(source) if source else None, np.shape(value)[1:] if np.ndim(value) else ())
-            if exprs is None or exprs.size != values[0].size:
+            if exprs is None:
                 return f"block {nd.path} computes its {fname} from it", []
             flat = exprs.reshape(-1)
-            uses.append(_Use((nd.index, fname), {int(c): flat[c] for c in cells}, values, rules,
+            op = next((o for o in (symbolic.inexact(flat[c]) for c in cells) if o), "")
+            if op:
+                return (f"block {nd.path}'s {fname} is computed from it with np.{op}, which numpy may compute "
+                        "by its own SIMD code an ulp away from the C library's (the FMU's)"), []
+            uses.append(_Use((nd.index, fname), {c: flat[c] for c in sorted(cells)}, values, rules,
                              f"{nd.path}.{source}"))
     x0s = [v.x0.reshape(-1) for v in variants]
     changed = np.flatnonzero(np.any([x != x0s[0] for x in x0s[1:]], axis=0))
@@ -190,15 +202,17 @@ def _uses(plan: Any, variants: list, sym: symbolic.Symbolic, name: str) -> tuple
     return "", uses
 
 
-def _variants(plan: Any, name: str, recompile: Callable[[str, float], Any]) -> tuple[list, list]:
-    """The plan recompiled with `name` set to two other values (whole numbers if others are refused)."""
+def _variants(plan: Any, name: str, recompile: Callable[[str, float], Any]) -> list:
+    """The plan recompiled with `name` set to two other values: well apart, else whole numbers
+    (a seed), else near its value (asin(a) needs |a| <= 1); the last refusal is raised."""
     v0 = float(plan.params[0][name])
-    try:
-        thetas = [v0 * 1.25 + 0.375, v0 * 1.5 + 0.75]
-        return [plan] + [recompile(name, th) for th in thetas], [v0, *thetas]
-    except DiagramError:
-        thetas = [v0 + 1.0, v0 + 2.0]
-        return [plan] + [recompile(name, th) for th in thetas], [v0, *thetas]
+    near = [v0 * (1 + 2.0 ** -6), v0 * (1 + 2.0 ** -5)] if v0 else [2.0 ** -6, 2.0 ** -5]
+    for thetas in ([v0 * 1.25 + 0.375, v0 * 1.5 + 0.75], [v0 + 1.0, v0 + 2.0], near):
+        try:
+            return [plan] + [recompile(name, th) for th in thetas]
+        except DiagramError as exc:
+            refused = exc
+    raise refused
 
 
 def find(plan: Any, d: Any, sets: dict, recompile: Callable[[str, float], Any],
@@ -218,7 +232,7 @@ def find(plan: Any, d: Any, sets: dict, recompile: Callable[[str, float], Any],
     found: dict[str, tuple[list, list]] = {}
     for name in independent:
         try:
-            variants, _ = _variants(plan, name, recompile)
+            variants = _variants(plan, name, recompile)
         except DiagramError as exc:
             out.fixed[name] = f"other values are refused at compile ({exc.message})"
             continue
@@ -231,7 +245,6 @@ def find(plan: Any, d: Any, sets: dict, recompile: Callable[[str, float], Any],
             out.fixed[name] = why
             continue
         found[name] = (uses, variants)
-    _unexplained(found, sym, out)
     _check_values(found, independent, values, out)
     _assign(found, sym, [n for n in scalars if n not in independent], values, raw, out)
     return out
@@ -242,24 +255,6 @@ def _refs(cells_by_key: dict) -> dict:
     for (index, fname), cells in cells_by_key.items():
         out.setdefault(index, {})[fname] = cells
     return out
-
-
-def _unexplained(found: dict, sym: symbolic.Symbolic, out: Parameters) -> None:
-    """A param some block param's expression reads but whose probes did not change it (max(k, 5)
-    with k below 5) cannot be set: the FMU would not see where it matters."""
-    for name, (uses, variants) in list(found.items()):
-        seen = {u.key for u in uses}
-        for nd in variants[0].nodes:
-            for fname, value in sym.blocks.get(nd.path, {}).items():
-                if (nd.index, fname) in seen or fname not in vars(nd.p):
-                    continue
-                exprs = symbolic.cells(value, np.shape(vars(nd.p)[fname])[1:] if np.ndim(vars(nd.p)[fname]) else ())
-                if exprs is not None and any(name in symbolic.symbols_of(e) for e in exprs.reshape(-1)):
-                    out.fixed[name] = f"block {nd.path}'s {fname} depends on it where the FMU cannot follow"
-                    del found[name]
-                    break
-            if name not in found:
-                break
 
 
 def _check_values(found: dict, independent: list, values: dict, out: Parameters) -> None:
