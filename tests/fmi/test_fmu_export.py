@@ -444,7 +444,7 @@ def test_a_negated_parameter_is_settable(fmus):
 FORMULAS = """
 blockrun: 1
 name: formulas
-params: {a: 0.3, b: 2.0, c: 0.4}
+params: {a: 0.3, b: 2.0, c: 0.4, d: 0.3}
 simulation: {t_end: 0.02, dt: 0.01}
 blocks:
   u:  {type: Constant, value: 1.0}
@@ -452,14 +452,16 @@ blocks:
   g2: {type: Gain, gain: "min(a, b, 0.5) + max(a, 1) + deg(a) + rpm(b) + b % 0.7 - a * b", inputs: [u]}
   g3: {type: Gain, gain: "(a if a > 0.25 else 2 * a) + (1 if a < b else 0) - pi * e", inputs: [u]}
   g4: {type: Gain, gain: "tan(c)", inputs: [u]}
-record: {g1: g1, g2: g2, g3: g3, g4: g4}
+  x:  {type: Integrator, initial: "max(d, 5)", inputs: [u]}
+record: {g1: g1, g2: g2, g3: g3, g4: g4, x: x}
 """
 
 
 def test_the_fmu_computes_a_params_formulas_as_blockrun_does(tmp_path):
     """The formulas of a param (engine/app/fmi/symbolic.py) in C give blockrun's values bit for
     bit; a param that enters a formula through tan stays fixed: numpy may compute tan by its own
-    SIMD code (AVX-512), an ulp away from the C library's tan."""
+    SIMD code (AVX-512), an ulp away from the C library's tan; and so does one that sets an
+    initial state through max(d, 5), where its probes (d near 0.3) change nothing."""
     src = tmp_path / "formulas.yaml"
     src.write_text(FORMULAS)
     target = tmp_path / "formulas.fmu"
@@ -467,6 +469,7 @@ def test_the_fmu_computes_a_params_formulas_as_blockrun_does(tmp_path):
     variables = _variables(str(target))
     assert {n for n, v in variables.items() if "settable" in v.description} == {"a", "b"}
     assert "np.tan" in variables["c"].description
+    assert "reads it where the probes do not show" in variables["d"].description
     for a, b in ((0.45, 3.1), (0.2, 0.9)):
         res = fmpy.simulate_fmu(str(target), output_interval=0.01, start_values={"a": a, "b": b})
         rec = FusedSimulation(compile(load(src), params={"a": repr(a), "b": repr(b)})).run()

@@ -170,7 +170,10 @@ def _uses(plan: Any, variants: list, sym: symbolic.Symbolic, name: str) -> tuple
             # the cells it changes, and those whose formula reads it (a < b may not change)
             cells = set(np.union1d(*diffs).tolist() if len(diffs) > 1 else diffs[0].tolist())
             if exprs is not None:
-                cells |= {c for c, e in enumerate(exprs.reshape(-1)) if name in sym.reads(e)}
+                reading = {c for c, e in enumerate(exprs.reshape(-1)) if name in sym.reads(e)}
+                if reading - cells and (nd.x_shape is not None or nd.xd_shape is not None):
+                    return f"block {nd.path}'s {fname} reads it where the probes do not show, and may set its state", []
+                cells |= reading
             if not cells:
                 continue
             why, rules = _validators_ok(type(nd.block), source or fname)
