@@ -87,6 +87,8 @@ def cases(type_names: Iterable[str]) -> list[dict]:
         if cls is None:
             raise KeyError(f"unknown block type {type_name!r}: is its package installed (entry point "
                            "group 'blockrun.blocks')?")
+        if cls.conformance_exempt:  # declared, with its reason: its own tests cover the backends
+            continue
         found = [c for c in (_case(type_name, cls, shape, index + k) for k, shape in enumerate(((), (3,))))
                  if c is not None]
         out += found or [c for c in [_case(type_name, cls, (4,), index)] if c is not None]

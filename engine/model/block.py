@@ -324,6 +324,10 @@ class Block:
     #: e.g. scalar code uses the math module, whose tan may round differently from numpy's.
     max_ulps: ClassVar[int] = 0
     ulps_reason: ClassVar[str] = ""
+    #: Why the registry-driven conformance test (engine/backends/conformance.py) cannot build
+    #: this block from its `example` params alone, e.g. "needs an .fmu file"; its own tests then
+    #: run it on the backends. "" (the default): the conformance test runs it.
+    conformance_exempt: ClassVar[str] = ""
 
     # -- documentation -------------------------------------------------------------------------
 

@@ -184,16 +184,18 @@ class Scope:
 
     `raw` maps names to numbers, lists or expression strings (as written in YAML);
     `overrides` replace raw values (already-evaluated numbers, or expression strings
-    evaluated in `override_scope`, the parent level for subsystem params).
+    evaluated in `override_scope`, the parent level for subsystem params). `folder` is the
+    folder of the level's file (None: the current folder), for params that name files.
     """
 
     def __init__(self, raw: Mapping[str, Any], file: str = "<diagram>",
                  locs: Mapping[str, Location] | None = None,
                  overrides: Mapping[str, Any] | None = None,
                  override_scope: "Scope | None" = None,
-                 override_locs: Mapping[str, Location] | None = None) -> None:
+                 override_locs: Mapping[str, Location] | None = None, folder: str | None = None) -> None:
         self.raw = dict(raw)
         self.file = file
+        self.folder = folder  # the folder of the level's file: paths in block params are relative to it
         self.locs = dict(locs or {})
         self.values: dict[str, Any] = {}
         self._busy: list[str] = []

@@ -42,6 +42,8 @@ def bind_nodes(graph: TypedGraph, instances: Sequence[Sequence[FlatBlock]], n: i
     nodes_by_index: dict[int, Node] = {}
     for i, fb in enumerate(graph.blocks):
         p = _bind_params(instances, i, n, dt, graph.port_shapes[i])
+        if hasattr(p, "block_path"):  # a block that names itself in messages at run time (the FMU block)
+            p.block_path = fb.path
         blk = fb.block
         xs = blk.state_shape(p)
         start = x_pos

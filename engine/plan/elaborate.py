@@ -197,7 +197,7 @@ class _Elaborator:
                                    path=path, hint=f"did you mean '{near[0]}'?" if near else
                                    f"its params: {', '.join(sub.params) or 'none'}")
         scope = Scope(sub.params, sub.file, {k: sub.params.loc_of(k) for k in sub.params},
-                      overrides=overrides_raw, override_scope=lvl.scope, override_locs=olocs)
+                      overrides=overrides_raw, override_scope=lvl.scope, override_locs=olocs, folder=_folder(sub))
         inner = self.level(sub, path + ".", scope, lvl)
         lvl.subs[spec.name] = inner
         inports = [n for n, s in sub.blocks.items() if s.type == "Inport"]
@@ -318,6 +318,11 @@ class _Level:
         return (path, parts[1])
 
 
+def _folder(d: Diagram) -> str | None:
+    """The folder of `d`'s file (None for a diagram without one: the current folder)."""
+    return str(d.path.parent) if d.path is not None else None
+
+
 def _field_hint(cls: type, name: Any) -> str:
     f = cls.Params.model_fields.get(name) if isinstance(name, str) else None
     if f is None or not f.description:
@@ -355,7 +360,7 @@ def _elaborate(d: Diagram, overrides: dict[str, Any]) -> Elaborated:
                                f"params: {', '.join(d.params) or 'none'}; use 'block.param' for a "
                                "block's parameter")
     scope = Scope(d.params, d.file, {k: d.params.loc_of(k) for k in d.params}, overrides=top_over,
-                  override_locs={k: _value_origin(k, v) for k, v in top_over.items()})
+                  override_locs={k: _value_origin(k, v) for k, v in top_over.items()}, folder=_folder(d))
     el = _Elaborator({k: v for k, v in overrides.items() if "." in k})
     values = scope.evaluate_all()
     top = el.level(d, "", scope, None)

@@ -34,7 +34,8 @@ numbers (±inf, ±1e308, 1e-300, 1e20) in every numeric param: accepted or refus
 contract, never a crash.
 
 `Subsystem` is left out: its params (a diagram path or an inline diagram, and param
-overrides) are covered by the hand-written cases in ``bad/`` (``subsystem_*.yaml``).
+overrides) are covered by the hand-written cases in ``bad/`` (``subsystem_*.yaml``). So is
+`FMU`, whose params need an .fmu file: tests/fmi/test_fmu_block_errors.py has its bad values.
 """
 from __future__ import annotations
 
@@ -54,7 +55,7 @@ from blockrun.engine.model.constraints import Bounds, declared
 from blockrun.engine.model.params import NumericMarker, check_port_count
 
 #: Block types whose params are covered elsewhere (see the module docstring).
-EXCLUDED = {"Subsystem"}
+EXCLUDED = {"Subsystem", "FMU"}
 
 #: The most ports a parameter may create (the `ports` limit, engine/base/limits.py).
 MAX_PORTS = limits.get("ports")

@@ -31,7 +31,8 @@ def runs(tmp_path_factory):
 
 def test_every_registered_block_is_exercised():
     covered = {c["type"] for c in CASES}
-    missing = sorted(set(TYPES) - covered)
+    exempt = {n for n, c in TYPES.items() if c.conformance_exempt}  # each says why (Block.conformance_exempt)
+    missing = sorted(set(TYPES) - covered - exempt)
     assert not missing, (f"{missing}: no generated inputs (scalar, vector of 3 or 4) compile with the "
                          "class's `example` params: give the class an `example` that does")
 
