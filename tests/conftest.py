@@ -28,3 +28,24 @@ def run_text(diagram_text):
         plan = compile(diagram_text(text), **kw)
         return plan, Simulation(plan).run()
     return run
+
+
+@pytest.fixture(scope="session")
+def fmu_of(tmp_path_factory):
+    """Export a diagram (dedented YAML text) with `blockrun export fmu`, once per text; returns
+    the .fmu path (the FMU block's tests: tests/fmi/test_fmu_block*.py, tests/blocks/test_fmu.py)."""
+    import hashlib
+    from blockrun.engine.app.cli import main
+    folder = tmp_path_factory.mktemp("fmus")
+    made: dict[str, Path] = {}
+
+    def make(text: str, name: str = "model") -> Path:
+        text = textwrap.dedent(text)
+        if text not in made:
+            stem = f"{name}_{hashlib.sha256(text.encode()).hexdigest()[:8]}"
+            source = folder / f"{stem}.yaml"
+            source.write_text(text)
+            assert main(["export", "fmu", str(source), "-o", str(folder / f"{stem}.fmu"), "--quiet"]) == 0
+            made[text] = folder / f"{stem}.fmu"
+        return made[text]
+    return make
