@@ -77,7 +77,7 @@ class SimulationFault(Exception):
         self.hint = hint
 
     def format(self) -> str:
-        where = printable(f"{self.block}.{self.port}: ") if self.block else ""
+        where = printable(f"{self.block}.{self.port}: " if self.port else f"{self.block}: ") if self.block else ""
         text = f"runtime error: {where}{printable(self.message)} (t = {self.t:.9g} s, step {self.step})"
         if self.hint:
             text += f"\n  hint: {printable(self.hint)}"
