@@ -27,6 +27,7 @@ nav:
       - blocks/index.md
       - Arithmetic: blocks/arithmetic.md
       - Continuous: blocks/continuous.md
+      - Co-simulation: blocks/cosimulation.md
       - Discrete: blocks/discrete.md
       - Expression: blocks/expression.md
       - Filters: blocks/filters.md

@@ -139,7 +139,8 @@ def _describe(file: str, mtime_ns: int, size: int) -> FmuInfo:
             raise FmuError(f"it has no binary for this platform ({binary})",
                            "build the FMU on this machine (or from its sources/) for this platform")
     mv = md.modelVariables
-    params = [v for v in mv if v.causality == "parameter" and v.variability in ("fixed", "tunable")]
+    params = [v for v in mv if v.causality == "parameter" and v.variability in ("fixed", "tunable")
+              and v.type in _TYPES]  # a String parameter is not one a diagram can set
     grouped = _group(params, "parameters")
     return FmuInfo(Path(file), md.guid, cs.modelIdentifier, bool(cs.canGetAndSetFMUstate),
                    bool(cs.canBeInstantiatedOnlyOncePerProcess),
@@ -271,7 +272,7 @@ class FMU(Block):
     numba and C refuse it. Batch runs instantiate the FMU once per instance (docs/fmi.md).
     """
 
-    family = "fmi"
+    family = "cosimulation"
     Params = _FmuParams
     example = {"path": "model.fmu", "params": {"k": 2.0}}
     not_traced = "calls the FMU's C functions through FMPy at every communication step"
