@@ -66,6 +66,10 @@ GROUPS = [
      "A subsystem is `{type: Subsystem, diagram: file.yaml or an inline diagram, params: {...}}`; "
      "its Inport and Outport blocks are its ports. Errors inside a subsystem file point into that "
      "file."),
+    ("fmu", "FMU blocks",
+     "The `FMU` block runs a co-simulation FMU through FMPy ([Importing FMUs into a diagram]"
+     "(fmi.md#importing-fmus-into-a-diagram)); its file and its `params` are checked when the diagram "
+     "is loaded and compiled."),
     ("cli", "Command line", "Errors in the arguments of `blockrun`; they exit with status 2 too. "
      "tests/engine/test_cli_catalogue.py has a bad-value case for every option of every command."),
     ("limits", "Resource limits", "A diagram that would take too much time or memory is refused before "
@@ -280,6 +284,83 @@ blocks:
 record:
   x: x
 """
+
+CART = """\
+blockrun: 1
+name: cart
+params: {m: 2.0, c: 0.5}
+simulation: {t_end: 1.0, dt: 1.0e-2}
+blocks:
+  force: {type: Inport}
+  friction: {type: Gain, gain: -c, inputs: [v]}
+  net: {type: Sum, signs: "++", inputs: [force, friction]}
+  accel: {type: Gain, gain: 1 / m, inputs: [net]}
+  v: {type: Integrator, inputs: [accel]}
+  x: {type: Integrator, inputs: [v]}
+record:
+  x: x
+"""
+
+
+def _plant(name: str, path: str, extra: str = "") -> dict[str, str]:
+    """A diagram `name`.yaml with an FMU block of `path` (and an `extra` line of its params)."""
+    return {f"{name}.yaml": f"""\
+blockrun: 1
+name: {name}
+simulation: {{t_end: 2.0, dt: 1.0e-2}}
+blocks:
+  push: {{type: Constant, value: 1.0}}
+  plant:
+    type: FMU
+    path: {path}{extra}
+    inputs: [push]
+record:
+  x: plant.x
+"""}
+
+
+UNSTABLE = """\
+blockrun: 1
+name: unstable
+simulation: {t_end: 2.0, dt: 1.0e-3}
+blocks:
+  f: {type: Inport}
+  x: {type: Integrator, initial: 1.0, inputs: [v]}
+  v: {type: Integrator, inputs: [s]}
+  kx: {type: Gain, gain: 1.0e6, inputs: [x]}
+  s: {type: Sum, signs: "++", inputs: [kx, f]}
+record:
+  x: x
+"""
+
+FMU_EXAMPLES = [
+    Example("fmu", "An FMU file that does not exist",
+            "`path` is relative to the file of the diagram that names it.",
+            _plant("plant_missing", "cart_model.fmu"), ["blockrun validate plant_missing.yaml"],
+            "Fix the path, or export the FMU first (`blockrun export fmu cart.yaml -o cart_model.fmu`)."),
+    Example("fmu", "A file that is not an FMU", "",
+            {"notes.fmu": "some notes\n", **_plant("plant_notes", "notes.fmu")},
+            ["blockrun validate plant_notes.yaml"],
+            "Give the path of an FMU: a zip archive with a `modelDescription.xml`."),
+    Example("fmu", "A parameter the FMU does not have",
+            "The names in `params` are the FMU's parameters (causality `parameter`, variability `fixed` "
+            "or `tunable`).", {"cart.yaml": CART, **_plant("plant_param", "cart.fmu", "\n    params: {cc: 1.0}")},
+            ["blockrun export fmu cart.yaml -o cart.fmu --quiet", "blockrun validate plant_param.yaml"],
+            "Use one of the FMU's parameters (`c`); the hint names the nearest, or lists them."),
+    Example("fmu", "A parameter value the FMU refuses",
+            "The params are set before the FMU's initialisation, when the diagram is compiled; the "
+            "message quotes the FMU's log. This blockrun FMU has `m` compiled into its code.",
+            _plant("plant_refused", "cart.fmu", "\n    params: {m: 3.0}"), ["blockrun validate plant_refused.yaml"],
+            "Give a value the FMU accepts; for a blockrun FMU, export it again with `--set m=3`."),
+    Example("runtime", "An FMU whose communication step fails",
+            "When `fmi2DoStep` fails the run stops, quoting the FMU's log and the time; the samples "
+            "recorded before are kept.",
+            {"unstable.yaml": UNSTABLE, **_plant("plant_unstable", "unstable.fmu")},
+            ["blockrun export fmu unstable.yaml -o unstable.fmu --quiet",
+             "blockrun run plant_unstable.yaml --out out/unstable"],
+            "Fix the model inside the FMU (here an unstable loop); run its diagram with blockrun to find "
+            "the block."),
+]
 
 EXAMPLES = [
     Example("cli", "A param that the diagram does not have",
@@ -604,6 +685,9 @@ time. For a longer, random session set a budget:
 `@reproduce_failure(...)` line; reduce it to a small diagram and add it to
 `tests/diagrams/fuzz_found/` with an `# expect:` header, like the catalogue's cases.
 """
+
+
+EXAMPLES += FMU_EXAMPLES
 
 
 def build() -> str:
