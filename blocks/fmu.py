@@ -12,19 +12,20 @@ import re
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Any
 
 import numpy as np
 from pydantic import Field, ValidationError, ValidationInfo, model_validator
 from pydantic.json_schema import SkipJsonSchema
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
-from blockrun.engine import INHERIT, Block, Bounds, ParamsModel, Port, Scalar, SimulationFault, Vector, register
+from blockrun.engine import INHERIT, ParamsModel, Port, SimulationFault, Vector, register
 from blockrun.engine.base import expr as _expr
 from blockrun.engine.base import names
 from blockrun.engine.model.block import param_error
 from blockrun.engine.model.params import field_error
 
+from .discrete import SampleTime, _Sampled
 from .fmu_runtime import FmuCallError, FmuRuntime, Variables
 
 PIP_HINT = "the FMU block runs FMUs through FMPy: pip install 'blockrun[fmi]' (or pip install fmpy)"
@@ -211,7 +212,7 @@ class _FmuParams(ParamsModel):
                                    description="FMU parameters set before initialisation: name -> number or "
                                                "expression of the diagram's params (a list for a vector "
                                                "name[1] ... name[n])")
-    sample_time: Annotated[Scalar, Bounds(gt=0, or_value=INHERIT, unit="s")] = Field(
+    sample_time: SampleTime = Field(
         INHERIT, description="the communication step (a whole multiple of dt), or -1 for the diagram's step dt [s]")
     # Filled in by the validator from the file and the diagram's params; not written by users.
     fmu_file: SkipJsonSchema[str] = Field("", exclude=True)
@@ -252,7 +253,7 @@ class _FmuParams(ParamsModel):
 
 
 @register
-class FMU(Block):
+class FMU(_Sampled):
     """A co-simulation FMU (FMI 2.0) run through FMPy: every ``sample_time`` (the communication
     step h, default the diagram's dt) it sets the FMU's inputs, calls ``fmi2DoStep(t, h)`` and
     holds the outputs until the next hit (zero-order hold).
@@ -300,22 +301,14 @@ class FMU(Block):
     def infer_shapes(self, in_shapes):
         return [p.shape for p in self._out_ports]
 
-    def sample_time(self):
-        ts = float(self.params.sample_time)
-        return INHERIT if ts == INHERIT else ts
-
     def bind(self, values, n, dt, shapes):
-        p = super().bind(values, n, dt, shapes)
-        ts = np.asarray(values.get("sample_time", self.params.sample_time), dtype=float)
-        if np.any(ts != float(self.params.sample_time)):
-            raise param_error("sample_time", "sample_time must be the same for every batch instance")
+        p = super().bind(values, n, dt, shapes)  # p.Ts: the communication step, one for the batch
         if n > 1 and self.info.only_once:
             raise ValueError(f"the FMU can be instantiated only once per process "
                              f"(canBeInstantiatedOnlyOncePerProcess), and a batch of {n} needs {n} instances")
         p.block_path = ""  # the engine's bind fills in the block's path (for messages at run time)
-        p.h = dt if self.sample_time() == INHERIT else float(self.params.sample_time)
         try:
-            p.fmu = FmuRuntime(self.info, self._param_vars, values.get("param_values", np.zeros((n, 0))), n, p.h,
+            p.fmu = FmuRuntime(self.info, self._param_vars, values.get("param_values", np.zeros((n, 0))), n, p.Ts,
                                self._in_vars, self._out_vars, sum(self._out_sizes))
         except FmuCallError as exc:
             raise param_error("params" if self.params.params else "path",

@@ -203,14 +203,15 @@ class FmuRuntime:
             out[list(v.boolean_cells)] = row.call("fmi2GetBoolean", s.getBoolean, list(v.boolean))
         return out
 
-    def _go_to(self, row: _Row, token: int, t: float) -> None:
-        """Put the instance into the state of `token` (see the module docstring)."""
+    def _go_to(self, row: _Row, token: int, t: float) -> _Row:
+        """The row's instance, put into the state of `token` (see the module docstring)."""
         if row.at == token:
-            return
+            return row
         if token in row.states:
             row.call("fmi2SetFMUstate", row.slave.setFMUstate, row.states[token])
-        elif token == 0:
+        elif token == 0:  # a new instance: freeing one unloads its library (FMPy's freeInstance)
             row.free()
+            row = self.rows[row.index] = _Row(self, row.index)
             self._start(row)
         else:
             why = ("it cannot get and set its state (canGetAndSetFMUstate is false), so it can only start "
@@ -218,14 +219,14 @@ class FmuRuntime:
                    f"only the states of its last {KEPT_STATES} communication steps are kept")
             raise FmuCallError(f"cannot go back to the FMU's state at t = {t:.9g} s: {why}", row.index)
         row.at = token
+        return row
 
     def step(self, t: float, u: np.ndarray, xd: np.ndarray) -> np.ndarray:
         """One communication step from t of every row: `u` the input cells (n, cells), `xd` the
         block's discrete state (n, outputs + 1); returns the next discrete state."""
         new = np.empty_like(xd)
-        for row in self.rows:
-            i = row.index
-            self._go_to(row, int(xd[i, -1]), t)
+        for i in range(len(self.rows)):
+            row = self._go_to(self.rows[i], int(xd[i, -1]), t)
             self._set(row, self.inputs, u[i], "inputs")
             row.call(f"fmi2DoStep from t = {t:.9g} s", row.slave.doStep, t, self.h, 0)  # 0: it may be set back
             token, self._next = self._next, self._next + 1

@@ -187,3 +187,22 @@ def test_instances_and_the_extracted_fmu_are_freed_with_the_plan(scale):
     gc.collect()
     assert not os.path.exists(folder)
     assert not any(row.instantiated for row in rows)
+
+
+def test_the_drivers_replay_of_a_faulty_chunk_sets_the_fmu_back(cart):
+    """A NaN elsewhere makes the run driver go back to the chunk's start and replay it step by
+    step (backends/driver.py): the FMU is set back to its state there, so with on_fault="warn"
+    its outputs are those of a run without the fault."""
+    clean = around(cart, "FMU", str(ROOT / "diagrams" / "cart.yaml"))
+    faulty = clean.replace("record:", """  t: {type: Clock}
+  late: {type: Bias, bias: -1.5, inputs: [t]}
+  root: {type: Sqrt, inputs: [late]}
+record:
+  root: root""")
+    want = Simulation(compile(load_text(clean))).run()
+    for backend in (Simulation, FusedSimulation):
+        sim = backend(compile(load_text(faulty)))
+        rec = sim.run(on_fault="warn")
+        assert sim.faults > 0 and sim.first_fault.block == "root"
+        np.testing.assert_array_equal(rec["fmu_x"], want["fmu_x"])
+        np.testing.assert_array_equal(rec["fmu_v"], want["fmu_v"])

@@ -160,3 +160,23 @@ def test_a_failing_step_stops_the_run_with_the_fmus_message_and_keeps_the_rows(f
     step = int(m.group(5))
     assert len(rows) - 1 == step and float(rows[-1][0]) == (step - 1) * 0.01  # every row before the step
     assert f"kept the {step} samples recorded" in err
+
+
+def test_an_fmu_that_cannot_set_its_state_starts_again_on_reset_and_refuses_other_rewinds(cart, tmp_path):
+    from blockrun.engine import Simulation, SimulationFault, compile, load
+    target = tmp_path / "plain.fmu"
+    _rewritten(cart, target, 'canGetAndSetFMUstate="true"', 'canGetAndSetFMUstate="false"')
+    (tmp_path / "host.yaml").write_text(host("plain.fmu"))
+    sim = Simulation(compile(load(tmp_path / "host.yaml")))
+    sim.step(20)
+    first = sim.signal("plant.x")
+    snap = sim.snapshot()
+    sim.step(5)
+    sim.reset()  # back to t = 0: the FMU is instantiated again
+    sim.step(20)
+    assert sim.signal("plant.x") == first
+    sim.restore(snap)
+    with pytest.raises(SimulationFault) as caught:
+        sim.step(1)
+    assert caught.value.block == "plant" and caught.value.t == pytest.approx(0.2)
+    assert "cannot go back to the FMU's state at t = 0.2 s: it cannot get and set its state" in caught.value.message
