@@ -43,10 +43,11 @@ class FmuVar:
     refs: tuple[tuple[str, int], ...]   # (FMI type, value reference) per element
     unit: str
     description: str
+    vector: bool = False     # ``name[1]`` ... ``name[n]``, even for n = 1
 
     @property
     def shape(self) -> tuple:
-        return (len(self.refs),) if len(self.refs) > 1 or "[" in self.name else ()
+        return (len(self.refs),) if self.vector else ()
 
 
 @dataclass(frozen=True)
@@ -92,11 +93,11 @@ def _group(variables: list, what: str) -> tuple[FmuVar, ...]:
                 and len({_TYPES.get(e.type) for e in members.values()}) == 1:
             done.add(base)
             first = members[1]
-            out.append(_var(base, [members[i] for i in sorted(members)], first))
+            out.append(_var(base, [members[i] for i in sorted(members)], first, vector=True))
         elif base is None or base not in done:
             out.append(_var(v.name, [v], v))
     taken: dict[str, str] = {}
-    for var in out:
+    for var in out if what != "parameters" else ():  # params are named as the FMU names them
         if var.port in taken:
             raise FmuError(f"the FMU's {what} '{taken[var.port]}' and '{var.name}' both become the port "
                            f"name '{var.port}'", "blockrun port names are identifiers (docs/fmi.md, Importing)")
@@ -104,14 +105,14 @@ def _group(variables: list, what: str) -> tuple[FmuVar, ...]:
     return tuple(out)
 
 
-def _var(name: str, members: list, first: Any) -> FmuVar:
+def _var(name: str, members: list, first: Any, vector: bool = False) -> FmuVar:
     for v in members:
         if v.type not in _TYPES:
             raise FmuError(f"the FMU's variable '{v.name}' is of type {v.type}, which the FMU block does not "
                            "connect (Real, Integer, Enumeration and Boolean only)")
     unit = first.unit or (first.declaredType.unit if first.declaredType is not None else "") or ""
     return FmuVar(name, _port_name(name), _TYPES[first.type], tuple((v.type, v.valueReference) for v in members),
-                  unit, (first.description or "").strip())
+                  unit, (first.description or "").strip(), vector)
 
 
 @functools.lru_cache(maxsize=32)
@@ -331,7 +332,7 @@ class FMU(_Sampled):
             at += size
             value = cells if port.shape else cells[:, 0]
             outs.append(value.astype({"float": np.float64, "int": np.int64, "bool": np.bool_}[port.dtype]))
-        return outs[0] if len(outs) == 1 else tuple(outs)
+        return outs[0] if len(outs) == 1 else tuple(outs)  # () for an FMU without outputs
 
     def update(self, t, u, x, xd, p):
         n = p.batch_size

@@ -76,3 +76,24 @@ def test_a_batch_gives_each_row_its_params(twice):
         rec = backend(compile(d, batch=[{"kf": 1.0}, {"kf": -4.0}, {"kf": 0.5}])).run()
         y = rec["y"][-1].reshape(3, -1)[:, 0]
         np.testing.assert_array_equal(y, np.array([1.0, -4.0, 0.5]) * (1.0 if shape else 3.0))
+
+
+def _variable(name: str, type_: str = "Real", ref: int = 1, unit: str | None = None, declared: str | None = None):
+    from types import SimpleNamespace
+    return SimpleNamespace(name=name, type=type_, valueReference=ref, unit=unit, description=None,
+                           declaredType=SimpleNamespace(unit=declared) if declared else None)
+
+
+def test_port_names_vectors_and_units_from_variable_names():
+    from blockrun.blocks.fmu import FmuError, _group
+    found = _group([_variable("sticks.left_x", unit="m"), _variable("der(x)", declared="m/s"),
+                    _variable("x[2]", ref=3), _variable("x[1]", ref=2), _variable("y[1]", ref=4),
+                    _variable("y[3]", ref=5), _variable("n", "Integer", 6), _variable("z[1]", ref=7)], "outputs")
+    assert [(v.port, v.shape, v.dtype, v.unit) for v in found] == [
+        ("sticks_left_x", (), "float", "m"), ("der_x", (), "float", "m/s"), ("x", (2,), "float", ""),
+        ("y_1", (), "float", ""), ("y_3", (), "float", ""), ("n", (), "int", ""), ("z", (1,), "float", "")]
+    assert [r for _, r in found[2].refs] == [2, 3]  # x[1], x[2] in index order
+    with pytest.raises(FmuError, match="'a.b' and 'a_b' both become the port name 'a_b'"):
+        _group([_variable("a.b"), _variable("a_b")], "inputs")
+    with pytest.raises(FmuError, match="type String"):
+        _group([_variable("s", "String")], "inputs")
