@@ -97,8 +97,6 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from . import runner
-    from ..plan.compiler import compile
-    from ..format.diagram import load
     if args.plot:  # before the run, not after minutes of it
         from ..output.plotting import require_matplotlib
         require_matplotlib()
@@ -106,8 +104,12 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise DiagramError("--record-every must be at least 1", Location("<command line>"))
     from ..output.parquet import check_format_available
     check_format_available(args.format, "--format csv (the default) or npz")
-    d = load(args.diagram)
     sets = parse_sets(args.sets)
+    if not (args.sticks or args.sweep or args.sweep_file or args.monte_carlo or args.vary):
+        return _run_one(args, sets)
+    from ..plan.compiler import compile
+    from ..format.diagram import load
+    d = load(args.diagram)
     if args.sticks:
         from .live.replay import run_replay
         return run_replay(args, run_options(args), d, sets)
@@ -132,6 +134,23 @@ def cmd_run(args: argparse.Namespace) -> int:
     if plan.n > 1:
         return runner.run_batch(opts, d, plan, out, drive=dask_drive_for(args, opts, d, sets, options, instances))
     return runner.run_single(opts, d, plan, out)
+
+
+def _run_one(args: argparse.Namespace, sets: dict) -> int:
+    """A single run: the diagram loaded, compiled and its fused code generated, or all three
+    from the compile cache (engine/backends/compilecache.py) when nothing they depend on changed."""
+    from . import runner
+    from ..backends.compilecache import compiled
+    options = dict(t_end=number(args.t_end, "--t-end"), dt=number(args.dt, "--dt"), solver=args.solver)
+    check_executor_options(args, None)
+    made = compiled(args.diagram, sets, options, fused=args.backend == "fused")
+    d, plan = made.diagram, made.plan
+    out = Path(args.out) if args.out else path_inside("out", d.name, "the output folder")
+    _print_warnings(d, [plan], args)
+    opts = run_options(args)
+    if not args.force:
+        runner.check_output_size(d, [plan], opts)
+    return runner.run_single(opts, d, plan, out, code=made.code)
 
 
 def cmd_blocks(args: argparse.Namespace) -> int:

@@ -28,7 +28,6 @@ import numpy as np
 from ..base.errors import DiagramError, Location
 from ..plan.cexpr import double_literal
 from .fmi import interface, tunable
-from .fmi.model_description import guid, model_description
 
 C_DIR = Path(__file__).resolve().parent / "fmi" / "c"
 HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
@@ -123,6 +122,7 @@ def export_fmu(d: Any, output: Path, *, sets: dict | None = None, **options: Any
     from ..plan.ccode import CUnavailable, generate_c
     from ..plan.codegen import CodeTooLarge
     from ..plan.compiler import compile
+    from .fmi.model_description import guid, model_description  # here: xml.sax loads urllib
     from .runinfo import version
     from ..backends.ccompile import compiler
     try:

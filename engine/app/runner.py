@@ -70,7 +70,8 @@ def check_output_size(d: Any, plans: list[Any], opts: RunOptions) -> None:
                        hint=f"record every K-th step with --record-every {k} (or more), record fewer signals, "
                             f"or pass --force to write it anyway (or raise it: --limit output_bytes=N)")
 
-def simulation_for(plan: Any, backend: str) -> Any:
+def simulation_for(plan: Any, backend: str, code: Any = None) -> Any:
+    """The backend's simulation of `plan` (`code`: the plan's fused code, if already generated)."""
     if backend in ("numba", "c"):
         from ..plan.codegen import CodeTooLarge
         from ..backends.numba_backend import BackendUnavailable, NumbaSimulation
@@ -85,7 +86,7 @@ def simulation_for(plan: Any, backend: str) -> Any:
         from ..plan.codegen import CodeTooLarge
         from ..backends.fused import FusedSimulation
         try:
-            return FusedSimulation(plan)
+            return FusedSimulation(plan, code)
         except CodeTooLarge as exc:  # wide signals: the interpreter's numpy is the fast way
             print(f"note: {exc}: running the interpreter (--backend interpreted)", file=sys.stderr)
     from ..backends.simulation import Simulation
@@ -138,17 +139,18 @@ class Outcome:
     write_error: OutputError | None = None  # writing the output failed (nothing of it is kept)
 
 def run_plan(opts: RunOptions, d: Any, plan: Any, out: Path, requested: list[str],
-             label: str = "", extra_info: dict | None = None, drive: Any = None) -> Outcome:
+             label: str = "", extra_info: dict | None = None, drive: Any = None, code: Any = None) -> Outcome:
     """Run `plan` and write its signals (one instance) or instance folders (a batch) and run.json
     into `out` (a private folder, see outdir.py). A failed write stops the run and is returned
     in `Outcome.write_error`, its partial files removed. `drive(sim, rec, progress, stop)`, when
-    given, does the stepping instead of ``sim.run`` (the replay of a live flight's stick trace)."""
+    given, does the stepping instead of ``sim.run`` (the replay of a live flight's stick trace);
+    `code` is the plan's fused code when it is already at hand (the compile cache)."""
     from ..output.progress import progress_for
     from ..output.parquet import ParquetStream
     from ..output.recording import Recording
     from ..output.writers import CsvStream
     from ..base.units import header_units
-    sim = simulation_for(plan, opts.backend)
+    sim = simulation_for(plan, opts.backend, code)
     header = Recording(plan).header()
     units = header_units(header, plan.record_units)
     static = dict(run_info(opts, d, plan, header, units), **(extra_info or {}))
@@ -266,14 +268,15 @@ def prepare_folder(out: Path) -> outdir.OutputFolder:
     return folder
 
 def run_single(opts: RunOptions, d: Any, plan: Any, out: Path, *, drive: Any = None,
-               extra_info: dict | None = None, what: str = "") -> int:
-    """One run into `out` (`drive` and `extra_info` as for `run_plan`; `what` is added to the
-    summary line)."""
+               extra_info: dict | None = None, what: str = "", code: Any = None) -> int:
+    """One run into `out` (`drive`, `extra_info` and `code` as for `run_plan`; `what` is added
+    to the summary line)."""
     folder = prepare_folder(out)
     try:
         # signals that come while the figures are drawn or the folder is put in place wait for it
         with stop_on_signals() as requested:
-            outcome = run_plan(opts, d, plan, folder.work, requested, drive=drive, extra_info=extra_info)
+            outcome = run_plan(opts, d, plan, folder.work, requested, drive=drive, extra_info=extra_info,
+                               code=code)
             if outcome.write_error is not None:
                 return failed_writing(folder, outcome.write_error, outcome.info)
             figures, plot_error = None, None

@@ -19,7 +19,7 @@ from typing import Any, Callable, Protocol
 
 import numpy as np
 
-from ..plan.compiler import Plan
+from ..plan.plan import Plan
 from ..base.errors import SimulationFault
 from ..plan.layout import State
 from ..output.recording import Recording

@@ -18,7 +18,7 @@ from . import driver
 from .simulation import Simulation, signal_id
 from ..model.block import NUMPY_DTYPES
 from ..plan.codegen import FusedCode, generate
-from ..plan.compiler import Plan
+from ..plan.plan import Plan
 from ..plan.layout import State, initial_state
 
 

@@ -21,7 +21,7 @@ import numpy as np
 
 from . import driver
 from ..model.block import NUMPY_DTYPES
-from ..plan.compiler import Node, Plan
+from ..plan.plan import Node, Plan
 from ..base.errors import SimulationFault
 from ..plan.layout import State, initial_state
 

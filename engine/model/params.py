@@ -147,7 +147,7 @@ PortCount = Annotated[int, BeforeValidator(_evaluate), AfterValidator(check_port
 class ParamsModel(BaseModel):
     """Base of every block's parameter model: unknown fields are errors; values are frozen."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=False)
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=False, defer_build=True)
 
 
 def field_error(model: type[BaseModel] | BaseModel, field: str, message: str, hint: str = "") -> ValidationError:

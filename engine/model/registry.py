@@ -32,7 +32,10 @@ def _load_entry_points() -> None:
     for cls in STRUCTURAL:
         register(cls)
     for ep in sorted(metadata.entry_points(group="blockrun.blocks"), key=lambda e: (e.name != "core", e.name)):
-        ep.load()
+        loaded = ep.load()
+        register_all = getattr(loaded, "register_all", None)  # a package that imports its modules on demand
+        if callable(register_all):
+            register_all()
 
 
 def get(name: str) -> type[Block] | None:

@@ -30,7 +30,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from ..base.errors import printable
-from .compiler import Node, Plan
+from .plan import Node, Plan
 from .emitter import Emitter
 from .liveness import held_signals, live, producers, step_liveness
 from .numpycalls import NumpyCalls

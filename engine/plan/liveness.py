@@ -6,7 +6,7 @@ needed there, and the code generator (engine/plan/codegen.py) writes no code for
 """
 from __future__ import annotations
 
-from .compiler import Node, Plan
+from .plan import Node, Plan
 
 
 def producers(plan: Plan) -> dict[int, Node]:

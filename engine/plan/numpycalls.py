@@ -12,7 +12,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .compiler import Node, Plan
+from .plan import Node, Plan
 
 _DTYPE_NAMES = {"float": "np.float64", "bool": "np.bool_", "int": "np.int64"}
 

@@ -7,10 +7,9 @@ and writes nothing into them: what a block needs later (its port shapes) is in t
 """
 from __future__ import annotations
 
+import heapq
 import math
 from dataclasses import dataclass
-
-import networkx as nx
 
 from ..base import limits
 from ..base.errors import DiagramError, DiagramWarning
@@ -48,31 +47,51 @@ def type_graph(blocks: list[FlatBlock], dt: float) -> TypedGraph:
 
 
 def _order(blocks: list[FlatBlock]) -> list[int]:
-    """Topological order (edges only into feedthrough inputs); a cycle is a located error."""
-    g = nx.DiGraph()
+    """Topological order (edges only into feedthrough inputs), the smallest index first among
+    the ready blocks (networkx's lexicographical order); a cycle is a located error."""
     index = {fb.path: i for i, fb in enumerate(blocks)}
-    g.add_nodes_from(range(len(blocks)))
+    edges: dict[tuple[int, int], tuple[str, str]] = {}  # (i, j) -> (source port, feedthrough input)
     for j, fb in enumerate(blocks):
         for port, ep in zip(fb.block.input_ports(), fb.inputs):
             if port.feedthrough:
-                i = index[ep[0]]
-                if not g.has_edge(i, j):
-                    g.add_edge(i, j, src=ep[1], dst=port.name)
-    try:
-        return list(nx.lexicographical_topological_sort(g))
-    except nx.NetworkXUnfeasible:
-        cycle = nx.find_cycle(g)
-        parts = []
-        for i, j in cycle:
-            e = g.edges[i, j]
-            parts.append(f"{blocks[i].path}.{e['src']} -> {blocks[j].path}.{e['dst']}")
-        first = blocks[cycle[0][1]]
-        dst_names = [p.name for p in first.block.input_ports()]
-        dst = g.edges[cycle[0]]["dst"]
-        loc = first.input_locs[dst_names.index(dst)] if dst in dst_names else first.spec.loc
-        raise DiagramError("algebraic loop: " + " -> ".join(parts), loc,
-            hint="every block on this loop passes its input straight through; break it with a "
-                 "UnitDelay or an Integrator (their inputs have no direct feedthrough)") from None
+                edges.setdefault((index[ep[0]], j), (ep[1], port.name))
+    after: list[list[int]] = [[] for _ in blocks]
+    waits = [0] * len(blocks)
+    for i, j in edges:
+        after[i].append(j)
+        waits[j] += 1
+    ready = [j for j, w in enumerate(waits) if w == 0]
+    heapq.heapify(ready)
+    order = []
+    while ready:
+        i = heapq.heappop(ready)
+        order.append(i)
+        for j in after[i]:
+            waits[j] -= 1
+            if waits[j] == 0:
+                heapq.heappush(ready, j)
+    if len(order) < len(blocks):
+        _loop_error(blocks, edges)
+    return order
+
+
+def _loop_error(blocks: list[FlatBlock], edges: dict[tuple[int, int], tuple[str, str]]) -> None:
+    """Raise the located error naming one algebraic loop port by port (networkx finds it; it is
+    imported only here, so a diagram without a loop never loads it)."""
+    import networkx as nx
+
+    g = nx.DiGraph()
+    g.add_nodes_from(range(len(blocks)))
+    g.add_edges_from(edges)
+    cycle = nx.find_cycle(g)
+    parts = [f"{blocks[i].path}.{edges[i, j][0]} -> {blocks[j].path}.{edges[i, j][1]}" for i, j in cycle]
+    first = blocks[cycle[0][1]]
+    dst_names = [p.name for p in first.block.input_ports()]
+    dst = edges[cycle[0]][1]
+    loc = first.input_locs[dst_names.index(dst)] if dst in dst_names else first.spec.loc
+    raise DiagramError("algebraic loop: " + " -> ".join(parts), loc,
+        hint="every block on this loop passes its input straight through; break it with a "
+             "UnitDelay or an Integrator (their inputs have no direct feedthrough)")
 
 
 def _period(fb: FlatBlock, dt: float) -> int:
