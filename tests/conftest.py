@@ -28,3 +28,10 @@ def run_text(diagram_text):
         plan = compile(diagram_text(text), **kw)
         return plan, Simulation(plan).run()
     return run
+
+
+@pytest.fixture(autouse=True)
+def _no_compile_cache(monkeypatch):
+    """Tests run without the compile cache (engine/backends/compilecache.py), so that one test's
+    entry never stands in for another's build; tests/engine/test_compile_cache.py switches it on."""
+    monkeypatch.setenv("BLOCKRUN_COMPILE_CACHE", "0")

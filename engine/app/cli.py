@@ -143,7 +143,8 @@ def _run_one(args: argparse.Namespace, sets: dict) -> int:
     from ..backends.compilecache import compiled
     options = dict(t_end=number(args.t_end, "--t-end"), dt=number(args.dt, "--dt"), solver=args.solver)
     check_executor_options(args, None)
-    made = compiled(args.diagram, sets, options, fused=args.backend == "fused")
+    with runner.cache_warnings_to_stderr():
+        made = compiled(args.diagram, sets, options, fused=args.backend == "fused")
     d, plan = made.diagram, made.plan
     out = Path(args.out) if args.out else path_inside("out", d.name, "the output folder")
     _print_warnings(d, [plan], args)

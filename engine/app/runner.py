@@ -77,7 +77,7 @@ def simulation_for(plan: Any, backend: str, code: Any = None) -> Any:
         from ..backends.numba_backend import BackendUnavailable, NumbaSimulation
         from ..backends.c_backend import CSimulation
         try:
-            with _cache_warnings_to_stderr():
+            with cache_warnings_to_stderr():
                 return (CSimulation if backend == "c" else NumbaSimulation)(plan)
         except (BackendUnavailable, CodeTooLarge) as exc:
             raise DiagramError(f"--backend {backend}: {exc}", Location("<command line>"),
@@ -93,7 +93,7 @@ def simulation_for(plan: Any, backend: str, code: Any = None) -> Any:
     return Simulation(plan)
 
 @contextlib.contextmanager
-def _cache_warnings_to_stderr() -> Iterator[None]:
+def cache_warnings_to_stderr() -> Iterator[None]:
     """Print a `CacheWarning` (an unsafe cache folder not used) as ``warning: ...`` on stderr,
     even with --quiet: it explains a slower start and may reveal an attack. Other warnings
     pass on as they came."""

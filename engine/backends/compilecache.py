@@ -7,7 +7,7 @@ format of this cache, blockrun's, Python's and numpy's versions, a fingerprint o
 engine's and the block library's source files (name, size, modification time: an edited
 checkout misses), the diagram's path (as given and resolved) and the SHA-256 of its text,
 the ``--set`` values, ``--t-end``/``--dt``/``--solver``, the limits in force and whether
-fused code is wanted. The entry itself lists the other files the diagram read (subsystem
+fused code is wanted (and up to what size it is generated). The entry itself lists the other files the diagram read (subsystem
 files, by SHA-256 of their text) and the source files of the block classes it uses (by size
 and modification time, for blocks from other packages); a hit re-checks all of them. Any
 mismatch, or an entry that does not read back exactly, is a miss: the diagram is compiled
@@ -136,10 +136,12 @@ def _key(path: str, sets: dict, options: dict, fused: bool) -> str | None:
     except (DiagramError, OSError, RuntimeError):
         return None
     import numpy as np
-    from importlib.metadata import version  # already imported by pydantic's plugin loader
+    from importlib.metadata import version  # run.json's versions import it all the same
+    from ..plan.codegen import MAX_FUSED_ELEMENTS
     parts = [FORMAT, version("blockrun"), sys.version, np.__version__, code_fingerprint(), str(path), resolved,
              _sha(text), sorted((str(k), str(v)) for k, v in sets.items()),
-             sorted((k, repr(v)) for k, v in options.items()), sorted(limits.current().items()), fused]
+             sorted((k, repr(v)) for k, v in options.items()), sorted(limits.current().items()), fused,
+             MAX_FUSED_ELEMENTS]
     return hashlib.sha256(json.dumps(parts, default=repr).encode()).hexdigest()
 
 

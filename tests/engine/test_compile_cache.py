@@ -1,0 +1,222 @@
+"""The compile cache (engine/backends/compilecache.py): a hit gives the same run, and anything
+stale, corrupt or not private is ignored and rebuilt, never trusted."""
+from __future__ import annotations
+
+import hashlib
+import io
+import marshal
+import os
+import pickle
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from blockrun.engine.app.cli import main
+from blockrun.engine.backends import compilecache as cc
+from blockrun.engine.backends.cachedir import CacheWarning
+
+from ..conftest import ROOT
+
+MAIN = textwrap.dedent("""\
+    blockrun: 1
+    name: cached
+    params: {w: 2.0}
+    simulation: {t_end: 0.05, dt: 0.001, solver: rk4}
+    blocks:
+      osc: {type: Subsystem, diagram: osc.yaml, params: {w: w}}
+    record:
+      x: osc.x
+    """)
+SUB = textwrap.dedent("""\
+    blockrun: 1
+    name: osc
+    params: {w: 1.0}
+    blocks:
+      x:   {type: Integrator, initial: 1.0, inputs: [v]}
+      v:   {type: Integrator, initial: 0.0, inputs: [acc]}
+      acc: {type: Gain, gain: -w**2, inputs: [x]}
+      x_out: {type: Outport, inputs: [x]}
+    """)
+OPTIONS = dict(t_end=None, dt=None, solver=None)
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    """A private cache home of this test's own, with the cache switched on; the diagram files."""
+    home = tmp_path / "xdg"
+    home.mkdir()
+    monkeypatch.setenv("XDG_CACHE_HOME", str(home))
+    monkeypatch.setenv(cc.ENV, "1")
+    (tmp_path / "main.yaml").write_text(MAIN)
+    (tmp_path / "osc.yaml").write_text(SUB)
+    monkeypatch.chdir(tmp_path)
+    return home / "blockrun" / "compile"
+
+
+def build(sets=None, **options):
+    return cc.compiled("main.yaml", sets or {}, {**OPTIONS, **options}, fused=True)
+
+
+def entries(folder: Path) -> list[Path]:
+    return sorted(p for p in folder.iterdir() if p.suffix == ".bin")
+
+
+def final_x(made) -> float:
+    from blockrun.engine import FusedSimulation
+    return float(FusedSimulation(made.plan, made.code).run()["x"][-1])
+
+
+def rewrite(entry: Path, change) -> None:
+    """Unpickle the entry, let `change` edit it, write it back with a correct header (as if
+    someone who can write the folder did)."""
+    head, _, payload = entry.read_bytes().partition(b"\n")
+    data = cc._Unpickler(io.BytesIO(payload)).load()
+    change(data)
+    buf = io.BytesIO()
+    cc._Pickler(buf, protocol=pickle.HIGHEST_PROTOCOL).dump(data)
+    payload = buf.getvalue()
+    entry.write_bytes(cc.MAGIC + b" " + hashlib.sha256(payload).hexdigest().encode() + b"\n" + payload)
+
+
+def test_second_build_is_a_hit_with_the_same_plan_and_code(cache):
+    first = build()
+    second = build()
+    assert (first.hit, second.hit) == (False, True)
+    assert second.code.source == first.code.source and second.code.sha256 == first.code.sha256
+    assert second.plan.n_steps == first.plan.n_steps and second.diagram.name == "cached"
+    assert final_x(second) == final_x(first)
+    assert len(entries(cache)) == 1
+    assert oct(os.stat(entries(cache)[0]).st_mode & 0o777) == "0o600"
+
+
+def test_the_cli_run_from_the_cache_writes_the_same_signals(cache, tmp_path):
+    assert main(["main.yaml", "--out", "a", "--quiet"]) == 0
+    assert main(["main.yaml", "--out", "b", "--quiet"]) == 0
+    assert len(entries(cache)) == 1
+    assert (tmp_path / "a" / "signals.csv").read_bytes() == (tmp_path / "b" / "signals.csv").read_bytes()
+
+
+@pytest.mark.parametrize("change", ["main", "sub", "set", "t_end", "solver"])
+def test_anything_compile_depends_on_changes_the_result(cache, tmp_path, change):
+    before = build()
+    sets, options = {}, {}
+    if change == "main":
+        (tmp_path / "main.yaml").write_text(MAIN.replace("w: 2.0", "w: 3.0"))
+    elif change == "sub":
+        (tmp_path / "osc.yaml").write_text(SUB.replace("initial: 1.0", "initial: 2.0"))
+    elif change == "set":
+        sets = {"w": "3.0"}
+    elif change == "t_end":
+        options = {"t_end": 0.02}
+    else:
+        options = {"solver": "euler"}
+    after = build(sets, **options)
+    assert not after.hit
+    assert final_x(after) != final_x(before)
+    assert build(sets, **options).hit  # and the new entry is used from then on
+
+
+def test_an_edited_engine_misses(cache, monkeypatch):
+    build()
+    monkeypatch.setattr(cc, "code_fingerprint", lambda: "edited")
+    assert not build().hit
+
+
+def test_a_changed_block_module_misses(cache):
+    build()
+    rewrite(entries(cache)[0], lambda e: e.update(modules=[(f, size + 1, mtime) for f, size, mtime in e["modules"]]))
+    assert not build().hit
+
+
+@pytest.mark.parametrize("damage", ["flip", "truncate", "header", "empty", "not a pickle"])
+def test_a_corrupt_entry_is_ignored_and_rebuilt(cache, damage):
+    good = build()
+    entry = entries(cache)[0]
+    data = entry.read_bytes()
+    if damage == "flip":
+        data = data[:-100] + bytes([data[-100] ^ 0xFF]) + data[-99:]
+    elif damage == "truncate":
+        data = data[: len(data) // 2]
+    elif damage == "header":
+        data = b"blockrun-compile-cache " + b"0" * 64 + data[data.index(b"\n"):]
+    elif damage == "empty":
+        data = b""
+    else:
+        payload = b"this is not a pickle"
+        data = cc.MAGIC + b" " + hashlib.sha256(payload).hexdigest().encode() + b"\n" + payload
+    entry.write_bytes(data)
+    again = build()
+    assert not again.hit and final_x(again) == final_x(good)
+    assert build().hit  # rebuilt: the entry was rewritten whole
+
+
+def test_code_whose_source_does_not_match_its_hash_never_runs(cache, monkeypatch):
+    build()
+    monkeypatch.delenv("BLOCKRUN_PLANTED", raising=False)
+    planted = marshal.dumps(compile("import os\nos.environ['BLOCKRUN_PLANTED'] = '1'\n", "<planted>", "exec"))
+
+    def plant(e):
+        e["code"]["bytecode"] = planted
+        e["code"]["source"] += "\n# changed\n"
+    rewrite(entries(cache)[0], plant)
+    again = build()
+    assert not again.hit and "BLOCKRUN_PLANTED" not in os.environ
+
+
+def test_an_entry_writable_by_others_is_not_read(cache):
+    build()
+    entry = entries(cache)[0]
+    os.chmod(entry, 0o666)
+    with pytest.warns(CacheWarning, match="writable by other users"):
+        assert not build().hit
+
+
+def test_an_entry_that_is_a_symlink_is_not_read(cache, tmp_path):
+    build()
+    entry = entries(cache)[0]
+    elsewhere = tmp_path / "elsewhere.bin"
+    elsewhere.write_bytes(entry.read_bytes())
+    entry.unlink()
+    entry.symlink_to(elsewhere)
+    with pytest.warns(CacheWarning, match="symlink"):
+        assert not build().hit
+
+
+def test_a_cache_folder_writable_by_others_is_not_used(cache):
+    cache.mkdir(parents=True, mode=0o700)
+    os.chmod(cache, 0o777)
+    with pytest.warns(CacheWarning, match="writable by other users"):
+        made = build()
+    assert not made.hit and not entries(cache)
+    assert final_x(made) == final_x(build())
+
+
+def test_switched_off_it_writes_nothing(cache, monkeypatch):
+    monkeypatch.setenv(cc.ENV, "0")
+    assert not build().hit and not build().hit
+    assert not cache.exists()
+
+
+def test_a_diagram_that_does_not_load_is_an_error_not_a_cache_entry(cache, tmp_path):
+    (tmp_path / "main.yaml").write_text(MAIN.replace("Subsystem", "Subsytem"))
+    with pytest.raises(Exception, match="Subsytem"):
+        build()
+    assert not cache.exists() or not entries(cache)
+
+
+def test_a_cache_hit_imports_no_yaml_networkx_or_compiler(cache, tmp_path):
+    """The default command, run twice: the second run (a hit) loads none of what compiling needs."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    script = ("import sys; from blockrun.engine.app.cli import main; code = main(sys.argv[1:]); "
+              "heavy = sorted(m for m in sys.modules if m.split('.')[0] in ('yaml', 'networkx', 'pandas', "
+              "'pyarrow', 'matplotlib', 'jsonschema', 'ruamel', 'numba') or m in ('blockrun.engine.plan.compiler', "
+              "'blockrun.engine.format.diagram')); print('HEAVY', heavy); sys.exit(code)")
+    argv = [sys.executable, "-c", script, "main.yaml", "--out", "o", "--quiet"]
+    first = subprocess.run(argv, cwd=tmp_path, env=env, capture_output=True, text=True)
+    second = subprocess.run(argv, cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert first.returncode == 0 and second.returncode == 0, first.stderr + second.stderr
+    assert "'yaml'" in first.stdout  # the first run loads the YAML ...
+    assert "HEAVY []" in second.stdout  # ... the second does not need to
