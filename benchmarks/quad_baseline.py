@@ -78,7 +78,10 @@ def initial_state() -> list:
 
 
 def derivatives(s, left_x, left_y, right_x, right_y, x_d, y_d):
-    """The closed loop's state derivative: controller (9)-(18), motors (8), plant (7)."""
+    """The closed loop's state derivative: controller (9)-(18), motors (8), plant (7); then,
+    after the 18 derivatives, what the diagram records that is not a state: the motor
+    voltages u1..u4 of eq. (18) and the desired angles phi_d, theta_d (the RK4 loops read
+    only the first 18 values)."""
     (x, y, z, vx, vy, vz, phi, theta, psi, p, q, r,
      w1, w2, w3, w4, psi_d, z_d) = s
     speed = math.sqrt(vx * vx + vy * vy + vz * vz)
@@ -117,10 +120,11 @@ def derivatives(s, left_x, left_y, right_x, right_y, x_d, y_d):
     o3 = math.sqrt(max(t_ - ph + th - ps, 0.0))
     o4 = -math.sqrt(max(t_ - ph - th + ps, 0.0))
     # motor voltages, eq. (18), and motors, eq. (8): Omega' = (Omega_idle U - Omega) / tc
-    dw1 = (OMEGA_IDLE * (U_FB * w1 + U_FF * o1) - w1) / TC
-    dw2 = (OMEGA_IDLE * (U_FB * w2 + U_FF * o2) - w2) / TC
-    dw3 = (OMEGA_IDLE * (U_FB * w3 + U_FF * o3) - w3) / TC
-    dw4 = (OMEGA_IDLE * (U_FB * w4 + U_FF * o4) - w4) / TC
+    u1, u2, u3, u4 = U_FB * w1 + U_FF * o1, U_FB * w2 + U_FF * o2, U_FB * w3 + U_FF * o3, U_FB * w4 + U_FF * o4
+    dw1 = (OMEGA_IDLE * u1 - w1) / TC
+    dw2 = (OMEGA_IDLE * u2 - w2) / TC
+    dw3 = (OMEGA_IDLE * u3 - w3) / TC
+    dw4 = (OMEGA_IDLE * u4 - w4) / TC
     # rotor thrust and torques, eq. (3)
     s1, s2, s3, s4 = w1 * w1, w2 * w2, w3 * w3, w4 * w4
     thrust = K * (s1 + s2 + s3 + s4)
@@ -136,7 +140,7 @@ def derivatives(s, left_x, left_y, right_x, right_y, x_d, y_d):
     dq = ((IZ - IX) * p * r + t_theta) / IY
     dr = ((IX - IY) * p * q + t_psi) / IZ
     return (vx, vy, vz, ax, ay, az, p, q, r, dp, dq, dr,
-            dw1, dw2, dw3, dw4, psi_dot_d, z_dot_d)
+            dw1, dw2, dw3, dw4, psi_dot_d, z_dot_d, u1, u2, u3, u4, phi_d, theta_d)
 
 
 def run_python(n_steps: int, dt: float = DT, record: bool = False):
@@ -168,6 +172,41 @@ def run_python(n_steps: int, dt: float = DT, record: bool = False):
         zs.append(s[2])
         psis.append(s[8])
         return s, (ts, zs, psis)
+    return s
+
+
+#: the columns of quad_fl.yaml's signals.csv, in its order
+CSV_HEADER = ("time,x,y,z,phi,theta,psi,vx,vy,vz,omega1,omega2,omega3,omega4,u1,u2,u3,u4,"
+              "z_d,psi_d,phi_d,theta_d")
+
+
+def run_python_csv(n_steps: int, path, dt: float = DT) -> list:
+    """`run_python` writing what ``blockrun diagrams/quad_fl.yaml`` writes: signals.csv with
+    the time and 21 columns at every t_k and at the end, each float as its repr (the shortest
+    text that reads back exactly), a line at a time, as an engineer would write it by hand.
+    Returns the final state."""
+    s = initial_state()
+    h2, h6 = 0.5 * dt, dt / 6.0
+    row, last = 0, len(SCRIPT) - 1
+    x_d = y_d = 0.0
+    with open(path, "w") as f:
+        f.write(CSV_HEADER + "\n")
+        for k in range(n_steps + 1):
+            t = k * dt
+            while row < last and t >= SCRIPT[row + 1][0] - JUMP_TOL * max(1.0, SCRIPT[row + 1][0]):
+                row += 1
+            _, lx, ly, rx, ry = SCRIPT[row]
+            if rx != 0.0 or ry != 0.0:
+                x_d, y_d = s[0], s[1]
+            k1 = derivatives(s, lx, ly, rx, ry, x_d, y_d)
+            f.write(",".join(map(repr, (t, s[0], s[1], s[2], s[6], s[7], s[8], s[3], s[4], s[5], s[12], s[13],
+                                        s[14], s[15], *k1[18:22], s[17], s[16], k1[22], k1[23]))) + "\n")
+            if k == n_steps:
+                break
+            k2 = derivatives([a + h2 * b for a, b in zip(s, k1)], lx, ly, rx, ry, x_d, y_d)
+            k3 = derivatives([a + h2 * b for a, b in zip(s, k2)], lx, ly, rx, ry, x_d, y_d)
+            k4 = derivatives([a + dt * b for a, b in zip(s, k3)], lx, ly, rx, ry, x_d, y_d)
+            s = [a + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4 in zip(s, k1, k2, k3, k4)]
     return s
 
 

@@ -14,14 +14,27 @@ from .atomic import StreamedFile, atomic_write, remove_temporary, temporary_besi
 from .recording import Recording
 
 
+def csv_lines(table: np.ndarray) -> str:
+    """The rows of a 2-D table as CSV lines, each number as Python's repr of the float (the
+    shortest text that reads back as exactly the same double: ``0.1``, ``1e-05``, ``-0.0``,
+    ``5e-324``, ``nan``, ``inf``). Booleans and integers are written as floats (``1.0``).
+
+    One ``repr`` of the whole table as nested lists formats every float in C, about a third
+    faster than a ``repr`` call per value; a float's repr has no ``", "`` or ``"], ["`` in it,
+    so the separators are exactly those of the lists."""
+    rows = np.asarray(table, dtype=float).tolist()
+    if not rows:
+        return ""
+    return repr(rows)[2:-2].replace("], [", "\n").replace(", ", ",") + "\n"
+
+
 def write_csv(rec: Recording, path: Path, instance: int = 0) -> None:
-    """CSV with a header line; numbers at 17 significant digits, so values round-trip exactly."""
+    """CSV with a header line; numbers as the shortest text that round-trips (`csv_lines`)."""
     table = rec.table(instance)
 
     def write(f: Any) -> None:
         f.write(",".join(rec.header()) + "\n")
-        for row in table:
-            f.write(",".join(repr(float(v)) for v in row) + "\n")
+        f.write(csv_lines(table))
     atomic_write(path, write)
 
 
@@ -37,8 +50,8 @@ class CsvStream(StreamedFile):
         self._guarded(self.f.write, ",".join(header) + "\n")
 
     def write(self, times: np.ndarray, table: np.ndarray) -> None:
-        rows = np.concatenate([np.asarray(times, dtype=float)[:, None], table], axis=1)
-        self._guarded(self.f.write, "".join(",".join(map(repr, map(float, row))) + "\n" for row in rows))
+        rows = np.concatenate([np.asarray(times, dtype=float)[:, None], np.asarray(table, dtype=float)], axis=1)
+        self._guarded(self.f.write, csv_lines(rows))
 
     def close(self) -> None:
         self._guarded(self.f.close)
