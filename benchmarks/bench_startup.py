@@ -1,23 +1,45 @@
-"""Workload 4: start-up, the wall time of two `blockrun` commands as fresh processes.
+"""Workload 4: whole commands (#14 item 1), CPU seconds of fresh `blockrun` processes, side by
+side with the hand-written loop that writes the same signals.csv.
 
-`blockrun validate diagrams/quad_fl.yaml` (import, load, elaborate, compile) and a first run
-of 100 steps, `blockrun diagrams/quad_fl.yaml --t-end 0.1 --out <tmp>` (the same, plus code
-generation, the run and writing signals.csv and run.json). Median of 3, wall clock.
+- start-up: ``blockrun diagrams/quad_fl.yaml --t-end 0.001 --out <tmp>`` (import, load,
+  compile, code generation, one step, signals.csv and run.json), with the compile cache warm
+  (the second run of an unchanged diagram: what a user sees from then on) and switched off
+  (``BLOCKRUN_COMPILE_CACHE=0``: a first run, or a changed diagram);
+- the whole default command ``blockrun diagrams/quad_fl.yaml --out <tmp>`` (the 25 s flight);
+- stepping + recording = CPU(whole command) - CPU(start-up command), against
+  `quad_baseline.run_python_csv` (plain Python floats, the same 22 columns written with repr);
+- the same with ``--backend numba``, its disk cache warm.
+
+CPU time of a child is its user + system time (``resource.getrusage(RUSAGE_CHILDREN)``), median
+of 3 runs (1 with --quick) after one untimed run that warms the caches. Children run as an
+installed blockrun does, writing and reading .pyc files (PYTHONDONTWRITEBYTECODE unset).
 """
 from __future__ import annotations
 
+import os
+import resource
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-from .common import QUAD_FL, ROOT, Row, wall_time
+import numpy as np
+
+from . import quad_baseline as qb
+from .common import QUAD_FL, ROOT, Row, cpu_time, ratio
 
 WORKLOAD = "startup"
-TITLE = "4. Start-up (fresh processes, wall time)"
-ABOUT = "Wall time of the whole command as a subprocess, median of 3 runs."
-COLUMNS = ["system", "wall s", "note"]
+TITLE = "4. Whole commands (fresh processes, CPU seconds)"
+ABOUT = ("CPU seconds (user + system) of `blockrun` commands run as fresh processes on diagrams/quad_fl.yaml "
+         "(the 25 s flight, 25,000 RK4 steps, 22 CSV columns), median of 3 after a warm-up run; "
+         "`vs Python` compares stepping + recording (whole command - start-up command) with the "
+         "hand-written Python loop that writes the same signals.csv; `x real time` is 25 s / CPU s.")
+COLUMNS = ["system", "CPU s", "vs Python", "x real time", "note"]
+
+FLIGHT_S = 25.0
+STEPS = 25_000
 
 
 def _blockrun_command() -> list[str]:
@@ -31,26 +53,95 @@ def _blockrun_command() -> list[str]:
     return [sys.executable, "-c", "import sys; from blockrun.engine.app.cli import main; sys.exit(main())"]
 
 
-def _timed(argv: list[str]) -> float:
-    def once():
-        done = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True)
+def child_cpu(argv: list[str], repeats: int, env: dict[str, str] | None = None) -> float:
+    """Median CPU seconds of `repeats` runs of `argv` as a child process, after one warm-up run."""
+    env = {k: v for k, v in (env or os.environ).items() if k != "PYTHONDONTWRITEBYTECODE"}
+    times = []
+    for i in range(repeats + 1):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        done = subprocess.run(argv, cwd=ROOT, env=env, capture_output=True, text=True)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
         if done.returncode != 0:
             raise RuntimeError(f"{' '.join(argv)} exited with {done.returncode}:\n{done.stderr}")
-    wall, _ = wall_time(once)
-    return wall
+        if i:
+            times.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
+    return statistics.median(times)
+
+
+def _numba_available() -> bool:
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return False
+    return True
 
 
 def run(quick: bool) -> list[Row]:
-    exe = _blockrun_command()
-    diagram = str(QUAD_FL.relative_to(ROOT))
-    rows = [Row(WORKLOAD, "blockrun validate diagrams/quad_fl.yaml", wall_s=_timed([*exe, "validate", diagram]),
-                note="import, load, elaborate, compile")]
-    with tempfile.TemporaryDirectory(prefix="blockrun-bench-") as out:
-        wall = _timed([*exe, diagram, "--t-end", "0.1", "--out", out])
-    rows.append(Row(WORKLOAD, "blockrun diagrams/quad_fl.yaml --t-end 0.1", wall_s=wall,
-                    note="100 steps: the above, code generation, run, signals.csv and run.json"))
+    repeats = 1 if quick else 3
+    exe = [*_blockrun_command(), str(QUAD_FL.relative_to(ROOT))]
+    rows: list[Row] = []
+    with tempfile.TemporaryDirectory(prefix="blockrun-bench-") as tmp:
+        out = ["--out", str(Path(tmp) / "out"), "--quiet"]
+        floor = child_cpu([sys.executable, "-c", "import numpy"], repeats)
+        rows.append(Row(WORKLOAD, "python -c 'import numpy'", cpu_s=floor, note="the floor: Python and numpy"))
+        no_cache = dict(os.environ, BLOCKRUN_COMPILE_CACHE="0")
+        cold = child_cpu([*exe, "--t-end", "0.001", *out], repeats, no_cache)
+        rows.append(Row(WORKLOAD, "start-up, no compile cache", cpu_s=cold,
+                        note="--t-end 0.001 with BLOCKRUN_COMPILE_CACHE=0: import, load, compile, code generation"))
+        start = child_cpu([*exe, "--t-end", "0.001", *out], repeats)
+        rows.append(Row(WORKLOAD, "start-up (--t-end 0.001)", cpu_s=start,
+                        note="compile cache warm: import, the cached plan and code, 1 step, signals.csv, run.json"))
+        hand, _ = cpu_time(lambda: qb.run_python_csv(STEPS, Path(tmp) / "hand.csv"), repeats)
+        whole = child_cpu([*exe, *out], repeats)
+        rows.append(Row(WORKLOAD, "blockrun diagrams/quad_fl.yaml", cpu_s=whole, x_real_time=ratio(FLIGHT_S, whole),
+                        note="the whole default command (fused backend, signals.csv)"))
+        rows.append(Row(WORKLOAD, "  stepping + recording", cpu_s=whole - start, vs_python=ratio(whole - start, hand),
+                        x_real_time=ratio(FLIGHT_S, whole - start), note="whole command - start-up command"))
+        rows.append(Row(WORKLOAD, "hand-written Python loop + CSV", cpu_s=hand, vs_python=1.0,
+                        x_real_time=ratio(FLIGHT_S, hand), note="quad_baseline.run_python_csv, in process"))
+        if _numba_available():
+            nb_start = child_cpu([*exe, "--backend", "numba", "--t-end", "0.001", *out], repeats)
+            nb_whole = child_cpu([*exe, "--backend", "numba", *out], repeats)
+            rows.append(Row(WORKLOAD, "start-up, --backend numba", cpu_s=nb_start,
+                            note="--t-end 0.001, numba's cache warm (importing numba is most of it)"))
+            rows.append(Row(WORKLOAD, "blockrun ... --backend numba", cpu_s=nb_whole,
+                            x_real_time=ratio(FLIGHT_S, nb_whole), note="the whole command, numba's cache warm"))
+            rows.append(Row(WORKLOAD, "  stepping + recording (numba)", cpu_s=nb_whole - nb_start,
+                            vs_python=ratio(nb_whole - nb_start, hand), x_real_time=ratio(FLIGHT_S, nb_whole - nb_start),
+                            note="whole command - start-up command: nearly all of it is writing the CSV"))
+        rows += _writer_rows(hand)
     return rows
 
 
+def _writer_rows(hand: float) -> list[Row]:
+    """signals.csv's writer alone on a table of quad_fl's size, against a repr call per value
+    (the writer before #14)."""
+    from blockrun.engine.output.writers import csv_lines
+
+    rng = np.random.default_rng(14)
+    table = rng.standard_normal((STEPS + 1, 22)) * 10.0 ** rng.integers(-6, 4, size=(STEPS + 1, 22))
+    per_value, _ = cpu_time(lambda: "".join(",".join(map(repr, map(float, row))) + "\n" for row in table))
+    whole, _ = cpu_time(lambda: csv_lines(table))
+    return [Row(WORKLOAD, "CSV writer: csv_lines", cpu_s=whole, note="25,001 x 22 doubles to text (engine/output/writers.py)"),
+            Row(WORKLOAD, "CSV writer: repr per value", cpu_s=per_value, note="the same text, one repr call per value (before)")]
+
+
+def _cpu(rows: list[Row], system: str) -> float | None:
+    return next((r.cpu_s for r in rows if r.system == system), None)
+
+
+def _target(text: str, value: float | None, shown: str, ok) -> tuple[str, str, bool | None]:
+    return (text, "" if value is None else shown.format(value), None if value is None else ok(value))
+
+
 def targets(rows: list[Row]) -> list[tuple[str, str, bool | None]]:
-    return []
+    start = _cpu(rows, "start-up (--t-end 0.001)")
+    step = next((r.vs_python for r in rows if r.system == "  stepping + recording"), None)
+    whole = next((r.x_real_time for r in rows if r.system == "blockrun diagrams/quad_fl.yaml"), None)
+    numba = next((r.x_real_time for r in rows if r.system == "blockrun ... --backend numba"), None)
+    return [_target("start-up + load + compile of quad_fl < 0.25 s CPU", start, "{:.3f} s", lambda v: v < 0.25),
+            _target("stepping + recording <= 1.0x the hand loop writing the same CSV", step, "{:.2f}x",
+                    lambda v: v <= 1.0),
+            _target("whole default command >= 40x real time", whole, "{:.3g}x", lambda v: v >= 40),
+            _target("whole command with --backend numba (cache warm) >= 500x real time", numba, "{:.3g}x",
+                    lambda v: v >= 500)]

@@ -53,6 +53,7 @@ class Row:
     steps: int | None = None              # steps timed per repeat
     cpu_s_per_step: float | None = None   # median CPU time / (instances * steps) [s]
     wall_s: float | None = None           # median wall time of a whole command [s]
+    cpu_s: float | None = None            # median CPU time of a whole command, or a part of one [s]
     vs_numba: float | None = None         # cpu_s_per_step / the hand-written numba baseline's
     vs_python: float | None = None        # cpu_s_per_step / the straight-line Python baseline's
     vs_numpy: float | None = None         # cpu_s_per_step / the hand-written batched numpy's (same N)
@@ -151,6 +152,7 @@ COLUMNS: dict[str, Callable[[Row], str]] = {
     "steps": lambda r: "" if r.steps is None else f"{r.steps:,}",
     "CPU us/step": lambda r: us(r.cpu_s_per_step),
     "wall s": lambda r: "" if r.wall_s is None else f"{r.wall_s:.3f}",
+    "CPU s": lambda r: "" if r.cpu_s is None else f"{r.cpu_s:.3f}",
     "vs numba": lambda r: times(r.vs_numba),
     "vs Python": lambda r: times(r.vs_python),
     "vs numpy": lambda r: times(r.vs_numpy),

@@ -19,13 +19,9 @@ def csv_lines(table: np.ndarray) -> str:
     shortest text that reads back as exactly the same double: ``0.1``, ``1e-05``, ``-0.0``,
     ``5e-324``, ``nan``, ``inf``). Booleans and integers are written as floats (``1.0``).
 
-    One ``repr`` of the whole table as nested lists formats every float in C, about a third
-    faster than a ``repr`` call per value; a float's repr has no ``", "`` or ``"], ["`` in it,
-    so the separators are exactly those of the lists."""
-    rows = np.asarray(table, dtype=float).tolist()
-    if not rows:
-        return ""
-    return repr(rows)[2:-2].replace("], [", "\n").replace(", ", ",") + "\n"
+    The table becomes lists of Python floats in one step (``tolist``), so each value costs one
+    repr and nothing else; formatting the floats is then nearly all of the time."""
+    return "".join([",".join(map(repr, row)) + "\n" for row in np.asarray(table, dtype=float).tolist()])
 
 
 def write_csv(rec: Recording, path: Path, instance: int = 0) -> None:
