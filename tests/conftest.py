@@ -1,6 +1,7 @@
 """Shared test helpers."""
 from __future__ import annotations
 
+import os
 import textwrap
 from pathlib import Path
 
@@ -33,5 +34,6 @@ def run_text(diagram_text):
 @pytest.fixture(autouse=True)
 def _no_compile_cache(monkeypatch):
     """Tests run without the compile cache (engine/backends/compilecache.py), so that one test's
-    entry never stands in for another's build; tests/engine/test_compile_cache.py switches it on."""
-    monkeypatch.setenv("BLOCKRUN_COMPILE_CACHE", "0")
+    entry never stands in for another's build; tests/engine/test_compile_cache.py switches it on.
+    BLOCKRUN_TEST_COMPILE_CACHE=1 runs them all with it on (run twice: the second run hits)."""
+    monkeypatch.setenv("BLOCKRUN_COMPILE_CACHE", os.environ.get("BLOCKRUN_TEST_COMPILE_CACHE", "0"))
