@@ -10,6 +10,7 @@ reports the fault exactly as it would have, naming the first block and port.
 """
 from __future__ import annotations
 
+from array import array
 from typing import Any, Callable, Sequence
 
 import numpy as np
@@ -143,40 +144,67 @@ class FusedSimulation(driver.Driven):
     # -- the backend protocol (driver.py) ---------------------------------------------------------
 
     def advance(self, stop: int, every: int, rows: list) -> None:
-        step, dt = self.code.step, self.plan.dt
+        k0 = self.k
+        if stop <= k0:
+            return
+        if every <= 0:
+            self._steps(stop, 0, None)
+        elif self.code.batch:
+            first = k0 + (-k0) % every
+            table = np.empty((max(0, (stop - 1 - first) // every + 1), self._width, self.plan.n))
+            try:
+                self._steps(stop, every, table)
+            finally:  # the rows of the steps done (all of them, or up to an interrupt)
+                rows.append(table[:self._done])
+        else:
+            cells = array("d")
+            try:
+                self._steps(stop, every, cells.extend)
+            finally:
+                del cells[self._done * self._width:]  # a row whose step did not finish
+                rows.append(cells)
+
+    def _steps(self, stop: int, every: int, sink: Any) -> None:
+        """Steps k .. stop - 1; the row of each step with k % every == 0 goes into `sink` (batch:
+        the next (width, N) row of a table, scalar: a float array's ``extend``); `_done` counts
+        the rows of the steps that finished."""
+        step, dt, batch = self.code.step, self.plan.dt, self.code.batch
         X, XD, H, HOST, k = self.X, self.XD, self.H, self.HOST, self.k
+        self._done = done = 0
         try:
             if every <= 0:
                 while k < stop:
-                    X, _ = step(k * dt, k, X, XD, H, HOST)
+                    X = step(k * dt, k, X, XD, H, HOST, None)
                     k += 1
             else:
                 while k < stop:
-                    X, row = step(k * dt, k, X, XD, H, HOST)
-                    if k % every == 0:
-                        rows.append(row)
+                    if k % every:
+                        X = step(k * dt, k, X, XD, H, HOST, None)
+                    else:
+                        X = step(k * dt, k, X, XD, H, HOST, sink[done] if batch else sink)
+                        self._done = done = done + 1
                     k += 1
         finally:
             self.X, self.k = list(X), k
             self._seen = None
 
     def table(self, rows: list) -> np.ndarray:
-        n = self.plan.n
-        if not rows:
-            return np.zeros((0, n, self._width))
-        if self.code.batch:
-            width = len(rows[0])
-            table = np.empty((len(rows), width, n))  # contiguous writes of each cell's N values
-            for i, r in enumerate(rows):
-                for j, c in enumerate(r):
-                    table[i, j] = c
-            return table.transpose(0, 2, 1)
-        return np.asarray(rows, dtype=float).reshape(len(rows), 1, -1)
+        n, width = self.plan.n, self._width
+        if self.code.batch:  # (rows, width, N) tables, each cell's N values contiguous
+            tables = [t for t in rows if len(t)]
+            if not tables:
+                return np.zeros((0, n, width))
+            return (tables[0] if len(tables) == 1 else np.concatenate(tables)).transpose(0, 2, 1)
+        cells = rows[0] if len(rows) == 1 else array("d", b"".join(rows))
+        return np.frombuffer(cells, dtype=float).reshape(-1, 1, width) if len(cells) else np.zeros((0, n, width))
 
     def record_row(self) -> np.ndarray:
         row = self.code.record_now(self.t, self.k, self.X, self.XD, self.H, self.HOST)
         if self.code.batch:
-            return self.table([row])[0]
+            table = np.empty((self._width, self.plan.n))
+            for j, cell in enumerate(row):
+                table[j] = cell
+            return table.T
         return np.array(row, dtype=float).reshape(1, -1)
 
     def state_finite(self) -> bool:

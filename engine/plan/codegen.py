@@ -2,8 +2,9 @@
 
 `generate(plan, batch)` turns an execution plan into the source of three functions:
 
-    step(t, k, X, XD, H, HOST) -> (X_next, rec)   one whole step from t_k: outputs, discrete
-                                                   updates, every solver stage, the new state
+    step(t, k, X, XD, H, HOST, R) -> X_next       one whole step from t_k: outputs, the recorded
+                                                   row into R (when not None, see `emit_record`),
+                                                   discrete updates, every solver stage, the new state
     record_now(t, k, X, XD, H, HOST) -> rec        the recorded signals at t_k
     observe(t, k, X, XD, H, HOST) -> signals       every signal at t_k (for output/signal/faults)
 
@@ -191,6 +192,22 @@ class _Generator(NumpyCalls):
             cells += self.sig_names[sid]
         return cells
 
+    def emit_record(self, cells: Sequence[str]) -> None:
+        """The recorded row of the step, given only when asked for (``R`` is not None): batch
+        code writes each cell into row j of R, a (width, N) view of the run's preallocated table
+        (no tuple of arrays kept per step, no copy later); scalar code hands R, the ``extend`` of
+        a float array, the row as one tuple."""
+        if not cells:
+            return
+        self.emit("if R is not None:")
+        self.indent += 1
+        if self.batch:
+            for j, cell in enumerate(cells):
+                self.emit(f"R[{j}] = {cell}")
+        else:
+            self.emit(f"R(({', '.join(cells)},))")
+        self.indent -= 1
+
     def emit_updates_and_stages(self, xs: Sequence[str], live_minor: set) -> list[str] | None:
         """The rest of a step after the pass at t_k: each discrete state's update from the
         signals at t_k, the solver's stages (minor passes) and the projection; the new discrete
@@ -262,11 +279,11 @@ class _Generator(NumpyCalls):
         header("step")
         self.major_pass(xs, live_step)
         rec = self.record_cells()
-        self.emit(f"rec = ({', '.join(rec)}{',' if rec else ''})")
+        self.emit_record(rec)
         new = self.emit_updates_and_stages(xs, live_minor)
         xnext = f"({', '.join(new)},)" if new else "X"
-        self.emit(f"return {xnext}, rec")
-        out.append(f"def step({head}):\n" + "\n".join(self.lines))
+        self.emit(f"return {xnext}")
+        out.append(f"def step({head}, R):\n" + "\n".join(self.lines))
 
         # record_now
         header("record_now")

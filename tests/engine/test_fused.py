@@ -70,7 +70,7 @@ def test_the_quick_flight_goes_through_every_phase_of_figure_4(name):
 
 def test_generated_code_is_straight_line_for_a_simple_diagram():
     src = generate(compile(load(DIAGRAMS / "mass_spring.yaml"))).source
-    assert "def step(t, k, X, XD, H, HOST):" in src
+    assert "def step(t, k, X, XD, H, HOST, R):" in src
     assert ".output(" not in src and ".derivative(" not in src   # no per-block dispatch
     assert "(-4.0) * s0_0" in src                                  # params are literals
 
