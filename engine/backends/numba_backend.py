@@ -11,9 +11,14 @@ NaN/Inf instead of raising. Runs, faults and ``on_fault`` are the run driver's
 chunk with a NaN or Inf is replayed step by step and the faulty step done on the reference
 interpreter, which reports the fault exactly as it would have.
 
+Batches (N > 1): every instance runs the same compiled scalar code on its own row of the
+state arrays, the instances spread over the available cores (numba's threads, ``prange``;
+`NumbaSimulation(threads=...)` or ``NUMBA_NUM_THREADS`` sets how many): each instance is
+stepped alone, so the results are the same whatever the number of threads.
+
 Only diagrams whose every block has generated code can be compiled (numba cannot call the
-blocks' numpy methods): otherwise, and for batches (N > 1) or without numba installed,
-`NumbaSimulation` raises `BackendUnavailable`, naming the blocks.
+blocks' numpy methods): otherwise, or without numba installed, `NumbaSimulation` raises
+`BackendUnavailable`, naming the blocks.
 
 numba is imported only when a `NumbaSimulation` is created.
 """
@@ -57,6 +62,9 @@ class NumbaCode:
     step: Callable
     observe: Callable
     run_chunk: Callable
+    run_batch: Callable | None      # run_chunk of every instance of a batch, in parallel (N > 1)
+    observe_batch: Callable | None
+    columns: tuple          # (CF, CU): every instance's parameters that differ in the batch
     n_xd: int
     n_held: int
     n_sig: int
@@ -65,7 +73,7 @@ class NumbaCode:
     xd_slices: dict
     held: dict              # signal id -> offset of its cells in H
     sig_offsets: dict       # signal id -> offset of its cells in observe's S
-    batch: bool = False     # always scalar code (as FusedCode.batch)
+    batch: bool = False     # always scalar code (as FusedCode.batch), run per instance
 
 
 _MODULES: dict[str, ModuleType] = {}
@@ -76,9 +84,6 @@ def compile_numba(plan: Plan, directory: Path | None = None) -> NumbaCode:
     `CodeTooLarge` for signals wider than the fused generator takes), with numba's disk cache in
     `directory` or the default cache folder if private (see `numbacache.place`), in memory otherwise."""
     check_size(plan)
-    if plan.n != 1:
-        raise BackendUnavailable(f"the numba backend runs one instance (N = 1); this plan is a batch of "
-                                 f"{plan.n}: use the fused backend for batches")
     try:
         import numba  # noqa: F401  (the optional `fast` extra)
     except ImportError:
@@ -108,7 +113,8 @@ def compile_numba(plan: Plan, directory: Path | None = None) -> NumbaCode:
         _MODULES[sha] = module
     file = getattr(module, "__file__", None)
     return NumbaCode(source, Path(file) if file else None, sha, module.step, module.observe,
-                     module.run_chunk, gen.n_xd, gen.n_held, gen.n_sig, len(gen.record_cells()),
+                     module.run_chunk, getattr(module, "run_batch", None), getattr(module, "observe_batch", None),
+                     gen.columns(), gen.n_xd, gen.n_held, gen.n_sig, len(gen.record_cells()),
                      dict(gen.host_slices), dict(gen.xd_slices), dict(gen.held), dict(gen.sig_offsets))
 
 
@@ -116,18 +122,25 @@ def compile_numba(plan: Plan, directory: Path | None = None) -> NumbaCode:
 
 
 class NumbaSimulation(driver.Driven):
-    """Steps a `Plan` with numba-compiled fused code. API as `Simulation` (N = 1 only)."""
+    """Steps a `Plan` with numba-compiled fused code. API as `Simulation`; a batch (N > 1) runs
+    its instances in parallel on `threads` threads (default: numba's, i.e. the available cores)."""
 
     backend = "numba"
 
     #: Steps per compiled chunk: between chunks, the rows and state are checked for NaN/Inf,
-    #: `progress` is called and an interrupt (Ctrl-C) can take effect.
+    #: `progress` is called and an interrupt (Ctrl-C) can take effect. A batch takes fewer (its
+    #: chunk's table of rows stays under `CHUNK_BYTES`).
     CHUNK = 10_000
+    CHUNK_BYTES = 1 << 27
 
-    def __init__(self, plan: Plan, code: NumbaCode | None = None, *, cache_dir: Path | None = None) -> None:
+    def __init__(self, plan: Plan, code: NumbaCode | None = None, *, cache_dir: Path | None = None,
+                 threads: int | None = None) -> None:
         self.plan = plan
         self.code = code or compile_numba(plan, cache_dir)
-        self._no_rows = np.zeros((0, self.code.width))  # step(): nothing recorded
+        self.threads = threads
+        if plan.n > 1:
+            self.CHUNK = max(100, min(self.CHUNK, self.CHUNK_BYTES // (8 * plan.n * max(1, self.code.width))))
+        self._no_rows = np.zeros((plan.n, 0, self.code.width))  # step(): nothing recorded
         idx: list[int] = []
         for _, sid in plan.record:
             a = self.code.sig_offsets[sid]
@@ -147,7 +160,7 @@ class NumbaSimulation(driver.Driven):
 
     @property
     def x(self) -> np.ndarray:
-        return self.X.reshape(1, self.plan.nx).copy()
+        return self.X.copy()
 
     def reference(self) -> Simulation:
         """A reference interpreter of the same plan (the backend protocol, driver.py)."""
@@ -166,20 +179,26 @@ class NumbaSimulation(driver.Driven):
 
     def set_input(self, name: str, value: Any) -> None:
         h = self.plan.inports.get(name)
-        if h is not None and h.dtype == "float" and not h.shape and isinstance(value, (int, float)):
-            a = self.code.host_slices[name][0]
-            self.HOST[a] = value  # the common case of a host loop, without numpy's broadcasting
+        if (h is not None and h.dtype == "float" and not h.shape and isinstance(value, (int, float))
+                and self.plan.n == 1):
+            self.HOST[0, self.code.host_slices[name][0]] = value  # a host loop's case, without broadcasting
             self._S = None
             return
         arr = self.plan.host_value(name, value)
         a, b = self.code.host_slices[name]
         self._S = None
-        self.HOST[a:b] = arr.reshape(-1)
+        self.HOST[:, a:b] = arr.reshape(self.plan.n, -1)
 
     def _signals(self) -> np.ndarray:
+        """Every signal's cells at the current step, (N, n_sig)."""
         if self._S is None:
-            S = np.empty(self.code.n_sig)
-            self.code.observe(self.t, self.k, self.X, self.XD, self.H, self.HOST, S)
+            code = self.code
+            S = np.empty((self.plan.n, code.n_sig))
+            if self.plan.n == 1:
+                code.observe(self.t, self.k, self.X[0], self.XD[0], self.H[0], self.HOST[0], S[0])
+            else:
+                with self._threads():
+                    code.observe_batch(self.t, self.k, self.X, self.XD, self.H, self.HOST, S, *code.columns)
             self._S = S
         return self._S
 
@@ -187,9 +206,11 @@ class NumbaSimulation(driver.Driven):
         s = self.plan.signals[sid]
         a = self.code.sig_offsets[sid]
         dtype = _DTYPES.get(s.dtype, np.float64)
+        if self.plan.n > 1:
+            return self._signals()[:, a:a + s.size].astype(dtype).reshape((self.plan.n, *s.shape))
         if not s.shape:
-            return dtype(self._signals()[a])
-        return self._signals()[a:a + s.size].astype(dtype).reshape(s.shape)
+            return dtype(self._signals()[0, a])
+        return self._signals()[0, a:a + s.size].astype(dtype).reshape(s.shape)
 
     def output(self, name: str) -> Any:
         """Value of a top-level Outport, or of a `record` column, at the current time (without
@@ -202,34 +223,43 @@ class NumbaSimulation(driver.Driven):
 
     def signals(self, names: Sequence[str]) -> np.ndarray:
         """Several signals ('block.port', or Outport / record names) at once, each flattened,
-        side by side as floats: shape (width,)."""
+        side by side as floats: shape (width,) for one instance, (N, width) for a batch."""
         key = tuple(names)
         index = self._bulk.get(key)
         if index is None:
             spans = [(self.code.sig_offsets[sid], self.plan.signals[sid].size)
                      for sid in (signal_id(self.plan, name) for name in key)]
             index = self._bulk[key] = np.array([a + j for a, size in spans for j in range(size)], dtype=np.intp)
-        return self._signals()[index].astype(float)
-
-    # -- stepping ---------------------------------------------------------------------------------------
-
+        values = self._signals()[:, index].astype(float)
+        return values[0] if self.plan.n == 1 else values
 
     # -- the backend protocol (driver.py) ---------------------------------------------------------------
+
+    def _threads(self) -> Any:
+        """A context in which numba's parallel loops use `threads` threads (if set)."""
+        import numba
+        return _Threads(numba, self.threads)
 
     def advance(self, stop: int, every: int, rows: list) -> None:
         k0 = self.k
         if stop <= k0:
             return
-        code = self.code
+        code, n = self.code, self.plan.n
         if every > 0:
             first = k0 + (-k0) % every
-            table = np.empty((max(0, (stop - 1 - first) // every + 1), code.width))
+            table = np.empty((n, max(0, (stop - 1 - first) // every + 1), code.width))
         else:
             table, every = self._no_rows, 0
         snap = self.snapshot()
         appended = False
         try:
-            code.run_chunk(k0, stop, self.plan.dt, self.X, self.XD, self.H, self.HOST, table, every)
+            if n == 1:
+                code.run_chunk(k0, stop, self.plan.dt, self.X[0], self.XD[0], self.H[0], self.HOST[0],
+                               table[0], every)
+            else:
+                with self._threads():
+                    code.run_batch(k0, stop, self.plan.dt, self.X, self.XD, self.H, self.HOST, table, every,
+                                   *code.columns)
             self.k, self._S = stop, None
             if every:
                 rows.append(table)
@@ -241,26 +271,45 @@ class NumbaSimulation(driver.Driven):
             raise
 
     def table(self, rows: list) -> np.ndarray:
+        """The chunks' (N, rows, width) tables as one (rows, N, width) view."""
         if not rows:
-            return np.zeros((0, 1, self.code.width))
-        table = rows[0] if len(rows) == 1 else np.concatenate(rows)
-        return table.reshape(len(table), 1, self.code.width)
+            return np.zeros((0, self.plan.n, self.code.width))
+        table = rows[0] if len(rows) == 1 else np.concatenate(rows, axis=1)
+        return table.transpose(1, 0, 2)
 
     def record_row(self) -> np.ndarray:
-        return self._signals()[self._record_index].reshape(1, -1)
+        return self._signals()[:, self._record_index]
 
     def state_finite(self) -> bool:
         return bool(np.isfinite(self.X).all())
 
     def get_state(self) -> State:
-        return self.plan.layout.state(self.k, self.X.reshape(-1, 1), self.XD.reshape(-1, 1),
-                                      self.H.reshape(-1, 1), self.HOST.reshape(-1, 1))
+        return self.plan.layout.state(self.k, self.X.T, self.XD.T, self.H.T, self.HOST.T)
 
     def set_state(self, state: State) -> None:
         x, xd, held, host = self.plan.layout.columns(state)
+        n = self.plan.n
 
         def floats(columns: list) -> np.ndarray:
-            return np.array([c[0] for c in columns], dtype=np.float64)
+            if not columns:
+                return np.zeros((n, 0))
+            return np.ascontiguousarray(np.stack([np.asarray(c, dtype=np.float64) for c in columns], axis=1))
         self.k = state.k
         self.X, self.XD, self.H, self.HOST = floats(x), floats(xd), floats(held), floats(host)
         self._S = None
+
+
+class _Threads:
+    """``with``: numba's parallel loops on `threads` threads, then as before (None: unchanged)."""
+
+    def __init__(self, numba: ModuleType, threads: int | None) -> None:
+        self.numba, self.threads, self.before = numba, threads, None
+
+    def __enter__(self) -> None:
+        if self.threads is not None:
+            self.before = self.numba.get_num_threads()
+            self.numba.set_num_threads(max(1, min(int(self.threads), self.numba.config.NUMBA_NUM_THREADS)))
+
+    def __exit__(self, *exc: Any) -> None:
+        if self.before is not None:
+            self.numba.set_num_threads(self.before)

@@ -116,13 +116,14 @@ def _cache_class() -> type | None:
 
 
 def _jit(cache: type | None, folder: Path | None) -> Callable:
-    """The module's ``_njit(signature)``: numba.njit(signature, error_model="numpy"), compiled
-    at once (no other signatures later), with the disk cache `cache` in `folder` (or none)."""
+    """The module's ``_njit(signature, parallel=False)``: numba.njit(signature, error_model="numpy",
+    parallel=parallel), compiled at once (no other signatures later), with the disk cache `cache`
+    in `folder` (or none)."""
     import numba
 
-    def njit(signature: str) -> Callable:
+    def njit(signature: str, parallel: bool = False) -> Callable:
         def compile_now(func: Callable) -> Any:
-            dispatcher = numba.njit(error_model="numpy")(func)
+            dispatcher = numba.njit(error_model="numpy", parallel=parallel)(func)
             if cache is not None:
                 pinned = cache(dispatcher.py_func)
                 if pinned.cache_path == str(folder):  # what Dispatcher.enable_caching() does

@@ -8,10 +8,18 @@ signals of a step are written into a row of a preallocated float64 table; a loop
 Python work per step; and the few constructs numba types differently are rewritten
 (`_numba_line`). Bool signals are stored as 0.0/1.0 in those arrays. A block without
 generated code (numba cannot call its numpy method) is listed in `unsupported`.
+
+A batch (N > 1) runs the same scalar code once per instance: state arrays (N, m), one row per
+instance, and ``run_batch`` steps the instances in parallel (numba's ``prange``, on the
+available cores), each on its own row, so the result does not depend on the number of
+threads. A parameter that differs between instances is read from the instance's row of CF
+(float and bool values) or CU (integers, as uint64 bits) instead of being a literal.
 """
 from __future__ import annotations
 
 from typing import Sequence
+
+import numpy as np
 
 from ..model.structural import Inport
 from ..plan.ccode import typed_cell
@@ -20,8 +28,14 @@ from ..plan.compiler import Node, Plan
 from ..plan.liveness import step_liveness
 
 _VEC = "float64[::1]"
-_STEP_SIG = f"void(float64, int64, {_VEC}, {_VEC}, {_VEC}, {_VEC}, {_VEC})"
-_CHUNK_SIG = f"int64(int64, int64, float64, {_VEC}, {_VEC}, {_VEC}, {_VEC}, float64[:, ::1], int64)"
+_MAT = "float64[:, ::1]"
+_U64 = "uint64[::1]"
+_STEP_SIG = f"void(float64, int64, {_VEC}, {_VEC}, {_VEC}, {_VEC}, {_VEC}{{columns}})"
+_CHUNK_SIG = f"int64(int64, int64, float64, {_VEC}, {_VEC}, {_VEC}, {_VEC}, {_MAT}, int64{{columns}})"
+_COLUMN_TYPES = f", {_VEC}, {_U64}"   # a batch's CF and CU rows (one instance's)
+_BATCH_SIG = (f"int64(int64, int64, float64, {_MAT}, {_MAT}, {_MAT}, {_MAT}, float64[:, :, ::1], int64, "
+              f"{_MAT}, uint64[:, ::1])")
+_OBSERVE_BATCH_SIG = f"void(float64, int64, {_MAT}, {_MAT}, {_MAT}, {_MAT}, {_MAT}, {_MAT}, uint64[:, ::1])"
 
 
 def _numba_line(code: str) -> list[str]:
@@ -30,6 +44,30 @@ def _numba_line(code: str) -> list[str]:
     |x| >= 2**63 (Python gives an exact int, or raises): use np.floor/np.ceil, the same value
     as a float."""
     return [code.replace("math.floor(", "np.floor(").replace("math.ceil(", "np.ceil(")]
+
+
+#: the parallel kernels of a batch module (numba's prange over the instances)
+_BATCH_KERNELS = f"""
+
+# a batch: each instance is stepped by run_chunk on its own rows; _njit(signature, parallel=True)
+# is numba.njit(signature, error_model="numpy", parallel=True)
+from numba import prange
+
+
+@_njit("{_BATCH_SIG}", parallel=True)
+def run_batch(k0, k1, dt, X, XD, H, HOST, rows, every, CF, CU):
+    \"\"\"run_chunk of every instance i (row i of each array, rows[i] its recorded rows), the
+    instances spread over numba's threads: each is stepped alone, so the threads change nothing.\"\"\"
+    for i in prange(X.shape[0]):
+        run_chunk(k0, k1, dt, X[i], XD[i], H[i], HOST[i], rows[i], every, CF[i], CU[i])
+    return X.shape[0]
+
+
+@_njit("{_OBSERVE_BATCH_SIG}", parallel=True)
+def observe_batch(t, k, X, XD, H, HOST, S, CF, CU):
+    for i in prange(X.shape[0]):
+        observe(t, k, X[i], XD[i], H[i], HOST[i], S[i], CF[i], CU[i])
+"""
 
 
 class NumbaGenerator(_Generator):
@@ -47,6 +85,42 @@ class NumbaGenerator(_Generator):
             self.sig_offsets[s.id] = pos
             pos += s.size
         self.n_sig = pos
+        #: parameter columns that differ between the instances of a batch, by kind: CF (float64,
+        #: bools as 0.0/1.0) and CU (uint64; int64 as its bits); the generated code reads CF[j], CU[j]
+        self.cf_columns: list = []
+        self.cu_columns: list = []
+        self._column_names: dict[bytes, str] = {}
+
+    def constant(self, column: np.ndarray) -> str:
+        """A literal where the column is the same for every instance, else the instance's
+        element of CF or CU (see the module docstring)."""
+        col = np.asarray(column)
+        first = col.reshape(-1)[0] if col.size else 0.0
+        if col.size <= 1 or np.all(col == first) and not (col.dtype.kind == "f" and np.isnan(first)):
+            return super().constant(col)
+        key = col.tobytes() + col.dtype.str.encode()
+        name = self._column_names.get(key)
+        if name is None:
+            kind = col.dtype.kind
+            if kind in "fb":
+                name = f"CF[{len(self.cf_columns)}]"
+                self.cf_columns.append(col.astype(np.float64))
+                name = self._typed(name, "bool") if kind == "b" else name
+            else:
+                bits = col.astype(np.int64).view(np.uint64) if kind == "i" else col.astype(np.uint64)
+                name = f"CU[{len(self.cu_columns)}]"
+                self.cu_columns.append(bits)
+                name = f"np.int64({name})" if kind == "i" else name
+            self._column_names[key] = name
+        return name
+
+    def columns(self) -> tuple[np.ndarray, np.ndarray]:
+        """CF (N, nf) and CU (N, nu): every instance's row of the columns the code reads."""
+        n = self.plan.n
+        cf = np.ascontiguousarray(np.stack(self.cf_columns, axis=1)) if self.cf_columns else np.zeros((n, 0))
+        cu = (np.ascontiguousarray(np.stack(self.cu_columns, axis=1)) if self.cu_columns
+              else np.zeros((n, 0), dtype=np.uint64))
+        return cf, cu
 
     _typed = staticmethod(typed_cell)  # a float64 array element read back in the signal's dtype
 
@@ -125,6 +199,11 @@ class NumbaGenerator(_Generator):
         self.emit("return")
         observe = "\n".join(self.lines)
         helpers = "".join(text + "\n\n" for text in getattr(self, "helpers", {}).values())
+        # a batch: the parallel kernels, and each instance's parameter columns as arguments
+        batch = _BATCH_KERNELS if plan.n > 1 else ""
+        cols = ", CF, CU" if plan.n > 1 else ""
+        types = _COLUMN_TYPES if plan.n > 1 else ""
+        step_sig, chunk_sig = _STEP_SIG.format(columns=types), _CHUNK_SIG.format(columns=types)
 
         return f'''# generated by blockrun for diagram {plan.name!r}, numba mode (float64 state arrays)
 # _njit(signature) is numba.njit(signature, error_model="numpy") given by the loader, with
@@ -137,18 +216,18 @@ _nan = math.nan
 _inf = math.inf
 
 
-{helpers}@_njit("{_STEP_SIG}")
-def step(t, k, X, XD, H, HOST, R):
+{helpers}@_njit("{step_sig}")
+def step(t, k, X, XD, H, HOST, R{cols}):
 {step}
 
 
-@_njit("{_STEP_SIG}")
-def observe(t, k, X, XD, H, HOST, S):
+@_njit("{step_sig}")
+def observe(t, k, X, XD, H, HOST, S{cols}):
 {observe}
 
 
-@_njit("{_CHUNK_SIG}")
-def run_chunk(k0, k1, dt, X, XD, H, HOST, rows, every):
+@_njit("{chunk_sig}")
+def run_chunk(k0, k1, dt, X, XD, H, HOST, rows, every{cols}):
     """Steps k0 .. k1 - 1; rows[r] gets the recorded signals of the r-th step with
     k % every == 0 (every <= 0: record nothing). Returns the number of rows written."""
     scratch = np.empty(rows.shape[1])
@@ -156,9 +235,9 @@ def run_chunk(k0, k1, dt, X, XD, H, HOST, rows, every):
     for k in range(k0, k1):
         t = k * dt
         if every > 0 and k % every == 0 and r < rows.shape[0]:
-            step(t, k, X, XD, H, HOST, rows[r])
+            step(t, k, X, XD, H, HOST, rows[r]{cols})
             r += 1
         else:
-            step(t, k, X, XD, H, HOST, scratch)
+            step(t, k, X, XD, H, HOST, scratch{cols})
     return r
-'''
+{batch}'''

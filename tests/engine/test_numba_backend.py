@@ -349,12 +349,6 @@ def test_a_host_joystick_runs_and_matches_the_fused_backend_bit_for_bit(diagram_
     assert fast.signal("sticks.right_x") == (0.55 - 0.1) / 0.9 * -1
 
 
-def test_a_batch_is_unavailable():
-    d = load(DIAGRAMS / "pid_first_order.yaml")
-    with pytest.raises(BackendUnavailable, match="batch of 2"):
-        NumbaSimulation(compile(d, batch=[{"Kp": 0.5}, {"Kp": 1.2}]))
-
-
 def test_without_numba_the_backend_is_unavailable(monkeypatch):
     monkeypatch.setitem(sys.modules, "numba", None)  # `import numba` raises ImportError
     with pytest.raises(BackendUnavailable, match=r"needs numba: pip install 'blockrun\[fast\]'"):
