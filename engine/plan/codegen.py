@@ -32,6 +32,7 @@ import numpy as np
 
 from ..base.errors import printable
 from .compiler import Node, Plan
+from .batchcse import Reuse
 from .emitter import Emitter
 from .liveness import held_signals, live, producers, step_liveness
 from .numpycalls import NumpyCalls
@@ -55,6 +56,7 @@ class _Generator(NumpyCalls):
         self.lines: list[str] = []
         self.indent = 1
         self.counter = 0
+        self.reuse: Reuse | None = None   # batch code: one per generated function (see `generate`)
         self.globals: dict[str, Any] = {"np": np, "math": math, "_nan": math.nan, "_inf": math.inf}
         self.consts: dict[bytes, str] = {}
         # cells of every signal: local names s{sid}_{i}
@@ -75,7 +77,10 @@ class _Generator(NumpyCalls):
         return f"_v{self.counter}"
 
     def emit(self, code: str) -> None:
-        self.lines.append("    " * self.indent + code)
+        line = "    " * self.indent + code
+        if self.reuse is not None:  # batch code: values computed once (engine/plan/batchcse.py)
+            line = self.reuse.line(line, nested=self.indent > 1)
+        self.lines.append(line)
 
     def constant(self, column: np.ndarray) -> str:
         col = np.asarray(column)
@@ -271,6 +276,7 @@ class _Generator(NumpyCalls):
         def header(name: str) -> None:
             self.lines = []
             self.indent = 1
+            self.reuse = Reuse() if self.batch else None
             self.emit(f"{', '.join(xs)}{',' if nx else ''} = X" if nx else "pass")
 
         record_sids = {sid for _, sid in plan.record}
