@@ -2,8 +2,9 @@
 
 `generate(plan, batch)` turns an execution plan into the source of three functions:
 
-    step(t, k, X, XD, H, HOST) -> (X_next, rec)   one whole step from t_k: outputs, discrete
-                                                   updates, every solver stage, the new state
+    step(t, k, X, XD, H, HOST, R) -> X_next       one whole step from t_k: outputs, the recorded
+                                                   row into R (when not None, see `emit_record`),
+                                                   discrete updates, every solver stage, the new state
     record_now(t, k, X, XD, H, HOST) -> rec        the recorded signals at t_k
     observe(t, k, X, XD, H, HOST) -> signals       every signal at t_k (for output/signal/faults)
 
@@ -31,6 +32,7 @@ import numpy as np
 
 from ..base.errors import printable
 from .plan import Node, Plan
+from .batchcse import Reuse
 from .emitter import Emitter
 from .liveness import held_signals, live, producers, step_liveness
 from .numpycalls import NumpyCalls
@@ -54,6 +56,7 @@ class _Generator(NumpyCalls):
         self.lines: list[str] = []
         self.indent = 1
         self.counter = 0
+        self.reuse: Reuse | None = None   # batch code: one per generated function (see `generate`)
         self.globals: dict[str, Any] = {"np": np, "math": math, "_nan": math.nan, "_inf": math.inf}
         self.consts: dict[bytes, str] = {}
         # cells of every signal: local names s{sid}_{i}
@@ -74,7 +77,10 @@ class _Generator(NumpyCalls):
         return f"_v{self.counter}"
 
     def emit(self, code: str) -> None:
-        self.lines.append("    " * self.indent + code)
+        line = "    " * self.indent + code
+        if self.reuse is not None:  # batch code: values computed once (engine/plan/batchcse.py)
+            line = self.reuse.line(line, nested=self.indent > 1)
+        self.lines.append(line)
 
     def constant(self, column: np.ndarray) -> str:
         col = np.asarray(column)
@@ -191,6 +197,22 @@ class _Generator(NumpyCalls):
             cells += self.sig_names[sid]
         return cells
 
+    def emit_record(self, cells: Sequence[str]) -> None:
+        """The recorded row of the step, given only when asked for (``R`` is not None): batch
+        code writes each cell into row j of R, a (width, N) view of the run's preallocated table
+        (no tuple of arrays kept per step, no copy later); scalar code hands R, the ``extend`` of
+        a float array, the row as one tuple."""
+        if not cells:
+            return
+        self.emit("if R is not None:")
+        self.indent += 1
+        if self.batch:
+            for j, cell in enumerate(cells):
+                self.emit(f"R[{j}] = {cell}")
+        else:
+            self.emit(f"R(({', '.join(cells)},))")
+        self.indent -= 1
+
     def emit_updates_and_stages(self, xs: Sequence[str], live_minor: set) -> list[str] | None:
         """The rest of a step after the pass at t_k: each discrete state's update from the
         signals at t_k, the solver's stages (minor passes) and the projection; the new discrete
@@ -254,6 +276,7 @@ class _Generator(NumpyCalls):
         def header(name: str) -> None:
             self.lines = []
             self.indent = 1
+            self.reuse = Reuse() if self.batch else None
             self.emit(f"{', '.join(xs)}{',' if nx else ''} = X" if nx else "pass")
 
         record_sids = {sid for _, sid in plan.record}
@@ -262,11 +285,11 @@ class _Generator(NumpyCalls):
         header("step")
         self.major_pass(xs, live_step)
         rec = self.record_cells()
-        self.emit(f"rec = ({', '.join(rec)}{',' if rec else ''})")
+        self.emit_record(rec)
         new = self.emit_updates_and_stages(xs, live_minor)
         xnext = f"({', '.join(new)},)" if new else "X"
-        self.emit(f"return {xnext}, rec")
-        out.append(f"def step({head}):\n" + "\n".join(self.lines))
+        self.emit(f"return {xnext}")
+        out.append(f"def step({head}, R):\n" + "\n".join(self.lines))
 
         # record_now
         header("record_now")
