@@ -28,6 +28,7 @@ and ``blockrun run`` hands a `RunOptions` to the runner (`runner`, `sweeprun`).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import errno
 import json
 import sys
@@ -69,7 +70,8 @@ def run_options(args: argparse.Namespace, monte_carlo: dict | None = None) -> Ru
     return RunOptions(diagram=str(args.diagram), backend=args.backend, format=args.format,
                       record_every=args.record_every, on_fault=args.on_fault, quiet=args.quiet,
                       plot=args.plot, plot_format=args.plot_format,
-                      keep_traces=not args.monte_carlo or args.keep_traces, monte_carlo=monte_carlo)
+                      keep_traces=not args.monte_carlo or args.keep_traces, monte_carlo=monte_carlo,
+                      trace_dataset=args.keep_traces)
 
 
 def cmd_export(args: argparse.Namespace) -> int:
@@ -117,8 +119,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     # the default folder is named by the diagram: checked at load, and again here, where it is made
     out = Path(args.out) if args.out else path_inside("out", d.name, "the output folder")
     check_executor_options(args, instances)
-    if instances is not None and len(instances) <= runner.ONE_BY_ONE_MAX and opts.keep_traces \
-            and args.executor == "local":
+    from .sweeprun import runs_one_by_one
+    small = instances is not None and runs_one_by_one(len(instances), opts.keep_traces)
+    opts = dataclasses.replace(opts, instance_folders=small or not opts.trace_dataset)
+    if small and args.executor == "local":
         plans = [compile(d, params={**sets, **inst}, **options) for inst in instances]
         _print_warnings(d, plans, args)
         if not args.force:

@@ -87,8 +87,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="with --monte-carlo: normal(mu, sigma), uniform(low, high) or values V1,V2,... "
                           "(one picked at random); NAME as for --set")
     run.add_argument("--keep-traces", dest="keep_traces", action="store_true",
-                     help="with --monte-carlo: also write every draw's signals (instances/NNN/); without it "
-                          "only summary.csv (values, metrics, final values) and run.json are written")
+                     help="with --monte-carlo or a sweep: also write every instance's signals as the Parquet "
+                          "dataset traces/instance=K/part-0.parquet (with pyarrow), and for up to 20 instances "
+                          "into instances/NNN/; without it a Monte Carlo run writes only summary.csv (and "
+                          "summary.parquet: values, metrics, final values) and run.json")
     run.add_argument("--seed", type=int, default=0, metavar="S",
                      help="with --monte-carlo: the base seed of every draw (default 0; recorded in run.json)")
     run.add_argument("--executor", choices=("local", "dask"), default="local",

@@ -27,7 +27,9 @@ def cmd_plot(args: argparse.Namespace) -> int:
     instances = folder / "instances"
     signals = any((folder / f"signals.{f}").exists() for f in ("csv", "npz", "parquet"))
     if not signals and not instances.is_dir() and (folder / "summary.csv").is_file():
-        return _plot_ensemble(args, folder)  # a Monte Carlo run without --keep-traces: its metrics
+        if args.each and (folder / "traces").is_dir():
+            return _plot_each_part(args, folder)
+        return _plot_ensemble(args, folder)  # the traces/ dataset, or a Monte Carlo run's metrics alone
     if instances.is_dir() and not signals:
         if not args.each:  # a sweep's folder: every instance in the same panels
             return _plot_ensemble(args, folder)
@@ -75,17 +77,17 @@ def _sweep_instances_of(folder: Path) -> list[Path]:
 
 
 def _plot_ensemble(args: argparse.Namespace, folder: Path) -> int:
-    """`blockrun plot` of a sweep or Monte Carlo folder: all instances in the diagram's panels."""
-    from ..output.ensemble import plot_ensemble
+    """`blockrun plot` of a sweep or Monte Carlo folder: all instances in the diagram's panels,
+    from instances/NNN/ or the traces/ dataset (or the metrics alone without traces)."""
+    from ..output.ensemble import plot_ensemble, read_trace_members
     from ..output.plotting import read_run
-    members = _sweep_instances_of(folder) if (folder / "instances").is_dir() else []
-    if members:
-        info, _ = read_run(members[0])
+    info = _sweep_info(folder)
+    if (folder / "instances").is_dir():
+        members = [(int(p.name), read_run(p)[1]) for p in _sweep_instances_of(folder)]
+        if members:
+            info = read_run(_sweep_instances_of(folder)[0])[0]
     else:
-        try:
-            info = json.loads((folder / "run.json").read_text(encoding="utf-8"))
-        except (OSError, ValueError):
-            info = {}
+        members = read_trace_members(folder, _batch_of(info), _units_of(info))
     plots, notes = _plots_of_run(args, info)
     name = str(info.get("name", "")) or folder.name
     paths = plot_ensemble(folder, members, plots, Path(args.out) if args.out else folder, args.format, name,
@@ -97,6 +99,56 @@ def _plot_ensemble(args: argparse.Namespace, folder: Path) -> int:
         print(printable(f"{name}: wrote {len(paths)} figure{'s' * (len(paths) != 1)} of {what}: "
                         + ", ".join(str(p) for p in paths)))
     return EXIT_OK
+
+
+def _plot_each_part(args: argparse.Namespace, folder: Path) -> int:
+    """``--each`` on a folder whose traces are the traces/ dataset: each instance's figures into
+    NNN/ of --out (there is no instance folder to draw into, and the run's folder holds only
+    what the run wrote)."""
+    from ..output.ensemble import read_trace_members
+    from ..output.plotting import plot_run
+    if not args.out:
+        raise DiagramError(f"--each: {folder} keeps its traces in the traces/ Parquet dataset, without "
+                           "instance folders to draw each instance's figures into", Location("<command line>"),
+                           hint=f"give --out DIR (each instance's figures go into DIR/NNN/), e.g. "
+                                f"blockrun plot {folder} --each --out {folder.name}-figures")
+    info = _sweep_info(folder)
+    plots, notes = _plots_of_run(args, info)
+    name = str(info.get("name", "")) or folder.name
+    out = Path(args.out)
+    overrides = info.get("instances") if isinstance(info.get("instances"), list) else []
+    for i, signals in read_trace_members(folder, _batch_of(info), _units_of(info)):
+        if not len(signals.time):
+            print(f"note: instance {i} recorded no samples; no figures", file=sys.stderr)
+            continue
+        given = overrides[i] if i < len(overrides) and isinstance(overrides[i], dict) else {}
+        title = f"{name} ({', '.join(f'{k}={v}' for k, v in given.items())})"
+        paths = plot_run(plots, signals, out / f"{i:03d}", args.format, title)
+        if not args.quiet:
+            print(printable(f"{title}: wrote {len(paths)} figure{'s' * (len(paths) != 1)}: "
+                            + ", ".join(str(p) for p in paths)))
+    if not args.quiet:
+        for note in notes:
+            print(printable(note), file=sys.stderr)
+    return EXIT_OK
+
+
+def _sweep_info(folder: Path) -> dict:
+    try:
+        info = json.loads((folder / "run.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    return info if isinstance(info, dict) else {}
+
+
+def _batch_of(info: dict) -> int | None:
+    n = info.get("batch")
+    return n if isinstance(n, int) and not isinstance(n, bool) else None
+
+
+def _units_of(info: dict) -> dict[str, str]:
+    units = info.get("units")
+    return {str(k): str(v) for k, v in units.items()} if isinstance(units, dict) else {}
 
 
 def _plots_of_run(args: argparse.Namespace, info: dict) -> tuple[Any, list[str]]:

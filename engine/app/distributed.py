@@ -2,7 +2,8 @@
 
 A batch of instances is cut into chunks of consecutive instances. Each chunk is one task: a
 worker compiles the diagram with the chunk's overrides and runs it as a batch of its own
-(`run_chunk`), and sends back what it recorded (every row when traces are kept, else the
+(`run_chunk`; a batch that runs one by one locally, `sweeprun.runs_one_by_one`, runs each
+instance on its own on the same scalar code instead), and sends back what it recorded (every row when traces are kept, else the
 last row and the metrics), its final state and its faults. The client puts the chunks back
 together in instance order, into the `Recording` and simulation of the whole batch, so the
 output folder is the one the same batch run in one process writes. Each instance's numbers
@@ -48,26 +49,43 @@ class DaskSettings:
 
 @dataclass
 class ChunkResult:
-    """What a worker sends back for instances [start, stop) of the batch."""
+    """What a worker sends back for instances [start, stop) of the batch: one recording and
+    state for the chunk's batch, or one for each of its instances (scalar code, `run_chunk`)."""
 
     start: int
     stop: int
-    recording: Any                   # its Recording (every row, or the last row without traces)
+    recordings: list[Any]            # Recordings (every row, or the last row without traces)
     metrics: dict[str, np.ndarray]   # metric -> (n,) values
-    state: State
+    states: list[State]
     faults: int
     first_fault: SimulationFault | None
     fault: SimulationFault | None    # the chunk stopped at this fault (on_fault="stop")
 
 
 def run_chunk(d: Any, params: dict, options: dict, overrides: list[dict], start: int, backend: str,
-              record_every: int, on_fault: str, keep: bool) -> ChunkResult:
-    """Run instances [start, start + len(overrides)) of a batch: the task a worker does."""
+              record_every: int, on_fault: str, keep: bool, scalar: bool = False) -> ChunkResult:
+    """Run instances [start, start + len(overrides)) of a batch: the task a worker does. `scalar`:
+    each instance on its own, on the scalar code a local sweep run one by one uses
+    (engine/app/sweeprun.py), so both give the same numbers; else the chunk as one batch."""
+    from ..plan.compiler import compile
+    if scalar:
+        from .runner import simulation_for
+        plans = [compile(d, params={**params, **o}, **options) for o in overrides]
+        runs = [_run(d, plan, simulation_for(plan, backend), record_every, on_fault, keep) for plan in plans]
+    else:
+        plan = compile(d, params=params, batch=overrides, **options)
+        runs = [_run(d, plan, _batch_simulation(plan, backend), record_every, on_fault, keep)]
+    faulty = [r for r in runs if r[3]]
+    metrics = {name: np.concatenate([r[1][name] for r in runs]) for name in runs[0][1]}
+    return ChunkResult(start, start + len(overrides), [r[0] for r in runs], metrics, [r[2] for r in runs],
+                       sum(r[3] for r in runs), faulty[0][4] if faulty else None,
+                       next((r[5] for r in runs if r[5] is not None), None))
+
+
+def _run(d: Any, plan: Any, sim: Any, record_every: int, on_fault: str, keep: bool) -> tuple:
+    """(recording, metrics, state, faults, first fault, the fault that stopped it) of one run."""
     from ..format.metrics import MetricsAccumulator
     from ..output.recording import Recording
-    from ..plan.compiler import compile
-    plan = compile(d, params=params, batch=overrides, **options)
-    sim = _batch_simulation(plan, backend)   # the client refused numba for a batch already
     rec = Recording(plan, keep=keep)
     if d.metrics:
         rec.metrics = MetricsAccumulator(d.metrics, plan)
@@ -79,20 +97,7 @@ def run_chunk(d: Any, params: dict, options: dict, overrides: list[dict], start:
     rec.flush()
     metrics = rec.metrics.values() if rec.metrics is not None else {}
     rec.metrics = None                   # measured: only the numbers travel back
-    return ChunkResult(start, start + plan.n, rec, metrics, sim.get_state(), getattr(sim, "faults", 0),
-                       getattr(sim, "first_fault", None), fault)
-
-
-def _batch_simulation(plan: Any, backend: str) -> Any:
-    """`plan` on the batch code of `backend`, also for a chunk of one instance: batch code (numpy
-    arithmetic) rounds as the whole batch does, where scalar code (the math module) may differ
-    in an ulp (docs/semantics.md#backends)."""
-    if backend == "interpreted":
-        from ..backends.simulation import Simulation
-        return Simulation(plan)
-    from ..backends.fused import FusedSimulation
-    from ..plan.codegen import generate
-    return FusedSimulation(plan, generate(plan, batch=True))
+    return rec, metrics, sim.get_state(), getattr(sim, "faults", 0), getattr(sim, "first_fault", None), fault
 
 
 def chunk_bounds(n: int, chunk: int) -> list[tuple[int, int]]:
@@ -134,7 +139,7 @@ def connect(settings: DaskSettings) -> tuple[Any, Any]:
 
 
 def run_chunks(client: Any, d: Any, params: dict, options: dict, instances: list[dict], chunk: int, *,
-               backend: str, record_every: int, on_fault: str, keep: bool,
+               backend: str, record_every: int, on_fault: str, keep: bool, scalar: bool = False,
                stop: Callable[[], bool] = lambda: False,
                on_result: Callable[[ChunkResult], None] | None = None) -> Iterator[ChunkResult]:
     """Submit every chunk, then yield the results in instance order as they come in.
@@ -142,7 +147,7 @@ def run_chunks(client: Any, d: Any, params: dict, options: dict, instances: list
     from dask.distributed import as_completed
     data = client.scatter(d, broadcast=True)
     futures = [client.submit(run_chunk, data, params, options, instances[a:b], a, backend, record_every,
-                             on_fault, keep, pure=False) for a, b in chunk_bounds(len(instances), chunk)]
+                             on_fault, keep, scalar, pure=False) for a, b in chunk_bounds(len(instances), chunk)]
     done: dict[int, ChunkResult] = {}
     following = 0
     try:
@@ -185,9 +190,11 @@ class MergedMetrics:
 
 
 def dask_drive(settings: DaskSettings, d: Any, params: dict, options: dict, instances: list[dict], *,
-               backend: str, record_every: int, on_fault: str, keep: bool) -> Callable[..., None]:
+               backend: str, record_every: int, on_fault: str, keep: bool,
+               scalar: bool = False) -> Callable[..., None]:
     """A `drive(sim, rec, progress, stop)` for the runner (`run_plan`): runs the batch `sim`
-    stands for on Dask and leaves `sim` and `rec` as a run in this process would have."""
+    stands for on Dask and leaves `sim` and `rec` as a run in this process would have
+    (`scalar`: each instance on scalar code, as a local sweep run one by one)."""
 
     def drive(sim: Any, rec: Any, progress: Any, stop: Callable[[], bool]) -> None:
         client, cluster = connect(settings)
@@ -203,8 +210,8 @@ def dask_drive(settings: DaskSettings, d: Any, params: dict, options: dict, inst
                     progress(end * finished[0] // len(instances), end)
 
             for result in run_chunks(client, d, params, options, instances, chunk, backend=backend,
-                                     record_every=record_every, on_fault=on_fault, keep=keep, stop=stop,
-                                     on_result=arrived):
+                                     record_every=record_every, on_fault=on_fault, keep=keep, scalar=scalar,
+                                     stop=stop, on_result=arrived):
                 if result.fault is not None:
                     raise result.fault
                 results.append(result)
@@ -219,10 +226,10 @@ def dask_drive(settings: DaskSettings, d: Any, params: dict, options: dict, inst
 
 
 def _merge(sim: Any, rec: Any, results: list[ChunkResult]) -> None:
-    sim.set_state(merge_state([r.state for r in results]))
+    sim.set_state(merge_state([s for r in results for s in r.states]))
     faults = [r for r in results if r.faults]
     sim.faults = sum(r.faults for r in results)
     sim.first_fault = faults[0].first_fault if faults else None
     if rec.metrics is not None:
         rec.metrics = MergedMetrics([r.metrics for r in results])
-    rec.merge([r.recording for r in results])
+    rec.merge([part for r in results for part in r.recordings])

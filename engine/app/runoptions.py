@@ -38,6 +38,11 @@ class RunOptions:
       diagram's figures into the output folder, as ``png``, ``svg`` or ``pdf``.
     - `keep_traces`: write every instance's signals; False only for a Monte Carlo run without
       ``--keep-traces`` (its summary.csv, metrics and run.json are what it is for).
+    - `trace_dataset`: ``--keep-traces`` was given: also write a batch's traces as one Parquet
+      dataset, ``traces/instance=K/part-0.parquet`` (engine/output/traceset.py; needs pyarrow).
+    - `instance_folders`: a batch writes its traces into ``instances/NNN/`` too; False for a batch
+      of more than ONE_BY_ONE_MAX instances whose traces go to the dataset (where pyarrow is
+      missing the folders are written all the same).
     - `monte_carlo`: run.json's ``monte_carlo`` (draws, seed, what varies), or None.
     """
 
@@ -51,6 +56,8 @@ class RunOptions:
     plot_format: str = "png"
     keep_traces: bool = True
     monte_carlo: Any = None
+    trace_dataset: bool = False
+    instance_folders: bool = True
 
     def __post_init__(self) -> None:
         for name, allowed in (("backend", BACKENDS), ("format", FORMATS), ("on_fault", ON_FAULT),

@@ -1,7 +1,7 @@
 """Figures of many runs: a sweep's or Monte Carlo batch's instances in the same panels.
 
 `blockrun plot OUT` on a sweep folder draws the diagram's `plots:` figures with every instance
-in the same panels: up to `OVERLAY_MAX` instances as lines coloured by a swept value (the first
+(from its instances/NNN/ folders or its traces/ Parquet dataset) in the same panels: up to `OVERLAY_MAX` instances as lines coloured by a swept value (the first
 swept column, or `--color-by NAME`, with a colour bar), more as the mean and the 5-95 %
 band at each recorded time. A histogram per metric (the `metrics:` section, from
 summary.csv) goes into `metrics.<fmt>`. Instances that recorded nothing are left out and
@@ -23,6 +23,22 @@ from .plotting import (_literal_unless_valid_math, _new_figure, _values, axis_la
 #: at most this many instances are drawn as lines; more as mean and 5-95 % band
 OVERLAY_MAX = 20
 BAND = (5.0, 95.0)
+
+
+def read_trace_members(folder: Path, n: int | None, units: dict[str, str]) -> list[tuple[int, Any]]:
+    """(instance, `Signals`) of each part of a sweep folder's traces/ dataset (traceset.py), in
+    instance order: those below `n` (its run.json's batch) when given; [] without a dataset."""
+    from .plotting import read_signals
+    from .traceset import TRACES, parts
+    if not (folder / TRACES).is_dir():
+        return []
+    members = []
+    for i, path in parts(folder / TRACES):
+        if n is None or i < n:
+            signals = read_signals(path)
+            signals.units = dict(units)
+            members.append((i, signals))
+    return members
 
 
 def read_summary(folder: Path) -> list[dict[str, str]]:
@@ -151,27 +167,25 @@ def metric_histograms(rows: list[dict[str, str]], metrics: Sequence[str], title:
     return fig
 
 
-def plot_ensemble(folder: Path, instance_folders: list[Path], plots: dict[str, PlotSpec] | None, out: Path,
+def plot_ensemble(folder: Path, members: list[tuple[int, Any]], plots: dict[str, PlotSpec] | None, out: Path,
                   fmt: str, name: str, color_by: str | None) -> list[Path]:
-    """Draw and save the ensemble figures of a sweep folder; return the paths written."""
+    """Draw and save the ensemble figures of a sweep folder; return the paths written. `members`
+    are (instance, its `Signals`) of the instances whose traces were kept, from instances/NNN/ or
+    the traces/ dataset (`read_members`); none: a Monte Carlo run without traces."""
     require_matplotlib()
     from matplotlib import colormaps
     from matplotlib.cm import ScalarMappable
     from matplotlib.colors import Normalize
-    runs, kept = [], []
-    for i, inst in enumerate(instance_folders):
-        _, signals = read_run(inst)
-        if len(signals.time):
-            runs.append(signals)
-            kept.append(i)
-    skipped = len(instance_folders) - len(runs)
+    runs = [signals for _, signals in members if len(signals.time)]
+    kept = [i for i, signals in members if len(signals.time)]
+    skipped = len(members) - len(runs)
     rows = read_summary(folder)
     header = list(rows[0]) if rows else []
     status_at = header.index("status") if "status" in header else len(header)
     swept = header[1:status_at]
     metrics = [c for c in header[status_at + 1:] if not c.startswith("final ")]  # written between them
     if not runs:
-        if not instance_folders and metrics:  # a Monte Carlo run without its traces: the metrics alone
+        if not members and metrics:  # a Monte Carlo run without its traces: the metrics alone
             hist = metric_histograms(rows, metrics, f"{name}: metrics ({len(rows)} instances)")
             try:
                 return save({"metrics": hist}, out, fmt)
@@ -179,10 +193,9 @@ def plot_ensemble(folder: Path, instance_folders: list[Path], plots: dict[str, P
                 hist.clear()
         raise DiagramError(f"{folder}: no instance recorded any samples, so there is nothing to plot",
                            Location("<command line>"),
-                           hint="check the diagram's 'record' section" if instance_folders else
+                           hint="check the diagram's 'record' section" if members else
                            "run it with --keep-traces to plot the signals, or give the diagram 'metrics:'")
-    by = colour_values(rows, swept, color_by) if len(runs) <= OVERLAY_MAX and len(rows) == len(instance_folders) \
-        else None
+    by = colour_values(rows, swept, color_by) if len(runs) <= OVERLAY_MAX and max(kept) < len(rows) else None
     colours = None
     if by is not None:
         values = by[1][kept]

@@ -34,7 +34,10 @@ from ..base.errors import DiagramError, Location, OutputError
 
 #: The files blockrun writes into a run's folder and into each instances/NNN/ of a sweep.
 RUN_FILES = frozenset({"run.json", "signals.csv", "signals.npz", "signals.parquet"})
-TOP_FILES = RUN_FILES | {"summary.csv"}
+TOP_FILES = RUN_FILES | {"summary.csv", "summary.parquet"}
+#: A batch's traces/ dataset (traceset.py): instance=K/ folders, each with its part file.
+TRACES, PART = "traces", "part-0.parquet"
+TRACE_PARTITION = re.compile(r"instance=(0|[1-9][0-9]*)\Z")
 #: Figures (--plot, 'blockrun plot'): any name, these suffixes.
 FIGURE_SUFFIXES = frozenset({".png", ".svg", ".pdf"})
 INSTANCE_FOLDER = re.compile(r"[0-9]{3,}\Z")
@@ -66,8 +69,23 @@ def first_foreign(folder: Path) -> Path | None:
                 for f in sorted(os.scandir(inst.path), key=lambda e: e.name):
                     if not _owned_file(f, RUN_FILES):
                         return Path(f.path)
+        elif entry.name == TRACES and entry.is_dir(follow_symlinks=False):
+            foreign = _first_foreign_part(Path(entry.path))
+            if foreign is not None:
+                return foreign
         elif not _owned_file(entry, TOP_FILES):
             return Path(entry.path)
+    return None
+
+
+def _first_foreign_part(traces: Path) -> Path | None:
+    """The first entry of a traces/ dataset that blockrun did not write (see `first_foreign`)."""
+    for part in sorted(os.scandir(traces), key=lambda e: e.name):
+        if not (TRACE_PARTITION.match(part.name) and part.is_dir(follow_symlinks=False)):
+            return Path(part.path)
+        for f in sorted(os.scandir(part.path), key=lambda e: e.name):
+            if not _owned_file(f, frozenset({PART})) or os.path.splitext(f.name)[1] in FIGURE_SUFFIXES:
+                return Path(f.path)
     return None
 
 

@@ -37,6 +37,16 @@ def require_pyarrow() -> Any:
     return pyarrow
 
 
+def pyarrow_missing() -> str | None:
+    """Why Parquet files cannot be written here (pyarrow is not installed, with the install
+    hint), or None when they can."""
+    try:
+        require_pyarrow()
+    except ParquetUnavailable as exc:
+        return str(exc)
+    return None
+
+
 def check_format_available(fmt: str, others: str) -> None:
     """Before a command starts: ``--format parquet`` without pyarrow is a usage error naming
     the install and the `others` formats to use instead."""
@@ -105,13 +115,30 @@ def write_parquet(rec: Recording, path: Path, units: dict[str, str], metadata: d
                   instance: int = 0) -> None:
     """One instance's table as Parquet: `units` in the field metadata, `metadata` (the run's
     run.json) as JSON in the schema metadata."""
+    write_signals_table(path, rec.header(), rec.table(instance), units, metadata)
+
+
+def write_signals_table(path: Path, header: list[str], table: np.ndarray, units: dict[str, str],
+                        metadata: dict | None = None) -> None:
+    """A signals table (T, C), ``time`` first, as Parquet (see `write_parquet`)."""
     pa = require_pyarrow()
-    table = rec.table(instance)
-    schema = parquet_schema(rec.header(), units, metadata)
+    schema = parquet_schema(header, units, metadata)
     if metadata is not None:
         result = {k: metadata.get(k) for k in RESULT_FIELDS if k in metadata}
         schema = schema.with_metadata({**schema.metadata, PARQUET_RESULT_KEY: json.dumps(result, default=json_default)})
     arrow = pa.Table.from_arrays([pa.array(table[:, j], type=pa.float64()) for j in range(table.shape[1])],
+                                 schema=schema)
+    atomic_write(path, lambda f: pa.parquet.write_table(arrow, f), binary=True)
+
+
+def write_table_parquet(path: Path, columns: list[tuple[str, str, list]], metadata: dict | None = None) -> None:
+    """A table of typed columns as Parquet, atomically: each column (name, kind, values), kind
+    ``int64``, ``float64`` or ``string``, None a null (a value that was not computed);
+    `metadata` as JSON in the schema metadata (b"blockrun")."""
+    pa = require_pyarrow()
+    meta = {PARQUET_METADATA_KEY: json.dumps(metadata, default=json_default).encode()} if metadata else None
+    schema = pa.schema([pa.field(name, getattr(pa, kind)()) for name, kind, _ in columns], metadata=meta)
+    arrow = pa.Table.from_arrays([pa.array(values, type=getattr(pa, kind)()) for _, kind, values in columns],
                                  schema=schema)
     atomic_write(path, lambda f: pa.parquet.write_table(arrow, f), binary=True)
 

@@ -126,8 +126,9 @@ def test_traces_are_written_only_with_keep_traces_and_change_nothing_else(noisy,
     args = ["run", str(noisy), "--monte-carlo", "4", "--vary", "w=normal(2, 0.1)", "--quiet"]
     assert main(args + ["--out", str(tmp_path / "lean")]) == 0
     assert main(args + ["--out", str(tmp_path / "full"), "--keep-traces"]) == 0
-    assert sorted(p.name for p in (tmp_path / "lean").iterdir()) == ["run.json", "summary.csv"]
+    assert sorted(p.name for p in (tmp_path / "lean").iterdir()) == ["run.json", "summary.csv", "summary.parquet"]
     assert len(list((tmp_path / "full" / "instances").iterdir())) == 4
+    assert len(list((tmp_path / "full" / "traces").iterdir())) == 4
     assert _summary(tmp_path / "lean") == _summary(tmp_path / "full"), "batch without traces = runs one by one"
     assert main(["plot", str(tmp_path / "lean")]) == 0
     assert "of the metrics (no traces were kept)" in capsys.readouterr().out
