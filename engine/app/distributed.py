@@ -100,6 +100,18 @@ def _run(d: Any, plan: Any, sim: Any, record_every: int, on_fault: str, keep: bo
     return rec, metrics, sim.get_state(), getattr(sim, "faults", 0), getattr(sim, "first_fault", None), fault
 
 
+def _batch_simulation(plan: Any, backend: str) -> Any:
+    """`plan` on the batch code of `backend`, also for a chunk of one instance: batch code (numpy
+    arithmetic) rounds as the whole batch does, where scalar code (the math module) may differ
+    in an ulp (docs/semantics.md#backends)."""
+    if backend == "interpreted":
+        from ..backends.simulation import Simulation
+        return Simulation(plan)
+    from ..backends.fused import FusedSimulation
+    from ..plan.codegen import generate
+    return FusedSimulation(plan, generate(plan, batch=True))
+
+
 def chunk_bounds(n: int, chunk: int) -> list[tuple[int, int]]:
     """[start, stop) of each chunk of `chunk` consecutive instances (the last may be shorter)."""
     return [(a, min(a + chunk, n)) for a in range(0, n, chunk)]

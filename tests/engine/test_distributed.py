@@ -10,6 +10,7 @@ import signal
 from pathlib import Path
 
 import numpy as np
+import pyarrow.dataset as pads
 import pytest
 from dask.distributed import Client, LocalCluster
 
@@ -58,6 +59,8 @@ def test_the_same_draws_whatever_the_workers_and_chunks(local_monte_carlo, tmp_p
         assert info["mode"] == "batch on dask" and info["status"] == "ok" and info["steps"] == local["steps"]
         assert info["instances"] == local["instances"] and info["seeds"] == local["seeds"]
     one, other = runs.values()
+    tables = [pads.dataset(out / "traces", partitioning="hive").to_table().sort_by("instance") for out in (one, other)]
+    assert tables[0].num_rows == 5 * 401 and tables[0].equals(tables[1]), "the traces/ dataset, bit for bit"
     for i in range(5):
         mine = np.load(one / "instances" / f"{i:03d}" / "signals.npz")
         theirs = np.load(other / "instances" / f"{i:03d}" / "signals.npz")
@@ -69,6 +72,37 @@ def test_the_same_draws_whatever_the_workers_and_chunks(local_monte_carlo, tmp_p
     reference = start(compile(load(SENSORS), batch=instances, t_end=0.4)).run()
     z = np.load(one / "instances" / "003" / "signals.npz")["z"]
     assert np.array_equal(z.reshape(-1), reference["z"][:, 3].reshape(-1))
+
+
+def test_the_traces_dataset_is_the_local_one_whatever_the_chunks(tmp_path):
+    """--keep-traces on a batch of more than ONE_BY_ONE_MAX instances: the traces/ dataset only,
+    the same from a local batch and from Dask chunks of any size (the chunks return their traces)."""
+    sweep = [SENSORS, "--t-end", "0.05", "--sweep", "m=" + ",".join(f"{4.5 + i / 50:.2f}" for i in range(22)),
+             "--keep-traces", "--quiet"]
+    local, dask = tmp_path / "local", tmp_path / "dask"
+    assert main([*sweep, "--out", str(local)]) == 0
+    assert main([*sweep, "--out", str(dask), "--executor", "dask", "--workers", "2", "--chunk", "5"]) == 0
+    for out in (local, dask):
+        assert not (out / "instances").exists() and len(list((out / "traces").iterdir())) == 22
+    tables = [pads.dataset(out / "traces", partitioning="hive").to_table().sort_by([("instance", "ascending"),
+                                                                                    ("time", "ascending")])
+              for out in (local, dask)]
+    assert tables[0].num_rows == 22 * 51 and tables[0].equals(tables[1])
+    assert (local / "summary.parquet").read_bytes() == (dask / "summary.parquet").read_bytes()
+
+
+def test_a_small_quad_fl_sweep_gives_the_same_summary_locally_and_on_dask(tmp_path):
+    """A sweep of up to ONE_BY_ONE_MAX instances runs one by one locally, each instance on scalar
+    code; on Dask its instances run on the same scalar code (they ran as a batch before), so the
+    blocks whose scalar and batch code may differ in an ulp (max_ulps > 0: the trigonometry of
+    quad_fl's attitude commands, from t = 15 s on) cannot make the summaries differ."""
+    sweep = ["diagrams/quad_fl.yaml", "--t-end", "16", "--dt", "0.004", "--record-every", "25",
+             "--sweep", "m=4.8,4.9,5.1,5.2", "--quiet"]
+    local, dask = tmp_path / "local", tmp_path / "dask"
+    assert main([*sweep, "--out", str(local)]) == 0
+    assert main([*sweep, "--out", str(dask), "--executor", "dask", "--workers", "1"]) == 0
+    assert (dask / "summary.csv").read_text() == (local / "summary.csv").read_text()
+    assert _run_json(dask)["mode"] == "batch on dask" and _run_json(local)["mode"] == "one by one"
 
 
 def test_without_traces_only_the_summary_travels_and_matches(local_monte_carlo, tmp_path, cluster):
@@ -99,7 +133,7 @@ def test_a_worker_killed_mid_run_has_its_chunks_rerun_with_the_same_results(clus
     plan = compile(d, batch=instances, **options)
     reference = start(plan).run(record_every=10)
     for i, result in enumerate(results):              # chunks of one instance each
-        assert np.array_equal(result.recording.table(0), reference.table(i)), i
+        assert np.array_equal(result.recordings[0].table(0), reference.table(i)), i
 
 
 def test_chunks_cover_the_batch_once_in_order():
