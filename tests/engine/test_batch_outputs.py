@@ -4,7 +4,6 @@ columns in the same order, typed), the --keep-traces Parquet dataset partitioned
 drawing the instances from the dataset (item 5)."""
 from __future__ import annotations
 
-import csv
 import json
 from pathlib import Path
 
@@ -20,32 +19,12 @@ from blockrun.engine.app.cli import main
 from blockrun.engine.backends import start
 from blockrun.engine.output import parquet
 
-NOISY = """
-blockrun: 1
-name: noisy
-params: {w: 2.0, zeta: 0.1, k: 1.0}
-simulation: {t_end: 0.2, dt: 1.0e-2}
-blocks:
-  x:    {type: Integrator, initial: 1.0, inputs: [v]}
-  v:    {type: Integrator, initial: 0.0, inputs: [acc]}
-  kx:   {type: Gain, gain: -k * w**2, inputs: [x]}
-  kv:   {type: Gain, gain: -2*zeta*w, inputs: [v]}
-  acc:  {type: Sum, signs: "++", inputs: [kx, kv]}
-  p3:   {type: Mux, n: 3, inputs: [x, x, x]}
-  sens: {type: AttitudeSensor, noise_std: 0.01, inputs: [p3]}
-  xs:   {type: Demux, n: 3, inputs: [sens]}
-record:
-  x: x
-  xm: xs.out1
-  p: p3
-metrics:
-  lowest: min(x)
-  noise_rms: rms(xm - x)
-plots:
-  motion:
-    panels:
-      - {signals: [x, xm], unit: m}
-"""
+from .test_montecarlo import NOISY as MONTE_CARLO_NOISY, _summary
+
+# test_montecarlo's noisy oscillator, shorter and coarser, recording a vector too, with a figure
+NOISY = (MONTE_CARLO_NOISY.replace("{t_end: 0.5, dt: 1.0e-3}", "{t_end: 0.2, dt: 1.0e-2}")
+         .replace("  xm: xs.out1\n", "  xm: xs.out1\n  p: p3\n")
+         + "plots:\n  motion:\n    panels:\n      - {signals: [x, xm], unit: m}\n")
 
 
 @pytest.fixture
@@ -53,11 +32,6 @@ def noisy(tmp_path: Path) -> Path:
     path = tmp_path / "noisy.yaml"
     path.write_text(NOISY)
     return path
-
-
-def _csv(path: Path) -> list[dict[str, str]]:
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
 
 
 def _monte_carlo(noisy: Path, n: int, *extra: str) -> list[str]:
@@ -68,7 +42,7 @@ def _monte_carlo(noisy: Path, n: int, *extra: str) -> list[str]:
 def test_summary_parquet_has_the_csv_columns_in_order_with_their_types(noisy, tmp_path):
     out = tmp_path / "mc"
     assert main(_monte_carlo(noisy, 2, "--out", str(out))) == 0
-    rows = _csv(out / "summary.csv")
+    rows = _summary(out)
     table = pq.read_table(out / "summary.parquet")
     assert table.column_names == list(rows[0])
     assert table.column_names[:5] == ["instance", "k", "w", "sens.seed", "status"]  # command-line order
@@ -88,7 +62,7 @@ def test_a_sweep_run_one_by_one_writes_summary_parquet_too(noisy, tmp_path):
     assert main(["run", str(noisy), "--sweep", "k=1,2", "--sweep", "w=2.0,sqrt(4.5)", "--out", str(out),
                  "-q"]) == 0
     table = pq.read_table(out / "summary.parquet")
-    assert table.column_names == list(_csv(out / "summary.csv")[0])
+    assert table.column_names == list(_summary(out)[0])
     assert table.schema.field("k").type == pa.float64()
     assert table.schema.field("w").type == pa.string()    # an expression among the values: the text as given
     assert table.column("w").to_pylist() == ["2.0", "sqrt(4.5)", "2.0", "sqrt(4.5)"]
