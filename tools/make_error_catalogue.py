@@ -306,9 +306,18 @@ EXAMPLES = [
     Example("cli", "An output folder that holds files blockrun did not write",
             "A run replaces its output folder as a whole, so that it describes exactly one run; it "
             "does not delete what it did not write (anything but `run.json`, `signals.*`, "
-            "`summary.csv`, `instances/` and figures).", {"results/notes.txt": "my notes\n"},
+            "`summary.csv`, `summary.parquet`, `instances/`, `traces/` and figures).",
+            {"results/notes.txt": "my notes\n"},
             ["blockrun run osc.yaml --out results"],
             "Keep your files outside the output folder, or give another `--out`."),
+    Example("cli", "Each instance's figures of a batch whose traces are in the dataset only",
+            "With `--keep-traces`, a batch of more than 20 instances keeps its traces only in the "
+            "`traces/` Parquet dataset ([Scale](scale.md#what-a-batch-writes)): there is no "
+            "`instances/NNN/` folder for `blockrun plot --each` to draw into.", {},
+            ["blockrun run osc.yaml --t-end 0.01 --sweep w=" + ",".join(str(1 + i / 10) for i in range(21))
+             + " --keep-traces --out big --quiet", "blockrun plot big --each"],
+            "Give `--out DIR`: each instance's figures go into `DIR/NNN/`. `blockrun plot big` (without "
+            "`--each`) draws every instance in the same panels into the folder."),
     Example("cli", "A diagram file that does not exist", "", {}, ["blockrun validate osc2.yaml"],
             "Check the path; it is relative to the current folder."),
     Example("cli", "An unknown block type in `blockrun blocks`", "", {}, ["blockrun blocks Gian"],

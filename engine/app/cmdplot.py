@@ -83,9 +83,10 @@ def _plot_ensemble(args: argparse.Namespace, folder: Path) -> int:
     from ..output.plotting import read_run
     info = _sweep_info(folder)
     if (folder / "instances").is_dir():
-        members = [(int(p.name), read_run(p)[1]) for p in _sweep_instances_of(folder)]
-        if members:
-            info = read_run(_sweep_instances_of(folder)[0])[0]
+        found = _sweep_instances_of(folder)
+        members = [(i, read_run(p)[1]) for i, p in enumerate(found)]   # 000, 001, ...: i is the instance
+        if found:
+            info = read_run(found[0])[0]
     else:
         members = read_trace_members(folder, _batch_of(info), _units_of(info))
     plots, notes = _plots_of_run(args, info)
