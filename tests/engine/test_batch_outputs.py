@@ -176,3 +176,16 @@ def test_colour_by_a_swept_value_from_the_dataset(noisy, tmp_path, monkeypatch):
     ensemble.plot_ensemble(out, members, load_diagram(str(noisy)).plots, tmp_path / "f", "png", "noisy", "k")
     low, high = to_rgba(drawn[0][0]), to_rgba(drawn[0][3])
     assert drawn[0][0] == drawn[0][1] and drawn[0][2] == drawn[0][3] and low != high   # k = 1, 1, 2, 2
+
+
+@pytest.mark.parametrize("fmt", ["npz", "parquet"])
+def test_the_dataset_of_a_sweep_run_one_by_one_holds_what_each_instance_wrote(noisy, tmp_path, fmt):
+    from blockrun.engine.output.plotting import read_signals
+    out = tmp_path / fmt
+    assert main(["run", str(noisy), "--sweep", "k=1,2,3", "--keep-traces", "--format", fmt, "--out", str(out),
+                 "-q"]) == 0
+    table = _dataset(out)
+    for i in range(3):
+        signals = read_signals(out / "instances" / f"{i:03d}" / f"signals.{fmt}")
+        np.testing.assert_array_equal(_instance(table, i, "time"), signals.time)
+        np.testing.assert_array_equal(_instance(table, i, "p[2]"), signals.columns["p"][:, 2])
