@@ -3,8 +3,8 @@
 A batch of instances is cut into chunks of consecutive instances. Each chunk is one task: a
 worker compiles the diagram with the chunk's overrides and runs it as a batch of its own
 (`run_chunk`; a batch that runs one by one locally, `sweeprun.runs_one_by_one`, runs each
-instance on its own on the same scalar code instead), and sends back what it recorded (every row when traces are kept, else the
-last row and the metrics), its final state and its faults. The client puts the chunks back
+instance on its own on the same scalar code instead), and sends back what it recorded (every
+row when traces are kept, else the last row and the metrics), its final state and its faults. The client puts the chunks back
 together in instance order, into the `Recording` and simulation of the whole batch, so the
 output folder is the one the same batch run in one process writes. Each instance's numbers
 depend only on its own params and seeds, so they are the same whatever the number of
@@ -21,7 +21,7 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any, Callable, Iterator, NamedTuple
 
 import numpy as np
 
@@ -75,15 +75,25 @@ def run_chunk(d: Any, params: dict, options: dict, overrides: list[dict], start:
     else:
         plan = compile(d, params=params, batch=overrides, **options)
         runs = [_run(d, plan, _batch_simulation(plan, backend), record_every, on_fault, keep)]
-    faulty = [r for r in runs if r[3]]
-    metrics = {name: np.concatenate([r[1][name] for r in runs]) for name in runs[0][1]}
-    return ChunkResult(start, start + len(overrides), [r[0] for r in runs], metrics, [r[2] for r in runs],
-                       sum(r[3] for r in runs), faulty[0][4] if faulty else None,
-                       next((r[5] for r in runs if r[5] is not None), None))
+    faulty = [r for r in runs if r.faults]
+    metrics = {name: np.concatenate([r.metrics[name] for r in runs]) for name in runs[0].metrics}
+    return ChunkResult(start, start + len(overrides), [r.recording for r in runs], metrics,
+                       [r.state for r in runs], sum(r.faults for r in runs),
+                       faulty[0].first_fault if faulty else None,
+                       next((r.fault for r in runs if r.fault is not None), None))
 
 
-def _run(d: Any, plan: Any, sim: Any, record_every: int, on_fault: str, keep: bool) -> tuple:
-    """(recording, metrics, state, faults, first fault, the fault that stopped it) of one run."""
+class _Run(NamedTuple):
+    recording: Any
+    metrics: dict[str, np.ndarray]
+    state: State
+    faults: int
+    first_fault: SimulationFault | None
+    fault: SimulationFault | None
+
+
+def _run(d: Any, plan: Any, sim: Any, record_every: int, on_fault: str, keep: bool) -> _Run:
+    """What one run (a chunk's batch, or one instance of it) recorded and how it ended."""
     from ..format.metrics import MetricsAccumulator
     from ..output.recording import Recording
     rec = Recording(plan, keep=keep)
@@ -97,7 +107,7 @@ def _run(d: Any, plan: Any, sim: Any, record_every: int, on_fault: str, keep: bo
     rec.flush()
     metrics = rec.metrics.values() if rec.metrics is not None else {}
     rec.metrics = None                   # measured: only the numbers travel back
-    return rec, metrics, sim.get_state(), getattr(sim, "faults", 0), getattr(sim, "first_fault", None), fault
+    return _Run(rec, metrics, sim.get_state(), getattr(sim, "faults", 0), getattr(sim, "first_fault", None), fault)
 
 
 def _batch_simulation(plan: Any, backend: str) -> Any:

@@ -332,7 +332,8 @@ def run_batch(opts: RunOptions, d: Any, plan: Any, out: Path, *, drive: Any = No
             failed = commit_folder(folder)
     finally:
         folder.discard()
-    wrote = f"wrote {plan.n} instances to {out}/instances/, " if opts.keep_traces else \
+    kept = [f"{out}/{name}/" for name in ("instances", "traces") if (outcome.info.get("outputs") or {}).get(name)]
+    wrote = f"wrote {plan.n} instances to {' and '.join(kept)}, " if opts.keep_traces else \
         f"ran {plan.n} instances (no traces without --keep-traces); wrote "
     report(outcome, folder, opts, plan, wrote + f"{out}/summary.csv and run.json")
     _plot_note(opts, out)

@@ -119,7 +119,7 @@ def run_one_by_one(opts: RunOptions, d: Any, plans: list[Any], instances: list[d
     elif not opts.quiet:
         steps = sum(o.sim.k for o in outcomes)
         print(f"{plans[0].name}: {n} instances one by one, {steps} steps in {wall:.3f} s; wrote {out}/instances/, "
-              f"{out}/summary.csv and run.json" + (f" and {out}/traces/" if dataset else ""))
+              + (f"{out}/traces/, " if dataset else "") + f"{out}/summary.csv and run.json")
     if status != "ok" and folder.previous == "ok":
         print(f"note: this replaced the results of an earlier successful run in {out}/", file=sys.stderr)
     if plot_error is not None:

@@ -17,6 +17,7 @@ and joins with summary.parquet on ``instance`` for the swept or drawn values.
 """
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -45,7 +46,9 @@ def signals_table(path: Path) -> tuple[list[str], np.ndarray]:
         return run.header, run.data
     with open(path, encoding="utf-8") as f:
         header = f.readline().rstrip("\n").split(",")
-    table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)  # 17 digits: every float read back exactly
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)   # a run that recorded no row: "no data"
+        table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)  # 17 digits: every float read back exactly
     return header, table.reshape(-1, len(header))
 
 
