@@ -72,3 +72,49 @@ def test_a_list_replaced_by_a_scalar_is_written_whole(tmp_path):
     changes = edit_and_save(path, [{"op": "set", "path": "blocks.c.value", "value": "2.0"}])
     assert changes == {path: (["  c: {type: Constant, value: [1.0, 2.0, 3.0]}    # a vector"],
                               ["  c: {type: Constant, value: 2.0}                # a vector"])}
+
+
+def test_a_row_inserted_in_the_middle_is_one_added_line_and_the_rows_after_keep_their_comments(shipped, tmp_path):
+    top = shipped / "quad_fl.yaml"
+    rows = ROWS[:2] + [[2.0, 0.0, 0.25, 0.0, 0.0]] + ROWS[2:]
+    changes = edit_and_save(top, [{"op": "set", "path": "blocks.joystick.script", "value": _script(rows)}])
+    assert changes == {top: ([], ["      - [2.0, 0.0, 0.25, 0.0, 0.0]"])}
+    lines = top.read_text().splitlines()
+    at = lines.index("      - [2.0, 0.0, 0.25, 0.0, 0.0]")
+    assert lines[at - 1].endswith("# climb at 0.5 m/s for 2 s: z_d = 1 m") and lines[at + 1] == "      - [3.0,  0.0, 0.0, 0.0, 0.0]"
+    runs(top, tmp_path)
+
+
+def test_a_row_removed_and_one_changed_in_the_middle_touch_only_their_lines(shipped):
+    top = shipped / "quad_fl.yaml"
+    rows = [list(r) for r in ROWS[:2] + ROWS[3:]]
+    rows[4][4] = 0.5   # the 12 s row, now the fifth
+    changes = edit_and_save(top, [{"op": "set", "path": "blocks.joystick.script", "value": _script(rows)}])
+    assert changes == {top: (["      - [3.0,  0.0, 0.0, 0.0, 0.0]",
+                              "      - [12.0, 0.0, 0.0, 0.0, 1.0]     # right stick forward: phi_d = 30 deg"],
+                             ["      - [12.0, 0.0, 0.0, 0.0, 0.5]     # right stick forward: phi_d = 30 deg"])}
+
+
+COMMENTED = """\
+blockrun: 1
+name: commented
+params:
+  v:
+    - 1.0     # first
+    # the second one is the gain
+    - 2.0
+    - 3.0     # third
+blocks:
+  c: {type: Constant, value: [1.0, 2.0, 3.0]}
+record: [c]
+"""
+
+
+def test_an_element_inserted_before_a_commented_one_goes_above_its_comment_line(tmp_path):
+    path = tmp_path / "commented.yaml"
+    path.write_text(COMMENTED)
+    changes = edit_and_save(path, [{"op": "set", "path": "params.v", "value": "[1.0, 1.5, 2.0, 3.0]"},
+                                   {"op": "set", "path": "blocks.c.value", "value": "[0.5, 1.0, 3.0]"}])
+    assert changes == {path: (["  c: {type: Constant, value: [1.0, 2.0, 3.0]}"],
+                              ["    - 1.5", "  c: {type: Constant, value: [0.5, 1.0, 3.0]}"])}
+    assert "    - 1.0     # first\n    - 1.5\n    # the second one is the gain\n    - 2.0\n" in path.read_text()

@@ -131,3 +131,28 @@ def test_recording_a_signal_that_is_not_there_does_not_validate(mass_spring):
     ws = Workspace(mass_spring)
     result = apply(ws, [{"op": "record_add", "signal": "kx.nope", "as": "k"}])
     assert result.error is not None and "nope" in result.error.format()
+
+
+COMMENTED_RECORD = """\
+blockrun: 1
+name: commented
+blocks:
+  src: {type: Constant, value: 1.0}
+  g: {type: Gain, gain: 2, inputs: [src]}
+record:
+  - g
+  # the source, for reference
+  - src.out
+"""
+
+
+@pytest.mark.parametrize("record, added", [
+    (COMMENTED_RECORD, "  - g.out\n  # the source, for reference\n  - src.out\n"),
+    (COMMENTED_RECORD.replace("  - g\n", "  g: g\n").replace("  - src.out", "  src: src.out"),
+     "  g.out: g.out\n  # the source, for reference\n  src: src.out\n"),
+])
+def test_a_column_put_before_a_commented_one_goes_above_its_comment_line(tmp_path, record, added):
+    path = tmp_path / "commented.yaml"
+    path.write_text(record)
+    changes = edit_and_save(path, [{"op": "record_add", "signal": "g.out", "to": 1}])
+    assert changes[path][0] == [] and len(changes[path][1]) == 1 and path.read_text().endswith(added)

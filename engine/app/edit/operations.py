@@ -19,7 +19,7 @@ from ...format.diagram import BLOCK_KEYS, SIM_KEYS, WHY_BLOCK, Diagram
 from ...base.errors import DiagramError, Location
 from . import yamltext as yt
 from .connections import connect_text, disconnect_text, input_ports, output_ref
-from . import recording
+from . import listedit, recording
 from .sections import next_top_key as _next_top_key, nested_flow as _nested_flow, section_text as _section_text
 from .references import delete_block, rename_block
 from .values import (block_param_text, expression_text, expression_value, position, reraise_load,
@@ -191,9 +191,9 @@ def _write(lvl: Level, section: tuple[str, ...], keys: list[str], text: Callable
             if yt.same_value(doc.text[yt.start(vnode):yt.end(doc.text, vnode)], new_text):
                 return
             if isinstance(vnode, yaml.SequenceNode) and vnode.value:  # a list: only the elements that changed
-                whole, new_node = yt.compose_value(new_text)
+                whole, new_node = listedit.compose_value(new_text)
                 if isinstance(new_node, yaml.SequenceNode) and new_node.value:
-                    doc.text = yt.splice_all(doc.text, yt.sequence_edits(doc.text, vnode, whole, new_node))
+                    doc.text = yt.splice_all(doc.text, listedit.sequence_edits(doc.text, vnode, whole, new_node))
                     return
             doc.text = yt.replace_value(doc.text, knode, vnode, new_text)
             return

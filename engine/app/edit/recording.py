@@ -107,7 +107,7 @@ def record_add(ws: Workspace, diagram: Diagram, op: dict) -> None:
             raise OpError(f"the record is a list of signals, so its columns are named by them: "
                           f"'{signal}' cannot be recorded as '{column}'",
                           hint="leave out 'as', or write the record as a mapping column: signal")
-        doc.text = insert_item(doc.text, rec, at, value)
+        doc.text = yt.insert_item(doc.text, rec, at, value)
         return
     before = present[at][0] if at < len(present) else None
     doc.text = yt.insert_entry(doc.text, rec, yt.scalar_text(column), value, before=before)
@@ -174,18 +174,6 @@ def _entry_span(text: str, rec: Any, j: int) -> tuple[int, int]:
         return yt.start(first), yt.end(text, last)
     begin = yt.start(first) if isinstance(rec, yaml.MappingNode) else text.rfind("-", 0, yt.start(first))
     return yt.line_start(text, begin), yt.next_line(text, yt.end(text, last))
-
-
-def insert_item(text: str, seq: Any, i: int, item_text: str) -> str:
-    """`item_text` put into a sequence node before its item `i` (at its end when i is its length)."""
-    if i >= len(seq.value):
-        return yt.append_item(text, seq, item_text)
-    at = yt.start(seq.value[i])
-    if seq.flow_style:
-        return yt.splice(text, at, at, item_text + ", ")
-    dash = text.rfind("-", 0, at)
-    line = yt.line_start(text, dash)
-    return yt.splice(text, line, line, " " * yt.column(text, dash) + "- " + item_text + yt.newline_of(text))
 
 
 HANDLERS = {"record_add": record_add, "record_remove": record_remove, "record_move": record_move}

@@ -174,12 +174,13 @@ _ALIGNED_COMMENT = re.compile(r"( {2,})#")
 def splice_aligned(text: str, a: int, b: int, new: str) -> str:
     """`splice`, keeping a comment after the span on the same line in its column: the spaces
     before it (two or more: it was aligned) shrink or grow by what the line grew or shrank,
-    leaving at least two. Nothing is moved when a quote stands between the span and the '#'."""
+    leaving at least two. Nothing is moved when a quote stands between the span and the '#', or
+    when the span or its new text holds a line end (whole lines put in or taken out)."""
     stop = text.find("\n", b)
     stop = len(text) if stop < 0 else stop
     found = _ALIGNED_COMMENT.search(text, b, stop)
     grow = len(new) - (b - a)
-    if "\n" in new or found is None or grow == 0 or any(q in text[b:found.start()] for q in "'\""):
+    if "\n" in new or "\n" in text[a:b] or found is None or grow == 0 or any(q in text[b:found.start()] for q in "'\""):
         return splice(text, a, b, new)
     pad = len(found.group(1))
     keep = max(pad - grow, 2)
@@ -215,6 +216,19 @@ def replace_value(text: str, knode: Node, vnode: Node, value_text: str) -> str:
     return splice_aligned(text, a, b, value_text)
 
 
+def lead_start(text: str, at: int) -> int:
+    """The start of the line holding offset `at`, moved up over the comment lines right above it
+    (with no blank line between): a comment on its own line belongs to the entry below it, so
+    what is put before that entry goes above its comment."""
+    begin = line_start(text, at)
+    while begin > 0:
+        above = line_start(text, begin - 1)
+        if not text[above:begin].strip().startswith("#"):
+            break
+        begin = above
+    return begin
+
+
 def _block_indent(text: str, mapping: Node) -> int:
     return column(text, start(mapping.value[0][0]))
 
@@ -238,7 +252,7 @@ def insert_entry(text: str, mapping: Node, key_text: str, value_text: str, befor
     sep = "" if value_text.startswith(nl) else " "
     line = f"{indent}{key_text}:{sep}{value_text}{nl}"
     if found is not None:
-        at = line_start(text, start(found[0]))
+        at = lead_start(text, start(found[0]))
         return splice(text, at, at, line)
     at = next_line(text, end(text, mapping.value[-1][1]))
     if at == len(text) and not text.endswith("\n"):
@@ -291,6 +305,19 @@ def append_item(text: str, seq: Node, item_text: str) -> str:
     return splice(text, at, at, line)
 
 
+def insert_item(text: str, seq: Node, i: int, item_text: str) -> str:
+    """`item_text` put into a sequence node before its item `i` (at its end when i is its
+    length); in a block sequence a line of its own, above the comment lines of item `i`."""
+    if i >= len(seq.value):
+        return append_item(text, seq, item_text)
+    at = start(seq.value[i])
+    if seq.flow_style:
+        return splice(text, at, at, item_text + ", ")
+    dash = text.rfind("-", 0, at)
+    line = lead_start(text, dash)
+    return splice(text, line, line, " " * column(text, dash) + "- " + item_text + newline_of(text))
+
+
 def remove_item(text: str, seq: Node, i: int) -> str:
     """Item `i` taken out of a sequence node."""
     items = seq.value
@@ -304,7 +331,7 @@ def remove_item(text: str, seq: Node, i: int) -> str:
     return splice(text, line_start(text, dash), next_line(text, end(text, items[i])), "")
 
 
-# -- lists, element by element ------------------------------------------------------------------
+# -- several edits at once ----------------------------------------------------------------------
 
 Span = tuple[int, int, str]
 
@@ -318,50 +345,3 @@ def splice_all(text: str, spans: list[Span]) -> str:
         text = splice_aligned(text, a, b, new)
         stop = a
     return text
-
-
-def compose_value(value_text: str) -> tuple[str, Node]:
-    """The node tree of one flow value, composed by blockrun's YAML loader, with the text its
-    marks index."""
-    text = "k: " + value_text
-    nodes: list[Any] = []
-    parse_yaml(text, "<value>", require_mapping=True, inspect=lambda node, _: nodes.append(node))
-    return text, nodes[0].value[0][1]
-
-
-def sequence_edits(text: str, old: Node, new_text: str, new: Node) -> list[Span]:
-    """The spans that turn the sequence `old` (in `text`) into `new` (in `new_text`) element by
-    element: an item that reads the same keeps its text, a changed scalar is replaced where it
-    stands, a list inside a list is edited the same way, items past the old end are appended and
-    items past the new end removed. So a change to one element of a list written over several
-    lines, with comments, is a change to that element only."""
-    spans: list[Span] = []
-    olds, news = old.value, new.value
-    for o, n in zip(olds, news):
-        if isinstance(o, yaml.SequenceNode) and isinstance(n, yaml.SequenceNode) and o.value and n.value:
-            spans += sequence_edits(text, o, new_text, n)
-            continue
-        o_text, n_text = text[start(o):end(text, o)], new_text[start(n):end(new_text, n)]
-        if not (isinstance(o, yaml.ScalarNode) and same_value(o_text, n_text)):
-            spans.append((start(o), end(text, o), n_text))
-    added = [new_text[start(n):end(new_text, n)] for n in news[len(olds):]]
-    if added:
-        at = end(text, olds[-1])
-        if old.flow_style:
-            spans.append((at, at, ", " + ", ".join(added)))
-        else:
-            at = next_line(text, at)
-            dash = text.rfind("-", 0, start(olds[-1]))
-            nl = newline_of(text)
-            lines = "".join(" " * column(text, dash) + "- " + a + nl for a in added)
-            if at == len(text) and not text.endswith("\n"):
-                lines = nl + lines[:-len(nl)]
-            spans.append((at, at, lines))
-    if len(news) < len(olds):
-        first, last = olds[len(news)], olds[-1]
-        if old.flow_style:
-            spans.append((end(text, olds[len(news) - 1]), end(text, last), ""))
-        else:
-            dash = text.rfind("-", 0, start(first))
-            spans.append((line_start(text, dash), next_line(text, end(text, last)), ""))
-    return spans
