@@ -2,6 +2,10 @@
 follows the references above both."""
 from __future__ import annotations
 
+import json
+
+import pytest
+
 from .conftest import edit_and_save, runs
 
 SUB = """\
@@ -57,3 +61,50 @@ def test_a_delete_in_a_shared_subsystem_file_disconnects_above_every_parent(tmp_
         ', inputs: [a.y, b.y]}', "}").replace("record: {a_out: a.y, b_out: b.y}\n", "")
     assert "y:" not in ws.docs[str((tmp_path / "sub.yaml").resolve())].text
     assert result.error is not None and "not connected" in result.error.message   # b and sum lost their inputs
+
+
+RENAME_Z_D = {"op": "rename_block", "name": "controller/z_d", "new": "z_ref"}
+OTHER_TOPS = ("quad_fl_sensors.yaml", "tests/quad_fl_ideal_motors.yaml")
+
+
+def test_a_rename_that_would_break_other_diagrams_using_the_file_is_refused_and_names_them(shipped):
+    from blockrun.engine.app.edit import Workspace, apply
+    from blockrun.engine.base.errors import DiagramError
+    ws = Workspace(shipped / "quad_fl.yaml")
+    with pytest.raises(DiagramError) as info:
+        apply(ws, [RENAME_Z_D])
+    message = info.value.message
+    assert "'controller/z_d' is written in" in message and "quad_fl/controller.yaml" in message
+    assert all(str(shipped / name) in message for name in OTHER_TOPS)
+    assert "quad_fl_compact.yaml" not in message     # it uses controller_compact.yaml, not this file
+    assert '"others": "update"' in info.value.hint and ws.changed() == []
+
+
+def test_others_update_renames_the_references_in_every_diagram_using_the_file(shipped, tmp_path):
+    changes = edit_and_save(shipped / "quad_fl.yaml", [dict(RENAME_Z_D, others="update")])
+    assert sorted(p.relative_to(shipped).as_posix() for p in changes) == [
+        "quad_fl.yaml", "quad_fl/controller.yaml", "quad_fl_sensors.yaml", "tests/quad_fl_ideal_motors.yaml"]
+    for name in OTHER_TOPS:
+        assert changes[shipped / name] == (["  z_d: {signal: controller.z_d, unit: m}"],
+                                           ["  z_d: {signal: controller.z_ref, unit: m}"])
+        runs(shipped / name, tmp_path)
+    runs(shipped / "quad_fl.yaml", tmp_path)
+
+
+def test_others_leave_renames_here_only_and_says_which_diagrams_it_left(shipped, capsys):
+    from blockrun.engine.app.cli import main
+    edits = shipped.parent / "edits.json"
+    edits.write_text(json.dumps([dict(RENAME_Z_D, others="leave")]))
+    assert main(["edit", str(shipped / "quad_fl.yaml"), "--apply", str(edits)]) == 0
+    err = capsys.readouterr().err
+    assert "note: left as they are, referring to 'controller/z_d' by its old name" in err
+    assert all(str(shipped / name) in err for name in OTHER_TOPS)
+    assert main(["validate", str(shipped / "quad_fl.yaml")]) == 0
+    assert main(["validate", str(shipped / "quad_fl_sensors.yaml")]) == 2   # broken, as it was told
+
+
+def test_a_bad_others_value_is_refused(shipped):
+    from blockrun.engine.app.edit import Workspace, apply
+    from blockrun.engine.base.errors import DiagramError
+    with pytest.raises(DiagramError, match="'others' must be one of refuse, update, leave"):
+        apply(Workspace(shipped / "quad_fl.yaml"), [dict(RENAME_Z_D, others="all")])

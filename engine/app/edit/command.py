@@ -50,6 +50,8 @@ def run_edit(args: argparse.Namespace) -> int:
     ws = Workspace(args.diagram)
     ops, locs = read_edits(args.apply)
     result = apply(ws, ops, source=args.apply, op_locs=locs)
+    for note in result.notes:
+        print(f"note: {note}", file=sys.stderr)
     if result.error is not None:
         print(result.error.format(), file=sys.stderr)
         if not args.allow_invalid:

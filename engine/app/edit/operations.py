@@ -33,7 +33,7 @@ OPS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "connect": (("from", "to"), ()),
     "disconnect": (("to",), ()),
     "delete_block": (("name",), ()),
-    "rename_block": (("name", "new"), ()),
+    "rename_block": (("name", "new"), ("others",)),
     "move": (("name", "x", "y"), ()),
     **recording.RECORD_OPS,
 }
@@ -48,6 +48,7 @@ class ApplyResult:
     changed: list[str] = field(default_factory=list)
     error: DiagramError | None = None
     summary: str = ""
+    notes: list[str] = field(default_factory=list)   # what an op wants said (other diagrams left as they were)
 
     @property
     def valid(self) -> bool:
@@ -63,6 +64,7 @@ def apply(ws: Workspace, ops: Any, source: str = "<edits>",
         raise DiagramError(f"the edits must be a JSON list of operations, not {type(ops).__name__}",
                            Location(source), hint='for example [{"op": "set", "path": "params.k", "value": 2}]')
     before = ws.snapshot()
+    ws.notes = []
     for i, op in enumerate(ops):
         loc = op_locs[i] if op_locs and i < len(op_locs) else Location(source)
         label = f"op {i + 1}" + (f" ({op['op']})" if isinstance(op, dict) and isinstance(op.get("op"), str) else "")
@@ -75,7 +77,7 @@ def apply(ws: Workspace, ops: Any, source: str = "<edits>",
             ws.restore(before)
             bad = reraise_load(exc)
             raise DiagramError(f"{label}: {bad.message}", loc, hint=bad.hint) from None
-    result = ApplyResult(changed=[doc.shown for doc in ws.changed()])
+    result = ApplyResult(changed=[doc.shown for doc in ws.changed()], notes=list(ws.notes))
     if validate:
         result.error, result.summary = check(ws)
     return result
@@ -302,7 +304,7 @@ def _delete(ws: Workspace, diagram: Diagram, op: dict) -> None:
 
 def _rename(ws: Workspace, diagram: Diagram, op: dict) -> None:
     chain, name = split_path(op["name"], "name")
-    rename_block(ws, ws.level(chain, diagram), name, op["new"])
+    rename_block(ws, ws.level(chain, diagram), name, op["new"], op.get("others", "refuse"))
 
 
 def _move(ws: Workspace, diagram: Diagram, op: dict) -> None:

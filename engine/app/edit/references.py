@@ -5,8 +5,9 @@ it through the subsystem names between them (``sub.B`` for an Outport B, ``sub.B
 in ``inputs``, in ``record`` and, where ``record`` is a list (its columns are then the
 signals' names), in ``plots``. A subsystem's inputs written as a mapping name its Inports.
 A subsystem file used by several subsystem blocks of the diagram is one level written once:
-a rename or a delete inside it follows the references above each of them. Other top diagrams that use
-the file are not opened, so not followed.
+a rename or a delete inside it follows the references above each of them. A rename also looks
+at the other diagrams in the folder tree that use the file (users.py): those that refer to the
+block are refused, renamed too or left, as the op's 'others' says.
 """
 from __future__ import annotations
 
@@ -113,26 +114,94 @@ def _check_new_name(lvl: Level, new: Any) -> str:
     return new
 
 
-def rename_block(ws: Workspace, lvl: Level, old: str, new: Any) -> None:
+#: What a rename does to the other diagrams that use the renamed block's file ('others').
+OTHERS = ("refuse", "update", "leave")
+
+
+class _Spans:
+    """The edits of a rename, by document (each document once, whichever workspace reached it)."""
+
+    def __init__(self, old: str, new: str) -> None:
+        self.old, self.new = old, new
+        self.by_doc: dict[int, tuple[Any, list[Span]]] = {}
+
+    def put(self, doc: Any, span: Span) -> None:
+        edits = self.by_doc.setdefault(id(doc), (doc, []))[1]
+        if span not in edits:
+            edits.append(span)
+
+    def rekey(self, doc: Any, mapping: Any, section: str) -> None:
+        found = yt.entry(mapping, section)
+        key = yt.entry(found[1], self.old) if found and isinstance(found[1], yaml.MappingNode) else None
+        if key is not None:
+            self.put(doc, yt.renamed_key(doc.text, key[0], self.new))
+
+    def follow(self, levels: list[Level]) -> None:
+        for twin in levels:
+            _follow_up(twin, self.old, self.new, self.put, self.rekey)
+
+    def beyond(self, other: "_Spans") -> "_Spans":
+        """The edits of `self` that `other` does not make."""
+        out = _Spans(self.old, self.new)
+        for doc, edits in self.by_doc.values():
+            mine = other.by_doc.get(id(doc), (doc, []))[1]
+            for span in edits:
+                if span not in mine:
+                    out.put(doc, span)
+        return out
+
+
+def rename_block(ws: Workspace, lvl: Level, old: str, new: Any, others: Any = "refuse") -> None:
+    """Rename block `old` of level `lvl` and every reference to it, at every level above each
+    subsystem block of the diagram that uses the level's file. Other diagrams in the folder tree
+    that use the file and refer to the block (users.py) are, by `others`: 'refuse' (the default)
+    named in the refusal, nothing changed; 'update' renamed there too (saved with the rest);
+    'leave' left as they are, named in a note (they no longer validate)."""
     lvl.block(old)
     new = _check_new_name(lvl, new)
-    spans: dict[int, tuple[Any, list[Span]]] = {}
-
-    def put(doc: Any, span: Span) -> None:
-        spans.setdefault(id(doc), (doc, []))[1].append(span)
-
-    def rekey(doc: Any, mapping: Any, section: str) -> None:
-        found = yt.entry(mapping, section)
-        key = yt.entry(found[1], old) if found and isinstance(found[1], yaml.MappingNode) else None
-        if key is not None:
-            put(doc, yt.renamed_key(doc.text, key[0], new))
-
-    rekey(lvl.doc, lvl.mapping(), "blocks")
-    rekey(lvl.doc, lvl.mapping(), "layout")
-    for twin in twins(ws, lvl):   # the same file used by other subsystem blocks: their parents follow too
-        _follow_up(twin, old, new, put, rekey)
-    for doc, edits in spans.values():
+    if others not in OTHERS:
+        raise OpError(f"'others' must be one of {', '.join(OTHERS)}, not {others!r}",
+                      hint="what to do with other diagrams that use this file and refer to the block")
+    spans = _Spans(old, new)
+    spans.rekey(lvl.doc, lvl.mapping(), "blocks")
+    spans.rekey(lvl.doc, lvl.mapping(), "layout")
+    spans.follow(twins(ws, lvl))   # the same file used by other subsystem blocks: their parents follow too
+    if lvl.doc is not ws.top:   # a subsystem file: other diagrams may use it too
+        _other_diagrams(ws, lvl, spans, others)
+    for doc, edits in spans.by_doc.values():
         doc.text = yt.splice_all(doc.text, edits)
+
+
+def _other_diagrams(ws: Workspace, lvl: Level, spans: _Spans, others: str) -> None:
+    """The references to the renamed block in other diagrams that use its file, as `others` says."""
+    from .users import other_users
+    broken: list[tuple[Workspace, _Spans]] = []
+    for other, levels in other_users(ws, lvl):
+        theirs = _Spans(spans.old, spans.new)
+        theirs.follow(levels)
+        extra = theirs.beyond(spans)
+        if extra.by_doc:
+            broken.append((other, extra))
+    if not broken:
+        return
+    tops = ", ".join(other.shown for other, _ in broken)
+    files = sorted({doc.shown for _, extra in broken for doc, _ in extra.by_doc.values()})
+    what = f"'{lvl.path}/{spans.old}'" if lvl.chain else f"'{spans.old}'"
+    if others == "refuse":
+        raise OpError(f"{what} is written in {lvl.doc.shown}, which other diagrams use too ({tops}): "
+                      f"renaming it would break their references to it in {', '.join(files)}",
+                      hint='add "others": "update" to rename it there too (saved with this file), or '
+                           '"others": "leave" to leave them as they are (they will not validate)')
+    if others == "update":
+        for other, extra in broken:
+            ws.docs.update({key: doc for key, doc in other.docs.items() if key not in ws.docs})
+            for doc, edits in extra.by_doc.values():
+                for span in edits:
+                    spans.put(doc, span)
+        ws.notes.append(f"renamed {what} in the other diagrams that use {lvl.doc.shown} too: {', '.join(files)}")
+        return
+    ws.notes.append(f"left as they are, referring to {what} by its old name: {', '.join(files)} "
+                    f"(used by {tops}; they will not validate until fixed)")
 
 
 def _follow_up(lvl: Level, old: str, new: str, put: Any, rekey: Any) -> None:

@@ -70,10 +70,11 @@ def near_hint(word: str, options: Any, what: str = "") -> str:
 class Workspace:
     """The top diagram file (`path`) and the documents of the files edited through it."""
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, docs: dict[str, Document] | None = None) -> None:
         self.path = Path(path)
         self.shown = str(path)
-        self.docs: dict[str, Document] = {}
+        self.docs: dict[str, Document] = {} if docs is None else docs   # shared with another workspace, if given
+        self.notes: list[str] = []       # what the last apply wants said (a rename that left other diagrams)
         self.top = self.document(self.path, self.shown)
 
     def document(self, path: Path, shown: str) -> Document:
