@@ -167,7 +167,8 @@ def test_rename_block_updates_every_reference(mass_spring, tmp_path):
 def test_rename_inside_subsystems_follows_into_the_parents(shipped, tmp_path):
     top, controller, vertical = shipped / "quad_fl.yaml", shipped / "quad_fl" / "controller.yaml", \
         shipped / "quad_fl" / "vertical.yaml"
-    changes = edit_and_save(top, [{"op": "rename_block", "name": "controller/z_d", "new": "altitude_d"},
+    changes = edit_and_save(top, [{"op": "rename_block", "name": "controller/z_d", "new": "altitude_d",
+                                   "others": "leave"},   # quad_fl_sensors.yaml records it too
                                   {"op": "rename_block", "name": "controller/vertical/thrust", "new": "T"},
                                   {"op": "rename_block", "name": "controller/vertical/z", "new": "height"}])
     assert changes[top] == (["  z_d: {signal: controller.z_d, unit: m}"],
