@@ -8,6 +8,8 @@ from __future__ import annotations
 import base64
 import urllib.request
 
+import pytest
+
 from blockrun.engine.app.docs import block_reference
 from blockrun.engine.app.live.editor_run import run_diagram
 from blockrun.engine.model import registry
@@ -111,3 +113,26 @@ def test_reference_is_the_text_of_the_docs_pages(edit_server, mass_spring):
     assert r["text"] == block_reference(registry.get("Gain")) and r["text"].startswith("Gain  (")
     bad = s.request("api/reference?type=Gian")
     assert bad["error"] == "unknown block type 'Gian'" and "Gain" in bad["hint"]
+
+
+def test_the_run_takes_its_end_time_and_backend_from_the_page(edit_server, mass_spring, tmp_path, monkeypatch):  # noqa: F811
+    import json
+    monkeypatch.chdir(tmp_path)
+    s = edit_server(mass_spring)
+    r = s.request("api/run", {"t_end": "1/2", "backend": "interpreted"})["run"]
+    assert r["status"] == "ok" and r["t_final"] == 0.5 and r["steps"] == 500
+    info = json.loads((tmp_path / "out" / "mass_spring" / "run.json").read_text())
+    assert info["backend"] == "interpreted" and info["t_end"] == 0.5
+    assert s.request("api/run", {"t_end": "", "backend": "fused"})["run"]["t_final"] == 10.0   # the file's
+
+
+@pytest.mark.parametrize("choices, message", [
+    ({"t_end": "ten"}, "--t-end 'ten' is not a number"),
+    ({"t_end": "-1"}, "t_end must be >= 0"),
+    ({"backend": "gpu"}, "--backend 'gpu' is not one of fused, interpreted, numba, c"),
+])
+def test_a_bad_run_setting_is_refused_with_the_clis_words(edit_server, mass_spring, tmp_path, monkeypatch,  # noqa: F811
+                                                          choices, message):
+    monkeypatch.chdir(tmp_path)
+    r = edit_server(mass_spring).request("api/run", choices)["run"]
+    assert r["status"] == "refused" and message in r["message"] and not (tmp_path / "out").exists()

@@ -106,7 +106,7 @@ class EditSession:
             return {"changed": [], "refused": refused}
         self.undo_stack = (self.undo_stack + [before])[-MAX_UNDO:]
         self.redo_stack.clear()
-        return {"changed": result.changed}
+        return {"changed": result.changed, "notes": result.notes}
 
     def step(self, undo: bool) -> bool:
         source, target = (self.undo_stack, self.redo_stack) if undo else (self.redo_stack, self.undo_stack)
@@ -132,23 +132,30 @@ class EditSession:
         return {"saved": [d.shown for d in written], "refused": "", "message": ""}
 
 
-    def run(self) -> dict:
-        """Run the diagram as edited (editor_run.run_diagram), one run at a time; the session's
-        lock is held only while the texts are compiled, so the page stays usable during the run."""
+    def run(self, choices: dict | None = None) -> dict:
+        """Run the diagram as edited (editor_run.run_diagram), one run at a time, with the page's
+        `choices` (``t_end``: empty for the file's, ``backend``), checked as ``blockrun run``'s
+        options; the session's lock is held only while the texts are compiled, so the page stays
+        usable during the run."""
+        from ..cmdline import number
         from ...plan.compiler import compile
-        from .editor_run import run_diagram
+        from .editor_run import run_choices, run_diagram
+        try:
+            t_end, backend = run_choices(choices or {})
+        except DiagramError as exc:
+            return {"status": "refused", "message": exc.format()}
         if not self.run_lock.acquire(blocking=False):
             return {"status": "busy", "message": "a run is going already (Stop stops it)"}
         try:
             with self.lock:
                 try:
                     d = self.ws.load()
-                    plan = compile(d)
+                    plan = compile(d, t_end=number(t_end, "--t-end"))
                 except DiagramError as exc:
                     return {"status": "invalid", "message": exc.format() + "\nthe diagram is invalid, so it cannot run"}
                 self.stop_run = []
                 stop = self.stop_run
-            return run_diagram(d, plan, self.ws.shown, stop)
+            return run_diagram(d, plan, self.ws.shown, stop, backend=backend)
         finally:
             self.run_lock.release()
 
@@ -268,7 +275,7 @@ def make_app(session: EditSession, guard: Any) -> Any:
               Route("/api/undo", endpoint(post_step(True), True), methods=["POST"]),
               Route("/api/redo", endpoint(post_step(False), True), methods=["POST"]),
               Route("/api/reload", endpoint(post_reload, True), methods=["POST"]),
-              Route("/api/run", endpoint(lambda request, body: {"run": session.run()}, True, lock=False),
+              Route("/api/run", endpoint(lambda request, body: {"run": session.run(body)}, True, lock=False),
                     methods=["POST"]),
               Route("/api/run/stop", endpoint(lambda request, body: session.stop(), True, lock=False),
                     methods=["POST"]),

@@ -37,19 +37,41 @@ FLY_START_S = 60.0
 FLY_STOP_S = 30.0
 
 
-def run_args(shown: str) -> RunOptions:
-    """The runner's options of ``blockrun run DIAGRAM --plot --quiet`` (the rest their defaults)."""
-    return RunOptions(diagram=shown, quiet=True, plot=True, plot_format="png")
+#: The backends the page offers: those of ``blockrun run --backend``.
+RUN_BACKENDS = ("fused", "interpreted", "numba", "c")
+
+
+def run_args(shown: str, backend: str = "fused") -> RunOptions:
+    """The runner's options of ``blockrun run DIAGRAM --plot --quiet [--backend B]`` (the rest their defaults)."""
+    return RunOptions(diagram=shown, backend=backend, quiet=True, plot=True, plot_format="png")
+
+
+def run_choices(body: dict) -> tuple[str | None, str]:
+    """The page's run settings checked as ``blockrun run`` checks ``--t-end`` and ``--backend``:
+    (t_end as typed, None for the file's; the backend). A bad one raises the CLI's DiagramError."""
+    from ..cmdline import number
+    from ...base.errors import Location
+    t_end = body.get("t_end")
+    t_end = None if t_end is None or (isinstance(t_end, str) and not t_end.strip()) else str(t_end).strip()
+    value = number(t_end, "--t-end")
+    if value is not None and not value >= 0:
+        raise DiagramError(f"--t-end {t_end!r}: t_end must be >= 0", Location("<editor>"),
+                           hint="the end time in seconds, e.g. 1.0; empty runs to the file's simulation.t_end")
+    backend = body.get("backend") or "fused"
+    if backend not in RUN_BACKENDS:
+        raise DiagramError(f"--backend {backend!r} is not one of {', '.join(RUN_BACKENDS)}", Location("<editor>"),
+                           hint="fused (generated code) is the default; numba and c need their extras")
+    return t_end, str(backend)
 
 
 def run_diagram(d: Any, plan: Any, shown: str, requested: list[str], out: Path | None = None,
-                limit_s: float = RUN_LIMIT_S) -> dict:
-    """One run of the compiled `plan` of diagram `d` into `out` (default ``out/<name>/``);
-    `requested` stops it when something is put in it (the time limit does so itself)."""
+                limit_s: float = RUN_LIMIT_S, backend: str = "fused") -> dict:
+    """One run of the compiled `plan` of diagram `d` into `out` (default ``out/<name>/``) on
+    `backend`; `requested` stops it when something is put in it (the time limit does so itself)."""
     from .. import runner
     from ...base.names import path_inside
     from ...output import outdir
-    args = run_args(shown)
+    args = run_args(shown, backend)
     try:
         runner.check_output_size(d, [plan], args)
         out = out or path_inside("out", d.name, "the output folder")
@@ -67,6 +89,8 @@ def run_diagram(d: Any, plan: Any, shown: str, requested: list[str], out: Path |
         folder.commit()
     except OutputError as exc:
         return {"status": "failed", "message": exc.format()}
+    except DiagramError as exc:   # the backend cannot run it (numba or a C compiler missing, code too large)
+        return {"status": "refused", "message": exc.format()}
     finally:
         timer.cancel()
         folder.discard()

@@ -54,6 +54,7 @@
     if (data.state) state.st = data.state;
     if (data.refused) notice(data.refused);
     else if (data.note) notice(data.note, "info");
+    else if (data.notes && data.notes.length) notice(data.notes.join("\n"), "info");
     else notice("");
     if (state.selected && state.model && !state.model.blocks.some((b) => b.name === state.selected)) state.selected = null;
     if (state.model) state.group = new Set([...state.group].filter((n) => state.model.blocks.some((b) => b.name === n)));
@@ -298,9 +299,8 @@
       return;
     }
     form.append(h("h3", `${b.name} (${b.type})`), h("div", "expressions may use the level's params", "doc"));
-    field(form, "name", b.name, "block-name", (val) => {
-      if (val) { state.selected = val; apply([{op: "rename_block", name: prefix() + b.name, new: val}]); }
-    }, "", "renames the block and every reference to it");
+    field(form, "name", b.name, "block-name", (val) => { if (val) renameBlock(b.name, val); },
+          "", "renames the block and every reference to it");
     const del = h("button", "Delete block");
     del.dataset.testid = "delete";
     del.title = "delete the block (Delete); the inputs it fed stay unconnected";
@@ -400,6 +400,18 @@
     form.append(h("h3", `${names.length} blocks selected`), h("div", names.join(", "), "doc"),
                 h("div", "drag one of them to move them all; Shift-click a block to add it or take it out", "doc"));
     form.append(button(`Delete ${names.length} blocks`, "delete", "delete them all (Delete), as one edit", () => removeBlocks(names)));
+  }
+
+  async function renameBlock(name, val, others) {  // other diagrams using this file: the user chooses
+    state.selected = val;
+    const op = {op: "rename_block", name: prefix() + name, new: val};
+    if (others) op.others = others;
+    const r = await apply([op]);
+    if (r.refused && r.refused.includes("which other diagrams use too")) {
+      state.selected = name;
+      notice(r.refused, "", [["Rename there too", () => renameBlock(name, val, "update")],
+                             ["Rename here only", () => renameBlock(name, val, "leave")]]);
+    }
   }
 
   function removeBlocks(names) {  // one apply: one step of undo
@@ -631,7 +643,8 @@
     state.run = null;
     state.busy++;
     try {
-      const r = await fetch(url("api/run"), {method: "POST", headers: {"Content-Type": "application/json"}, body: "{}"});
+      const body = JSON.stringify({t_end: $("run-t-end").value.trim(), backend: $("run-backend").value});
+      const r = await fetch(url("api/run"), {method: "POST", headers: {"Content-Type": "application/json"}, body});
       const data = await r.json();
       if (!r.ok) throw new Error(data.error || r.statusText);
       showRun(data.run);
