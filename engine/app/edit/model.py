@@ -177,6 +177,7 @@ def level_model(ws: Workspace, chain: tuple[str, ...], plan: Any = None,
         b["placed"] = b["name"] in placed
     return {"chain": list(chain), "name": d.name, "file": lvl.doc.shown, "blocks": blocks, "wires": wires,
             "params": _section(lvl, "params"), "simulation": _section(lvl, "simulation"),
+            "plots": [] if chain else _figures(lvl), "metrics": {} if chain else _section(lvl, "metrics"),
             "record": [] if chain else [{"column": col, "signal": ref.text, "unit": d.record_units.get(col, "")}
                                         for col, ref in d.record],
             "errors": level_errors(error, lvl, blocks)}
@@ -188,6 +189,35 @@ def _section(lvl: Level, key: str) -> dict:
     if found is None or not isinstance(found[1], yaml.MappingNode):
         return {}
     return {k.value: _written(lvl.doc.text, v) for k, v in found[1].value}
+
+
+def _as_written(node: Any) -> Any:
+    """A scalar's text, a list's items' texts (a one-element list for a scalar), else None."""
+    if isinstance(node, yaml.ScalarNode):
+        return node.value
+    if isinstance(node, yaml.SequenceNode):
+        return [item.value if isinstance(item, yaml.ScalarNode) else "" for item in node.value]
+    return None
+
+
+def _figures(lvl: Level) -> list[dict]:
+    """The 'plots' section as the page's form shows it: each figure's settings and panels as written."""
+    found = yt.entry(lvl.mapping(), "plots")
+    if found is None or not isinstance(found[1], yaml.MappingNode):
+        return []
+    out = []
+    for key, fig in found[1].value:
+        if not isinstance(fig, yaml.MappingNode):
+            continue
+        entry = {"name": key.value, "kind": "time", "panels": []}
+        for k, v in fig.value:
+            if k.value == "panels" and isinstance(v, yaml.SequenceNode):
+                entry["panels"] = [{pk.value: _as_written(pv) for pk, pv in panel.value}
+                                   for panel in v.value if isinstance(panel, yaml.MappingNode)]
+            else:
+                entry[k.value] = _as_written(v)
+        out.append(entry)
+    return out
 
 
 def palette() -> list[dict]:

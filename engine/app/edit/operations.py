@@ -21,6 +21,7 @@ from . import yamltext as yt
 from .connections import connect_text, disconnect_text, input_ports, output_ref
 from . import listedit, recording
 from .sections import next_top_key as _next_top_key, nested_flow as _nested_flow, section_text as _section_text
+from .figures import set_figures
 from .references import delete_block, rename_block
 from .values import (block_param_text, expression_text, expression_value, position, reraise_load,
                      simulation_text)
@@ -37,7 +38,7 @@ OPS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "move": (("name", "x", "y"), ()),
     **recording.RECORD_OPS,
 }
-SET_SECTIONS = ("params", "simulation", "blocks")
+SET_SECTIONS = ("params", "simulation", "blocks", "plots", "metrics")
 
 
 @dataclass
@@ -134,6 +135,8 @@ def _set(ws: Workspace, diagram: Diagram, op: dict) -> None:
             return _remove(lvl, ("params", keys[0]), what)
         expression_value(value, what)
         return _write(lvl, ("params",), keys, lambda style: expression_text(expression_value(value, what), style))
+    if section in ("plots", "metrics"):
+        return set_figures(lvl, section, keys, value, what)
     if section == "simulation":
         if len(keys) != 1 or keys[0] not in SIM_KEYS:
             raise OpError(f"{what}: simulation settings are {', '.join(SIM_KEYS)}",

@@ -295,6 +295,8 @@
         const hints = {t_end: "end time [s]", dt: "base step [s]", solver: "euler, heun or rk4"};
         for (const k of ["t_end", "dt", "solver"]) field(form, k, m.simulation[k], "sim-" + k, (val) => set("simulation." + k, val), "", hints[k]);
         renderRecord(form, m);
+        renderMetrics(form, m);
+        renderPlots(form, m);
       }
       return;
     }
@@ -372,6 +374,68 @@
     for (const input of [signal, as]) input.addEventListener("keydown", (ev) => { if (ev.key === "Enter") add(); });
     row.append(signal, as, button("Add", "record-add", "record this signal (a run writes it as a column)", add));
     form.append(row);
+  }
+
+  // -- metrics and plots: `set` ops on metrics.NAME and plots.FIGURE...; the engine checks the columns --
+  const setTop = (path, value, extra) => apply([{op: "set", path, value}], extra);
+  const listOf = (text) => { const items = text.split(",").map((t) => t.trim()).filter(Boolean); return items.length ? items : null; };
+  const shownList = (v) => (Array.isArray(v) ? v.join(", ") : v === undefined || v === null ? "" : String(v));
+  const unitOf = (column) => { const r = state.model.record.find((c) => c.column === column.split("[")[0]); return (r && r.unit) || "-"; };
+
+  function addRow(form, testid, placeholders, label, title, onadd) {  // inputs and a button that adds what they say
+    const row = h("div", "", "add-row");
+    const inputs = placeholders.map((ph, i) => {
+      const input = document.createElement("input");
+      Object.assign(input, {placeholder: ph, spellcheck: false});
+      input.dataset.testid = `${testid}-${i}`;
+      input.addEventListener("keydown", (ev) => { if (ev.key === "Enter") go(); });
+      return input;
+    });
+    const go = () => { const values = inputs.map((i) => i.value.trim()); if (values.every(Boolean)) onadd(...values); };
+    row.append(...inputs, button(label, testid, title, go));
+    form.append(row);
+  }
+
+  function renderMetrics(form, m) {
+    form.append(h("h3", "Metrics"));
+    const doc = "one number per run from the recorded signals, e.g. rms(z - z_d); empty removes it";
+    for (const [name, text] of Object.entries(m.metrics)) field(form, name, text, "metric-" + name, (val) => setTop("metrics." + name, val), "", doc);
+    if (!Object.keys(m.metrics).length) form.append(h("div", "no metrics yet", "dim"));
+    addRow(form, "metric-add", ["name", "expression, e.g. max(z)"], "Add", "add a metric (refused with the engine's message if it reads no recorded column)",
+           (name, text) => setTop("metrics." + name, text, {refuse_invalid: true}));
+  }
+
+  function renderPlots(form, m) {
+    form.append(h("h3", "Plots"));
+    for (const f of m.plots) {
+      const at = "plots." + f.name;
+      const head = h("div", "", "figure-head");
+      head.append(h("b", f.name), ` (${f.kind})`,
+                  button("✕", `plot-remove-${f.name}`, "remove this figure", () => setTop(at, null)));
+      form.append(head);
+      field(form, "title", f.title, `plot-${f.name}-title`, (val) => setTop(at + ".title", val));
+      if (f.kind !== "time") {
+        for (const k of f.kind === "xyz" ? ["x", "y", "z", "unit"] : ["x", "y", "unit"]) {
+          field(form, k, f[k], `plot-${f.name}-${k}`, (val) => setTop(`${at}.${k}`, val), "", k === "unit" ? "the axes' unit" : "a record column");
+        }
+        continue;
+      }
+      f.panels.forEach((p, i) => {
+        const sub = h("div", `panel ${i + 1} `, "doc panel-head");
+        sub.append(button("✕", `plot-${f.name}-${i}-remove`, "remove this panel", () => setTop(`${at}.panels.${i}`, null)));
+        form.append(sub);
+        const list = (k, doc) => field(form, "  " + k, shownList(p[k]), `plot-${f.name}-${i}-${k}`,
+                                        (val) => setTop(`${at}.panels.${i}.${k}`, val === null ? null : listOf(val)), "", doc);
+        list("signals", "record columns drawn against time, separated by commas (x[2]: one element)");
+        list("commanded", "the set point of each signal, drawn dashed (as many as signals; empty: none)");
+        for (const k of ["label", "unit"]) field(form, "  " + k, p[k], `plot-${f.name}-${i}-${k}`, (val) => setTop(`${at}.panels.${i}.${k}`, val));
+      });
+      addRow(form, `plot-${f.name}-add-panel`, ["signals of a new panel"], "Add panel", "a panel drawing these columns (its unit: the first one's)",
+             (signals) => setTop(`${at}.panels.${f.panels.length}`, {signals: listOf(signals), unit: unitOf(signals)}, {refuse_invalid: true}));
+    }
+    if (!m.plots.length) form.append(h("div", "no plots yet: a run shows the record signals", "dim"));
+    addRow(form, "plot-add", ["figure name", "signals, e.g. z, z_d"], "Add figure", "a figure with one panel of these columns",
+           (name, signals) => setTop("plots." + name, {title: name, panels: [{signals: listOf(signals), unit: unitOf(signals)}]}, {refuse_invalid: true}));
   }
 
   function recordAdd(signal, column) {
