@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from blockrun.engine.app.cli import main
-from blockrun.engine.app.edit.model import layered_layout
+from blockrun.engine.app.edit.autolayout import layered_layout
 
 TIMEOUT_S = 30
 

@@ -172,18 +172,66 @@ def test_rename_delete_and_duplicate_a_block_from_the_page(editor):
 
 
 def test_export_the_level_as_svg_and_png(editor, tmp_path):
+    import xml.etree.ElementTree as ET
+    import numpy as np
     from PIL import Image
     page, _ = editor
-    with page.expect_download(timeout=20000) as svg:
-        page.get_by_test_id("export-svg").click()
-    assert svg.value.suggested_filename == "quad_fl.svg"
-    text = Path(svg.value.path()).read_text()
-    assert text.startswith("<svg") and 'data-testid="block-quad"' in text and "<style>" in text
-    with page.expect_download(timeout=20000) as png:
-        page.get_by_test_id("export-png").click()
-    picture = Image.open(png.value.path())
-    width = page.evaluate("window.blockrun.editor.model().blocks.reduce((w, b) => Math.max(w, b.x + b.w), 0)")
-    assert picture.format == "PNG" and picture.size[0] > 2 * width
+    for level, stem in [("", "quad_fl"), ("controller", "quad_fl-controller")]:
+        if level:
+            open_level(page, "controller", "controller")
+        names = page.evaluate("window.blockrun.editor.model().blocks.map(b => b.name)")
+        with page.expect_download(timeout=20000) as svg:
+            page.get_by_test_id("export-svg").click()
+        assert svg.value.suggested_filename == f"{stem}.svg"
+        text = Path(svg.value.path()).read_text()
+        root = ET.fromstring(text)   # a standalone SVG document: it parses, with its styles inside
+        assert root.tag == "{http://www.w3.org/2000/svg}svg" and "<style>" in text and ".wire" in text
+        drawn = [g.get("data-testid") for g in root.iter("{http://www.w3.org/2000/svg}g")
+                 if (g.get("class") or "").startswith("block")]
+        assert drawn == [f"block-{n}" for n in names]
+        wires = [p for p in root.iter("{http://www.w3.org/2000/svg}path") if "wire" in (p.get("class") or "")]
+        assert len(wires) == page.evaluate("window.blockrun.editor.model().wires.length")
+        with page.expect_download(timeout=20000) as png:
+            page.get_by_test_id("export-png").click()
+        assert png.value.suggested_filename == f"{stem}.png"
+        picture = Image.open(png.value.path())
+        width = page.evaluate("window.blockrun.editor.model().blocks.reduce((w, b) => Math.max(w, b.x + b.w), 0)")
+        assert picture.format == "PNG" and picture.size[0] > 2 * width
+        pixels = np.asarray(picture.convert("L"), dtype=float)
+        assert pixels.min() < 100 and pixels.max() > 240 and (pixels < 200).mean() > 0.01   # drawn, on white
+
+
+WIRES_THROUGH_BLOCKS = """() => {
+  const m = window.blockrun.editor.model(), bad = [];
+  for (const p of document.querySelectorAll('#canvas path.wire')) {
+    const [to, port] = p.dataset.testid.slice(5).split('-');
+    const w = m.wires.find((w) => w.to === to && w.to_port === port);
+    const n = 120, length = p.getTotalLength();
+    for (const b of m.blocks) {
+      if (b.name === w.from || b.name === w.to) continue;
+      for (let i = 0; i <= n; i++) {
+        const q = p.getPointAtLength(length * i / n);
+        if (q.x > b.x + 2 && q.x < b.x + b.w - 2 && q.y > b.y + 2 && q.y < b.y + b.h - 2) {
+          bad.push(`${w.ref} -> ${w.to}.${w.to_port} through ${b.name}`); break;
+        }
+      }
+    }
+  }
+  return bad;
+}"""
+
+
+def test_no_wire_is_drawn_through_a_block_on_quad_fl_s_levels(editor):
+    page, _ = editor
+    assert page.evaluate(WIRES_THROUGH_BLOCKS) == []
+    open_level(page, "controller", "controller")
+    assert page.evaluate("window.blockrun.editor.model().wires.filter(w => w.points).length") > 10
+    assert page.evaluate(WIRES_THROUGH_BLOCKS) == []
+    for inner in ("vertical", "attitude", "horizontal"):
+        open_level(page, inner, f"controller/{inner}")
+        assert page.evaluate(WIRES_THROUGH_BLOCKS) == [], inner
+        page.get_by_test_id("crumb-controller").click()
+        wait_for(page, f"window.blockrun.editor.level() === 'controller' && {IDLE}")
 
 
 def test_add_a_block_from_the_library_and_set_the_simulation(editor):

@@ -5,7 +5,8 @@ with dtype, shape and unit), wires, subsystems, positions and the engine's error
 params are the text written in the file, so an expression stays an expression) and the types
 of the ports from the compiled `plan` (None when the diagram does not compile: the ports are
 then named without types). Positions come from the level's ``layout:`` section; the blocks it
-does not place are laid out by `layered_layout`.
+does not place are laid out by `autolayout.route_layout` (a long wire between two blocks it
+places gets the waypoints that take it between the blocks of the columns it crosses).
 """
 from __future__ import annotations
 
@@ -18,16 +19,14 @@ from ...format.diagram import BlockSpec
 from ...base.errors import DiagramError
 from ...output.graph import feedback_wires
 from . import yamltext as yt
+from .autolayout import BLOCK_WIDTH, route_layout
 from .ports import spec_ports
 from .values import field_kind
 from .workspace import Level, Workspace
 
 #: Canvas geometry of a block box [canvas units, the unit of ``layout:``].
-BLOCK_WIDTH = 120
 PORT_PITCH = 18
 HEADER = 30
-COLUMN_GAP = 80
-ROW_GAP = 30
 
 
 def block_height(n_ports: int) -> int:
@@ -168,19 +167,34 @@ def level_model(ws: Workspace, chain: tuple[str, ...], plan: Any = None,
                        "h": block_height(max(len(inputs), len(outputs))),
                        "w": block_width(spec.type, ins_of[name], outs_of[name])})
     placed = dict(d.layout)
-    auto = layered_layout([b["name"] for b in blocks], local, {b["name"]: b["h"] for b in blocks},
-                          last=[n for n, spec in d.blocks.items() if spec.type == "Outport"],
-                          widths={b["name"]: b["w"] for b in blocks})
+    heights = {b["name"]: b["h"] for b in blocks}
+    ports = [(_port_row(outs_of.get(w["from"], []), w["from_port"], heights.get(w["from"])),
+              _port_row(ins_of[w["to"]], w["to_port"], heights[w["to"]])) for w in wires]
+    auto, routes, crossings_before, crossings = route_layout([b["name"] for b in blocks], local, heights,
+                                last=[n for n, spec in d.blocks.items() if spec.type == "Outport"],
+                                widths={b["name"]: b["w"] for b in blocks},
+                                first=[n for n, spec in d.blocks.items() if spec.type == "Inport"], ports=ports)
     for b in blocks:
         x, y = placed.get(b["name"], auto[b["name"]])
         b["x"], b["y"] = x, y
         b["placed"] = b["name"] in placed
+    for i, points in routes.items():   # a long wire between blocks laid out here passes between the blocks
+        if wires[i]["from"] not in placed and wires[i]["to"] not in placed:
+            wires[i]["points"] = [list(p) for p in points]
     return {"chain": list(chain), "name": d.name, "file": lvl.doc.shown, "blocks": blocks, "wires": wires,
             "params": _section(lvl, "params"), "simulation": _section(lvl, "simulation"),
             "plots": [] if chain else _figures(lvl), "metrics": {} if chain else _section(lvl, "metrics"),
             "record": [] if chain else [{"column": col, "signal": ref.text, "unit": d.record_units.get(col, "")}
                                         for col, ref in d.record],
-            "errors": level_errors(error, lvl, blocks)}
+            "errors": level_errors(error, lvl, blocks),
+            "auto_layout": {"crossings_before": crossings_before, "crossings": crossings}}
+
+
+def _port_row(ports: list[str], port: str, height: int | None) -> float:
+    """Where a port is on its block, as a fraction of the block's height from its top."""
+    if not height or port not in ports:
+        return 0.5
+    return (HEADER + PORT_PITCH * ports.index(port) + PORT_PITCH / 2) / height
 
 
 def _section(lvl: Level, key: str) -> dict:
@@ -258,47 +272,3 @@ def level_errors(error: DiagramError | None, lvl: Level, blocks: list[dict]) -> 
         if same_file and error.loc.line:
             block = max(same_file, key=lambda b: b["line"])["name"]
     return [{"text": error.format(), "message": error.message, "block": block, "port": path[-1] if block else ""}]
-
-
-def layered_layout(names: list[str], wires: list[tuple[str, str]], heights: dict[str, int],
-                   last: list[str] = (), widths: dict[str, int] | None = None) -> dict[str, tuple[int, int]]:
-    """Positions left to right by signal flow: each block in the column of its longest path from
-    a block nothing feeds (the wires that close loops left out), the blocks `last` (Outports) in
-    the last column, each column ordered by the mean row of what feeds it (one sweep), stacked
-    top-down."""
-    inside = [(a, b) for a, b in wires if a in heights and b in heights]
-    back = feedback_wires(names, inside)
-    forward = [w for i, w in enumerate(inside) if i not in back and w[0] != w[1]]
-    layer = {n: 0 for n in names}
-    for _ in range(len(names)):  # longest path on a DAG: at most len(names) relaxations
-        changed = False
-        for a, b in forward:
-            if layer[b] < layer[a] + 1:
-                layer[b] = layer[a] + 1
-                changed = True
-        if not changed:
-            break
-    if last:
-        end = max(layer.values()) + (1 if any(layer[n] == max(layer.values()) for n in names if n not in last) else 0)
-        for n in last:
-            layer[n] = end
-    columns: dict[int, list[str]] = {}
-    for n in names:
-        columns.setdefault(layer[n], []).append(n)
-    row: dict[str, float] = {}
-    feeders: dict[str, list[str]] = {n: [] for n in names}
-    for a, b in forward:
-        feeders[b].append(a)
-    pos = {}
-    left = 20
-    for col in sorted(columns):
-        members = columns[col]
-        members.sort(key=lambda n: (sum(row[f] for f in feeders[n] if f in row) / len(feeders[n])
-                                    if any(f in row for f in feeders[n]) else names.index(n)))
-        y = 20
-        for i, n in enumerate(members):
-            row[n] = i
-            pos[n] = (left, y)
-            y += heights[n] + ROW_GAP
-        left += max((widths or {}).get(n, BLOCK_WIDTH) for n in members) + COLUMN_GAP
-    return pos

@@ -96,7 +96,16 @@
     return [b.x + (kind === "in" ? 0 : b.w), b.y + y];
   }
 
-  function wirePath(x1, y1, x2, y2, feedback, bottom) {
+  function wirePath(x1, y1, x2, y2, feedback, bottom, points) {
+    if (!feedback && points && points.length && x2 > x1 + 20) {  // a long wire: through its waypoints between the blocks
+      const seq = [[x1, y1], ...points, [x2, y2]];
+      let d = `M${x1},${y1}`;
+      for (let i = 1; i < seq.length; i++) {
+        const [ax, ay] = seq[i - 1], [bx, by] = seq[i], dx = (bx - ax) / 2;
+        d += ay === by ? ` L${bx},${by}` : ` C${ax + dx},${ay} ${bx - dx},${by} ${bx},${by}`;
+      }
+      return d;
+    }
     if (!feedback && x2 > x1 + 20) {
       const dx = Math.max(30, (x2 - x1) / 2);
       return `M${x1},${y1} C${x1 + dx},${y1} ${x2 - dx},${y2} ${x2},${y2}`;
@@ -115,7 +124,8 @@
       const [x2, y2] = portAt(b, "in", w.to_port);
       const back = w.feedback || x2 <= x1 + 20;
       const bottom = back ? below(x2 - 14, x1 + 14) + 8 * loops++ : 0;
-      const p = el("path", {class: "wire" + (w.feedback ? " feedback" : ""), d: wirePath(x1, y1, x2, y2, w.feedback, bottom),
+      const points = a.placed || b.placed ? null : w.points;   // a block moved by hand: the waypoints no longer fit
+      const p = el("path", {class: "wire" + (w.feedback ? " feedback" : ""), d: wirePath(x1, y1, x2, y2, w.feedback, bottom, points),
                             "data-testid": `wire-${w.to}-${w.to_port}`, "marker-end": "url(#arrow)"}, layer);
       el("title", {}, p).textContent = `${w.ref} → ${w.to}.${w.to_port}`;
     }
@@ -628,7 +638,8 @@
   function download(blob, ext) {
     const a = document.createElement("a");
     a.href = URL.createObjectURL(blob);
-    a.download = `${state.model.name}${state.level ? "-" + state.level.replace(/\//g, "-") : ""}.${ext}`;
+    const top = state.st ? state.st.file.split("/").pop().replace(/\.ya?ml$/, "") : state.model.name;  // the file opened
+    a.download = `${top}${state.level ? "-" + state.level.replace(/\//g, "-") : ""}.${ext}`;
     document.body.append(a);
     a.click();
     a.remove();
