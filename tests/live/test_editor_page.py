@@ -8,6 +8,7 @@ editor-run.png (the pictures of docs/editor.md).
 """
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import time
@@ -404,3 +405,75 @@ def test_select_several_blocks_then_move_and_delete_them_as_one_edit(editor):
     page.get_by_test_id("undo").click()
     wait_for(page, f"window.blockrun.editor.model().blocks.filter(b => b.name.startsWith('motor')).length === 4 && {IDLE}")
     assert page.evaluate("window.blockrun.editor.errors()") == [] and quad.read_text() == (ROOT / "diagrams" / "quad_fl.yaml").read_text()
+
+
+def test_plots_and_metrics_edited_from_the_page(editor):
+    page, quad = editor
+    before = quad.read_text()
+    page.get_by_test_id("canvas").click(position={"x": 5, "y": 5})
+    page.get_by_test_id("metric-add-0").fill("rms_z")
+    page.get_by_test_id("metric-add-1").fill("rms(z - nope)")
+    page.get_by_test_id("metric-add").click()           # refused with the engine's message: nothing changes
+    wait_for(page, f"window.blockrun.editor.notice().includes('nope') && {IDLE}")
+    assert page.evaluate("window.blockrun.editor.state().unsaved") == []
+    page.get_by_test_id("metric-add-0").fill("rms_z")
+    page.get_by_test_id("metric-add-1").fill("rms(z - z_d)")
+    page.get_by_test_id("metric-add").click()
+    wait_for(page, f"'rms_z' in window.blockrun.editor.model().metrics && {IDLE}")
+    signals = page.get_by_test_id("plot-position-1-signals")
+    assert signals.input_value() == "x, y"
+    signals.fill("x, y, z")
+    signals.press("Enter")
+    wait_for(page, "window.blockrun.editor.model().plots[0].panels[1].signals.length === 3 && " + IDLE)
+    page.get_by_test_id("plot-remove-top_view").click()
+    wait_for(page, f"!window.blockrun.editor.model().plots.some(f => f.name === 'top_view') && {IDLE}")
+    page.get_by_test_id("plot-add-0").fill("speeds")
+    page.get_by_test_id("plot-add-1").fill("omega1, omega2")
+    page.get_by_test_id("plot-add").click()
+    wait_for(page, f"window.blockrun.editor.model().plots.some(f => f.name === 'speeds') && {IDLE}")
+    assert page.evaluate("window.blockrun.editor.errors()") == []
+    save(page)
+    removed, added = _changed(before, quad.read_text())
+    assert removed == ["      - {signals: [x, y], label: horizontal position, unit: m}", "  top_view:",
+                       "    title: top view of the horizontal path", "    kind: xy", "    x: x", "    y: y", "    unit: m"]
+    assert added == ["      - {signals: [x, y, z], label: horizontal position, unit: m}",
+                     "  speeds: {title: speeds, panels: [{signals: [omega1, omega2], unit: rad/s}]}",
+                     "metrics:", "  rms_z: rms(z - z_d)"]
+    assert main(["validate", str(quad)]) == 0
+
+
+def test_run_with_an_end_time_and_a_backend_chosen_on_the_page(editor):
+    page, quad = editor
+    page.get_by_test_id("run-t-end").fill("ten")
+    page.get_by_test_id("run").click()
+    wait_for(page, f"window.blockrun.editor.run() !== null && {IDLE}", 120)
+    assert page.evaluate("window.blockrun.editor.run().status") == "refused"
+    assert "--t-end 'ten' is not a number" in page.get_by_test_id("run-status").inner_text()
+    page.get_by_test_id("run-t-end").fill("0.2")
+    page.get_by_test_id("run-backend").select_option("interpreted")
+    page.get_by_test_id("run").click()
+    wait_for(page, f"window.blockrun.editor.run() !== null && {IDLE}", 120)
+    assert page.get_by_test_id("run-status").inner_text().startswith("ok: 200 steps to t = 0.2")
+    info = json.loads((quad.parent.parent / "out" / "quad_fl" / "run.json").read_text())
+    assert info["backend"] == "interpreted" and info["t_end"] == 0.2
+    assert quad.read_text() == (ROOT / "diagrams" / "quad_fl.yaml").read_text()   # the file's t_end untouched
+
+
+def test_a_rename_other_diagrams_would_feel_asks_then_renames_there_too(editor):
+    page, quad = editor
+    sensors = quad.parent / "quad_fl_sensors.yaml"
+    open_level(page, "controller", "controller")
+    page.get_by_test_id("block-z_d").click()
+    name = page.get_by_test_id("block-name")
+    name.fill("z_ref")
+    name.press("Enter")
+    wait_for(page, f"window.blockrun.editor.notice().includes('which other diagrams use too') && {IDLE}")
+    assert "quad_fl_sensors.yaml" in page.get_by_test_id("notice").inner_text()
+    assert page.evaluate("window.blockrun.editor.state().unsaved") == []
+    page.get_by_test_id("notice-rename-there-too").click()
+    wait_for(page, f"window.blockrun.editor.model().blocks.some(b => b.name === 'z_ref') && {IDLE}")
+    assert "quad_fl_sensors.yaml" in page.get_by_test_id("notice").inner_text()   # the note says where
+    assert len(page.evaluate("window.blockrun.editor.state().unsaved")) == 4
+    save(page)
+    assert "signal: controller.z_ref" in sensors.read_text() and "signal: controller.z_ref" in quad.read_text()
+    assert main(["validate", str(sensors)]) == 0 and main(["validate", str(quad)]) == 0

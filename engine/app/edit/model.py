@@ -184,7 +184,8 @@ def level_model(ws: Workspace, chain: tuple[str, ...], plan: Any = None,
     return {"chain": list(chain), "name": d.name, "file": lvl.doc.shown, "blocks": blocks, "wires": wires,
             "params": _section(lvl, "params"), "simulation": _section(lvl, "simulation"),
             "plots": [] if chain else _figures(lvl), "metrics": {} if chain else _section(lvl, "metrics"),
-            "record": [] if chain else [{"column": col, "signal": ref.text, "unit": d.record_units.get(col, "")}
+            "record": [] if chain else [{"column": col, "signal": ref.text,   # the unit written, else the signal's
+                                         "unit": d.record_units.get(col) or types.named(ref.text).get("unit", "")}
                                         for col, ref in d.record],
             "errors": level_errors(error, lvl, blocks),
             "auto_layout": {"crossings_before": crossings_before, "crossings": crossings}}

@@ -441,11 +441,11 @@
         for (const k of ["label", "unit"]) field(form, "  " + k, p[k], `plot-${f.name}-${i}-${k}`, (val) => setTop(`${at}.panels.${i}.${k}`, val));
       });
       addRow(form, `plot-${f.name}-add-panel`, ["signals of a new panel"], "Add panel", "a panel drawing these columns (its unit: the first one's)",
-             (signals) => setTop(`${at}.panels.${f.panels.length}`, {signals: listOf(signals), unit: unitOf(signals)}, {refuse_invalid: true}));
+             (signals) => setTop(`${at}.panels.${f.panels.length}`, {signals: listOf(signals), unit: unitOf((listOf(signals) || [""])[0])}, {refuse_invalid: true}));
     }
     if (!m.plots.length) form.append(h("div", "no plots yet: a run shows the record signals", "dim"));
     addRow(form, "plot-add", ["figure name", "signals, e.g. z, z_d"], "Add figure", "a figure with one panel of these columns",
-           (name, signals) => setTop("plots." + name, {title: name, panels: [{signals: listOf(signals), unit: unitOf(signals)}]}, {refuse_invalid: true}));
+           (name, signals) => setTop("plots." + name, {title: name, panels: [{signals: listOf(signals), unit: unitOf((listOf(signals) || [""])[0])}]}, {refuse_invalid: true}));
   }
 
   function recordAdd(signal, column) {
