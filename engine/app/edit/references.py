@@ -21,6 +21,7 @@ from . import yamltext as yt
 from .columns import remove_metrics_of, remove_plot_columns, remove_record_entries
 from .connections import disconnect_text
 from .ports import spec_ports
+from .users import other_users, twins
 from .workspace import Level, OpError, Workspace
 
 Span = yt.Span
@@ -174,7 +175,6 @@ def rename_block(ws: Workspace, lvl: Level, old: str, new: Any, others: Any = "r
 
 def _other_diagrams(ws: Workspace, lvl: Level, spans: _Spans, others: str) -> None:
     """The references to the renamed block in other diagrams that use its file, as `others` says."""
-    from .users import other_users
     broken: list[tuple[Workspace, _Spans]] = []
     for other, levels in other_users(ws, lvl):
         theirs = _Spans(spans.old, spans.new)
@@ -227,22 +227,6 @@ def _follow_up(lvl: Level, old: str, new: str, put: Any, rekey: Any) -> None:
             found = yt.entry(sub, "inputs") if isinstance(sub, yaml.MappingNode) else None
             if found is not None and isinstance(found[1], yaml.MappingNode):
                 rekey(doc, sub, "inputs")
-
-
-def twins(ws: Workspace, lvl: Level) -> list[Level]:
-    """`lvl` and every other level of the diagram written at the same place (the same subsystem
-    file, used by several subsystem blocks), each reached through its own chain."""
-    top = ws.level(())
-    out: list[Level] = []
-
-    def walk(at: Level) -> None:
-        if at.doc is lvl.doc and at.keys == lvl.keys:
-            out.append(at)
-        for name, spec in at.diagram.blocks.items():
-            if spec.type == "Subsystem" and spec.sub is not None:
-                walk(ws.level(at.chain + (name,), top.diagram))
-    walk(top)
-    return out
 
 
 def delete_block(ws: Workspace, chain: tuple[str, ...], name: str) -> None:

@@ -1,4 +1,5 @@
-"""The other diagrams that use a file: the top diagrams (and subsystem files) in the folder
+"""The levels written at one place (`twins`: a subsystem file used by several subsystem blocks),
+and the other diagrams that use a file: the top diagrams (and subsystem files) in the folder
 tree of the diagram being edited that reach it as a subsystem, each opened as a workspace of
 its own over the same edited texts.
 
@@ -34,11 +35,26 @@ def diagram_files(root: Path) -> list[Path]:
     return out
 
 
+def twins(ws: Workspace, lvl: Level) -> list[Level]:
+    """`lvl` and every other level of the diagram written at the same place (the same subsystem
+    file, used by several subsystem blocks), each reached through its own chain."""
+    top = ws.level(())
+    out: list[Level] = []
+
+    def walk(at: Level) -> None:
+        if at.doc is lvl.doc and at.keys == lvl.keys:
+            out.append(at)
+        for name, spec in at.diagram.blocks.items():
+            if spec.type == "Subsystem" and spec.sub is not None:
+                walk(ws.level(at.chain + (name,), top.diagram))
+    walk(top)
+    return out
+
+
 def other_users(ws: Workspace, lvl: Level) -> list[tuple[Workspace, list[Level]]]:
     """Each other diagram under the edited diagram's folder that loads and reaches the level
     `lvl` (the same file, at the same place): its workspace (sharing the documents already open,
     so it sees their edited texts) and the levels at which it reaches it."""
-    from .references import twins
     mine = {str(ws.path.resolve()), str(lvl.doc.path.resolve())}
     shown_root = ws.path.parent
     out = []
