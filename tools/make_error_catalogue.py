@@ -335,6 +335,20 @@ EXAMPLES = [
             ["blockrun edit osc.yaml --apply unwire.json"],
             "Add the edits that make it whole (here a `connect` to `x`) to the same list, or save it as it "
             "is with `--allow-invalid`."),
+    Example("cli", "A rename inside a subsystem file that another diagram uses",
+            "A rename follows every reference to the block in the diagram being edited. Other diagrams "
+            "in its folder tree that use the same subsystem file and refer to the block would break, so "
+            "the rename is refused, naming them, unless the op says what to do with them.",
+            {"scaled.yaml": "blockrun: 1\nblocks:\n  u: {type: Inport}\n  k: {type: Gain, gain: 2.0, inputs: [u]}\n"
+                            "  y: {type: Outport, inputs: [k]}\n",
+             "top.yaml": "blockrun: 1\nblocks:\n  c: {type: Constant, value: 1.0}\n"
+                         "  s: {type: Subsystem, diagram: scaled.yaml, inputs: [c]}\nrecord: {y: s.y}\n",
+             "other.yaml": "blockrun: 1\nblocks:\n  c: {type: Constant, value: 3.0}\n"
+                           "  s: {type: Subsystem, diagram: scaled.yaml, inputs: [c]}\nrecord: {out: s.y}\n",
+             "rename.json": '[{"op": "rename_block", "name": "s/y", "new": "out"}]\n'},
+            ["blockrun edit top.yaml --apply rename.json"],
+            'Add `"others": "update"` to the op to rename the references there too (saved with the rest), '
+            'or `"others": "leave"` to rename here only (the other diagrams then no longer validate).'),
     Example("limits", "A resource limit",
             "Every limit ([Resource limits](limits.md)) says which limit was hit and how to raise it; "
             "here `--limit blocks=2` lowers one to show the message.", {},
