@@ -8,6 +8,7 @@ editor-run.png (the pictures of docs/editor.md).
 """
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import time
@@ -172,18 +173,66 @@ def test_rename_delete_and_duplicate_a_block_from_the_page(editor):
 
 
 def test_export_the_level_as_svg_and_png(editor, tmp_path):
+    import xml.etree.ElementTree as ET
+    import numpy as np
     from PIL import Image
     page, _ = editor
-    with page.expect_download(timeout=20000) as svg:
-        page.get_by_test_id("export-svg").click()
-    assert svg.value.suggested_filename == "quad_fl.svg"
-    text = Path(svg.value.path()).read_text()
-    assert text.startswith("<svg") and 'data-testid="block-quad"' in text and "<style>" in text
-    with page.expect_download(timeout=20000) as png:
-        page.get_by_test_id("export-png").click()
-    picture = Image.open(png.value.path())
-    width = page.evaluate("window.blockrun.editor.model().blocks.reduce((w, b) => Math.max(w, b.x + b.w), 0)")
-    assert picture.format == "PNG" and picture.size[0] > 2 * width
+    for level, stem in [("", "quad_fl"), ("controller", "quad_fl-controller")]:
+        if level:
+            open_level(page, "controller", "controller")
+        names = page.evaluate("window.blockrun.editor.model().blocks.map(b => b.name)")
+        with page.expect_download(timeout=20000) as svg:
+            page.get_by_test_id("export-svg").click()
+        assert svg.value.suggested_filename == f"{stem}.svg"
+        text = Path(svg.value.path()).read_text()
+        root = ET.fromstring(text)   # a standalone SVG document: it parses, with its styles inside
+        assert root.tag == "{http://www.w3.org/2000/svg}svg" and "<style>" in text and ".wire" in text
+        drawn = [g.get("data-testid") for g in root.iter("{http://www.w3.org/2000/svg}g")
+                 if (g.get("class") or "").startswith("block")]
+        assert drawn == [f"block-{n}" for n in names]
+        wires = [p for p in root.iter("{http://www.w3.org/2000/svg}path") if "wire" in (p.get("class") or "")]
+        assert len(wires) == page.evaluate("window.blockrun.editor.model().wires.length")
+        with page.expect_download(timeout=20000) as png:
+            page.get_by_test_id("export-png").click()
+        assert png.value.suggested_filename == f"{stem}.png"
+        picture = Image.open(png.value.path())
+        width = page.evaluate("window.blockrun.editor.model().blocks.reduce((w, b) => Math.max(w, b.x + b.w), 0)")
+        assert picture.format == "PNG" and picture.size[0] > 2 * width
+        pixels = np.asarray(picture.convert("L"), dtype=float)
+        assert pixels.min() < 100 and pixels.max() > 240 and (pixels < 200).mean() > 0.01   # drawn, on white
+
+
+WIRES_THROUGH_BLOCKS = """() => {
+  const m = window.blockrun.editor.model(), bad = [];
+  for (const p of document.querySelectorAll('#canvas path.wire')) {
+    const [to, port] = p.dataset.testid.slice(5).split('-');
+    const w = m.wires.find((w) => w.to === to && w.to_port === port);
+    const n = 120, length = p.getTotalLength();
+    for (const b of m.blocks) {
+      if (b.name === w.from || b.name === w.to) continue;
+      for (let i = 0; i <= n; i++) {
+        const q = p.getPointAtLength(length * i / n);
+        if (q.x > b.x + 2 && q.x < b.x + b.w - 2 && q.y > b.y + 2 && q.y < b.y + b.h - 2) {
+          bad.push(`${w.ref} -> ${w.to}.${w.to_port} through ${b.name}`); break;
+        }
+      }
+    }
+  }
+  return bad;
+}"""
+
+
+def test_no_wire_is_drawn_through_a_block_on_quad_fl_s_levels(editor):
+    page, _ = editor
+    assert page.evaluate(WIRES_THROUGH_BLOCKS) == []
+    open_level(page, "controller", "controller")
+    assert page.evaluate("window.blockrun.editor.model().wires.filter(w => w.points).length") > 10
+    assert page.evaluate(WIRES_THROUGH_BLOCKS) == []
+    for inner in ("vertical", "attitude", "horizontal"):
+        open_level(page, inner, f"controller/{inner}")
+        assert page.evaluate(WIRES_THROUGH_BLOCKS) == [], inner
+        page.get_by_test_id("crumb-controller").click()
+        wait_for(page, f"window.blockrun.editor.level() === 'controller' && {IDLE}")
 
 
 def test_add_a_block_from_the_library_and_set_the_simulation(editor):
@@ -356,3 +405,75 @@ def test_select_several_blocks_then_move_and_delete_them_as_one_edit(editor):
     page.get_by_test_id("undo").click()
     wait_for(page, f"window.blockrun.editor.model().blocks.filter(b => b.name.startsWith('motor')).length === 4 && {IDLE}")
     assert page.evaluate("window.blockrun.editor.errors()") == [] and quad.read_text() == (ROOT / "diagrams" / "quad_fl.yaml").read_text()
+
+
+def test_plots_and_metrics_edited_from_the_page(editor):
+    page, quad = editor
+    before = quad.read_text()
+    page.get_by_test_id("canvas").click(position={"x": 5, "y": 5})
+    page.get_by_test_id("metric-add-0").fill("rms_z")
+    page.get_by_test_id("metric-add-1").fill("rms(z - nope)")
+    page.get_by_test_id("metric-add").click()           # refused with the engine's message: nothing changes
+    wait_for(page, f"window.blockrun.editor.notice().includes('nope') && {IDLE}")
+    assert page.evaluate("window.blockrun.editor.state().unsaved") == []
+    page.get_by_test_id("metric-add-0").fill("rms_z")
+    page.get_by_test_id("metric-add-1").fill("rms(z - z_d)")
+    page.get_by_test_id("metric-add").click()
+    wait_for(page, f"'rms_z' in window.blockrun.editor.model().metrics && {IDLE}")
+    signals = page.get_by_test_id("plot-position-1-signals")
+    assert signals.input_value() == "x, y"
+    signals.fill("x, y, z")
+    signals.press("Enter")
+    wait_for(page, "window.blockrun.editor.model().plots[0].panels[1].signals.length === 3 && " + IDLE)
+    page.get_by_test_id("plot-remove-top_view").click()
+    wait_for(page, f"!window.blockrun.editor.model().plots.some(f => f.name === 'top_view') && {IDLE}")
+    page.get_by_test_id("plot-add-0").fill("speeds")
+    page.get_by_test_id("plot-add-1").fill("omega1, omega2")
+    page.get_by_test_id("plot-add").click()
+    wait_for(page, f"window.blockrun.editor.model().plots.some(f => f.name === 'speeds') && {IDLE}")
+    assert page.evaluate("window.blockrun.editor.errors()") == []
+    save(page)
+    removed, added = _changed(before, quad.read_text())
+    assert removed == ["      - {signals: [x, y], label: horizontal position, unit: m}", "  top_view:",
+                       "    title: top view of the horizontal path", "    kind: xy", "    x: x", "    y: y", "    unit: m"]
+    assert added == ["      - {signals: [x, y, z], label: horizontal position, unit: m}",
+                     "  speeds: {title: speeds, panels: [{signals: [omega1, omega2], unit: rad/s}]}",
+                     "metrics:", "  rms_z: rms(z - z_d)"]
+    assert main(["validate", str(quad)]) == 0
+
+
+def test_run_with_an_end_time_and_a_backend_chosen_on_the_page(editor):
+    page, quad = editor
+    page.get_by_test_id("run-t-end").fill("ten")
+    page.get_by_test_id("run").click()
+    wait_for(page, f"window.blockrun.editor.run() !== null && {IDLE}", 120)
+    assert page.evaluate("window.blockrun.editor.run().status") == "refused"
+    assert "--t-end 'ten' is not a number" in page.get_by_test_id("run-status").inner_text()
+    page.get_by_test_id("run-t-end").fill("0.2")
+    page.get_by_test_id("run-backend").select_option("interpreted")
+    page.get_by_test_id("run").click()
+    wait_for(page, f"window.blockrun.editor.run() !== null && {IDLE}", 120)
+    assert page.get_by_test_id("run-status").inner_text().startswith("ok: 200 steps to t = 0.2")
+    info = json.loads((quad.parent.parent / "out" / "quad_fl" / "run.json").read_text())
+    assert info["backend"] == "interpreted" and info["t_end"] == 0.2
+    assert quad.read_text() == (ROOT / "diagrams" / "quad_fl.yaml").read_text()   # the file's t_end untouched
+
+
+def test_a_rename_other_diagrams_would_feel_asks_then_renames_there_too(editor):
+    page, quad = editor
+    sensors = quad.parent / "quad_fl_sensors.yaml"
+    open_level(page, "controller", "controller")
+    page.get_by_test_id("block-z_d").click()
+    name = page.get_by_test_id("block-name")
+    name.fill("z_ref")
+    name.press("Enter")
+    wait_for(page, f"window.blockrun.editor.notice().includes('which other diagrams use too') && {IDLE}")
+    assert "quad_fl_sensors.yaml" in page.get_by_test_id("notice").inner_text()
+    assert page.evaluate("window.blockrun.editor.state().unsaved") == []
+    page.get_by_test_id("notice-rename-there-too").click()
+    wait_for(page, f"window.blockrun.editor.model().blocks.some(b => b.name === 'z_ref') && {IDLE}")
+    assert "quad_fl_sensors.yaml" in page.get_by_test_id("notice").inner_text()   # the note says where
+    assert len(page.evaluate("window.blockrun.editor.state().unsaved")) == 4
+    save(page)
+    assert "signal: controller.z_ref" in sensors.read_text() and "signal: controller.z_ref" in quad.read_text()
+    assert main(["validate", str(sensors)]) == 0 and main(["validate", str(quad)]) == 0

@@ -19,8 +19,9 @@ from ...format.diagram import BLOCK_KEYS, SIM_KEYS, WHY_BLOCK, Diagram
 from ...base.errors import DiagramError, Location
 from . import yamltext as yt
 from .connections import connect_text, disconnect_text, input_ports, output_ref
-from . import recording
+from . import listedit, recording
 from .sections import next_top_key as _next_top_key, nested_flow as _nested_flow, section_text as _section_text
+from .figures import set_figures
 from .references import delete_block, rename_block
 from .values import (block_param_text, expression_text, expression_value, position, reraise_load,
                      simulation_text)
@@ -33,11 +34,11 @@ OPS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "connect": (("from", "to"), ()),
     "disconnect": (("to",), ()),
     "delete_block": (("name",), ()),
-    "rename_block": (("name", "new"), ()),
+    "rename_block": (("name", "new"), ("others",)),
     "move": (("name", "x", "y"), ()),
     **recording.RECORD_OPS,
 }
-SET_SECTIONS = ("params", "simulation", "blocks")
+SET_SECTIONS = ("params", "simulation", "blocks", "plots", "metrics")
 
 
 @dataclass
@@ -48,6 +49,7 @@ class ApplyResult:
     changed: list[str] = field(default_factory=list)
     error: DiagramError | None = None
     summary: str = ""
+    notes: list[str] = field(default_factory=list)   # what an op wants said (other diagrams left as they were)
 
     @property
     def valid(self) -> bool:
@@ -63,6 +65,7 @@ def apply(ws: Workspace, ops: Any, source: str = "<edits>",
         raise DiagramError(f"the edits must be a JSON list of operations, not {type(ops).__name__}",
                            Location(source), hint='for example [{"op": "set", "path": "params.k", "value": 2}]')
     before = ws.snapshot()
+    ws.notes = []
     for i, op in enumerate(ops):
         loc = op_locs[i] if op_locs and i < len(op_locs) else Location(source)
         label = f"op {i + 1}" + (f" ({op['op']})" if isinstance(op, dict) and isinstance(op.get("op"), str) else "")
@@ -75,7 +78,7 @@ def apply(ws: Workspace, ops: Any, source: str = "<edits>",
             ws.restore(before)
             bad = reraise_load(exc)
             raise DiagramError(f"{label}: {bad.message}", loc, hint=bad.hint) from None
-    result = ApplyResult(changed=[doc.shown for doc in ws.changed()])
+    result = ApplyResult(changed=[doc.shown for doc in ws.changed()], notes=list(ws.notes))
     if validate:
         result.error, result.summary = check(ws)
     return result
@@ -132,6 +135,8 @@ def _set(ws: Workspace, diagram: Diagram, op: dict) -> None:
             return _remove(lvl, ("params", keys[0]), what)
         expression_value(value, what)
         return _write(lvl, ("params",), keys, lambda style: expression_text(expression_value(value, what), style))
+    if section in ("plots", "metrics"):
+        return set_figures(lvl, section, keys, value, what)
     if section == "simulation":
         if len(keys) != 1 or keys[0] not in SIM_KEYS:
             raise OpError(f"{what}: simulation settings are {', '.join(SIM_KEYS)}",
@@ -191,9 +196,9 @@ def _write(lvl: Level, section: tuple[str, ...], keys: list[str], text: Callable
             if yt.same_value(doc.text[yt.start(vnode):yt.end(doc.text, vnode)], new_text):
                 return
             if isinstance(vnode, yaml.SequenceNode) and vnode.value:  # a list: only the elements that changed
-                whole, new_node = yt.compose_value(new_text)
+                whole, new_node = listedit.compose_value(new_text)
                 if isinstance(new_node, yaml.SequenceNode) and new_node.value:
-                    doc.text = yt.splice_all(doc.text, yt.sequence_edits(doc.text, vnode, whole, new_node))
+                    doc.text = yt.splice_all(doc.text, listedit.sequence_edits(doc.text, vnode, whole, new_node))
                     return
             doc.text = yt.replace_value(doc.text, knode, vnode, new_text)
             return
@@ -302,7 +307,7 @@ def _delete(ws: Workspace, diagram: Diagram, op: dict) -> None:
 
 def _rename(ws: Workspace, diagram: Diagram, op: dict) -> None:
     chain, name = split_path(op["name"], "name")
-    rename_block(ws, ws.level(chain, diagram), name, op["new"])
+    rename_block(ws, ws.level(chain, diagram), name, op["new"], op.get("others", "refuse"))
 
 
 def _move(ws: Workspace, diagram: Diagram, op: dict) -> None:

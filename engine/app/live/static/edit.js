@@ -54,6 +54,7 @@
     if (data.state) state.st = data.state;
     if (data.refused) notice(data.refused);
     else if (data.note) notice(data.note, "info");
+    else if (data.notes && data.notes.length) notice(data.notes.join("\n"), "info");
     else notice("");
     if (state.selected && state.model && !state.model.blocks.some((b) => b.name === state.selected)) state.selected = null;
     if (state.model) state.group = new Set([...state.group].filter((n) => state.model.blocks.some((b) => b.name === n)));
@@ -95,7 +96,16 @@
     return [b.x + (kind === "in" ? 0 : b.w), b.y + y];
   }
 
-  function wirePath(x1, y1, x2, y2, feedback, bottom) {
+  function wirePath(x1, y1, x2, y2, feedback, bottom, points) {
+    if (!feedback && points && points.length && x2 > x1 + 20) {  // a long wire: through its waypoints between the blocks
+      const seq = [[x1, y1], ...points, [x2, y2]];
+      let d = `M${x1},${y1}`;
+      for (let i = 1; i < seq.length; i++) {
+        const [ax, ay] = seq[i - 1], [bx, by] = seq[i], dx = (bx - ax) / 2;
+        d += ay === by ? ` L${bx},${by}` : ` C${ax + dx},${ay} ${bx - dx},${by} ${bx},${by}`;
+      }
+      return d;
+    }
     if (!feedback && x2 > x1 + 20) {
       const dx = Math.max(30, (x2 - x1) / 2);
       return `M${x1},${y1} C${x1 + dx},${y1} ${x2 - dx},${y2} ${x2},${y2}`;
@@ -114,7 +124,8 @@
       const [x2, y2] = portAt(b, "in", w.to_port);
       const back = w.feedback || x2 <= x1 + 20;
       const bottom = back ? below(x2 - 14, x1 + 14) + 8 * loops++ : 0;
-      const p = el("path", {class: "wire" + (w.feedback ? " feedback" : ""), d: wirePath(x1, y1, x2, y2, w.feedback, bottom),
+      const points = a.placed || b.placed ? null : w.points;   // a block moved by hand: the waypoints no longer fit
+      const p = el("path", {class: "wire" + (w.feedback ? " feedback" : ""), d: wirePath(x1, y1, x2, y2, w.feedback, bottom, points),
                             "data-testid": `wire-${w.to}-${w.to_port}`, "marker-end": "url(#arrow)"}, layer);
       el("title", {}, p).textContent = `${w.ref} → ${w.to}.${w.to_port}`;
     }
@@ -294,13 +305,14 @@
         const hints = {t_end: "end time [s]", dt: "base step [s]", solver: "euler, heun or rk4"};
         for (const k of ["t_end", "dt", "solver"]) field(form, k, m.simulation[k], "sim-" + k, (val) => set("simulation." + k, val), "", hints[k]);
         renderRecord(form, m);
+        renderMetrics(form, m);
+        renderPlots(form, m);
       }
       return;
     }
     form.append(h("h3", `${b.name} (${b.type})`), h("div", "expressions may use the level's params", "doc"));
-    field(form, "name", b.name, "block-name", (val) => {
-      if (val) { state.selected = val; apply([{op: "rename_block", name: prefix() + b.name, new: val}]); }
-    }, "", "renames the block and every reference to it");
+    field(form, "name", b.name, "block-name", (val) => { if (val) renameBlock(b.name, val); },
+          "", "renames the block and every reference to it");
     const del = h("button", "Delete block");
     del.dataset.testid = "delete";
     del.title = "delete the block (Delete); the inputs it fed stay unconnected";
@@ -374,6 +386,68 @@
     form.append(row);
   }
 
+  // -- metrics and plots: `set` ops on metrics.NAME and plots.FIGURE...; the engine checks the columns --
+  const setTop = (path, value, extra) => apply([{op: "set", path, value}], extra);
+  const listOf = (text) => { const items = text.split(",").map((t) => t.trim()).filter(Boolean); return items.length ? items : null; };
+  const shownList = (v) => (Array.isArray(v) ? v.join(", ") : v === undefined || v === null ? "" : String(v));
+  const unitOf = (column) => { const r = state.model.record.find((c) => c.column === column.split("[")[0]); return (r && r.unit) || "-"; };
+
+  function addRow(form, testid, placeholders, label, title, onadd) {  // inputs and a button that adds what they say
+    const row = h("div", "", "add-row");
+    const inputs = placeholders.map((ph, i) => {
+      const input = document.createElement("input");
+      Object.assign(input, {placeholder: ph, spellcheck: false});
+      input.dataset.testid = `${testid}-${i}`;
+      input.addEventListener("keydown", (ev) => { if (ev.key === "Enter") go(); });
+      return input;
+    });
+    const go = () => { const values = inputs.map((i) => i.value.trim()); if (values.every(Boolean)) onadd(...values); };
+    row.append(...inputs, button(label, testid, title, go));
+    form.append(row);
+  }
+
+  function renderMetrics(form, m) {
+    form.append(h("h3", "Metrics"));
+    const doc = "one number per run from the recorded signals, e.g. rms(z - z_d); empty removes it";
+    for (const [name, text] of Object.entries(m.metrics)) field(form, name, text, "metric-" + name, (val) => setTop("metrics." + name, val), "", doc);
+    if (!Object.keys(m.metrics).length) form.append(h("div", "no metrics yet", "dim"));
+    addRow(form, "metric-add", ["name", "expression, e.g. max(z)"], "Add", "add a metric (refused with the engine's message if it reads no recorded column)",
+           (name, text) => setTop("metrics." + name, text, {refuse_invalid: true}));
+  }
+
+  function renderPlots(form, m) {
+    form.append(h("h3", "Plots"));
+    for (const f of m.plots) {
+      const at = "plots." + f.name;
+      const head = h("div", "", "figure-head");
+      head.append(h("b", f.name), ` (${f.kind})`,
+                  button("✕", `plot-remove-${f.name}`, "remove this figure", () => setTop(at, null)));
+      form.append(head);
+      field(form, "title", f.title, `plot-${f.name}-title`, (val) => setTop(at + ".title", val));
+      if (f.kind !== "time") {
+        for (const k of f.kind === "xyz" ? ["x", "y", "z", "unit"] : ["x", "y", "unit"]) {
+          field(form, k, f[k], `plot-${f.name}-${k}`, (val) => setTop(`${at}.${k}`, val), "", k === "unit" ? "the axes' unit" : "a record column");
+        }
+        continue;
+      }
+      f.panels.forEach((p, i) => {
+        const sub = h("div", `panel ${i + 1} `, "doc panel-head");
+        sub.append(button("✕", `plot-${f.name}-${i}-remove`, "remove this panel", () => setTop(`${at}.panels.${i}`, null)));
+        form.append(sub);
+        const list = (k, doc) => field(form, "  " + k, shownList(p[k]), `plot-${f.name}-${i}-${k}`,
+                                        (val) => setTop(`${at}.panels.${i}.${k}`, val === null ? null : listOf(val)), "", doc);
+        list("signals", "record columns drawn against time, separated by commas (x[2]: one element)");
+        list("commanded", "the set point of each signal, drawn dashed (as many as signals; empty: none)");
+        for (const k of ["label", "unit"]) field(form, "  " + k, p[k], `plot-${f.name}-${i}-${k}`, (val) => setTop(`${at}.panels.${i}.${k}`, val));
+      });
+      addRow(form, `plot-${f.name}-add-panel`, ["signals of a new panel"], "Add panel", "a panel drawing these columns (its unit: the first one's)",
+             (signals) => setTop(`${at}.panels.${f.panels.length}`, {signals: listOf(signals), unit: unitOf((listOf(signals) || [""])[0])}, {refuse_invalid: true}));
+    }
+    if (!m.plots.length) form.append(h("div", "no plots yet: a run shows the record signals", "dim"));
+    addRow(form, "plot-add", ["figure name", "signals, e.g. z, z_d"], "Add figure", "a figure with one panel of these columns",
+           (name, signals) => setTop("plots." + name, {title: name, panels: [{signals: listOf(signals), unit: unitOf((listOf(signals) || [""])[0])}]}, {refuse_invalid: true}));
+  }
+
   function recordAdd(signal, column) {
     const op = {op: "record_add", signal};
     if (column) op.as = column;
@@ -400,6 +474,18 @@
     form.append(h("h3", `${names.length} blocks selected`), h("div", names.join(", "), "doc"),
                 h("div", "drag one of them to move them all; Shift-click a block to add it or take it out", "doc"));
     form.append(button(`Delete ${names.length} blocks`, "delete", "delete them all (Delete), as one edit", () => removeBlocks(names)));
+  }
+
+  async function renameBlock(name, val, others) {  // other diagrams using this file: the user chooses
+    state.selected = val;
+    const op = {op: "rename_block", name: prefix() + name, new: val};
+    if (others) op.others = others;
+    const r = await apply([op]);
+    if (r.refused && r.refused.includes("which other diagrams use too")) {
+      state.selected = name;
+      notice(r.refused, "", [["Rename there too", () => renameBlock(name, val, "update")],
+                             ["Rename here only", () => renameBlock(name, val, "leave")]]);
+    }
   }
 
   function removeBlocks(names) {  // one apply: one step of undo
@@ -552,7 +638,8 @@
   function download(blob, ext) {
     const a = document.createElement("a");
     a.href = URL.createObjectURL(blob);
-    a.download = `${state.model.name}${state.level ? "-" + state.level.replace(/\//g, "-") : ""}.${ext}`;
+    const top = state.st ? state.st.file.split("/").pop().replace(/\.ya?ml$/, "") : state.model.name;  // the file opened
+    a.download = `${top}${state.level ? "-" + state.level.replace(/\//g, "-") : ""}.${ext}`;
     document.body.append(a);
     a.click();
     a.remove();
@@ -631,7 +718,8 @@
     state.run = null;
     state.busy++;
     try {
-      const r = await fetch(url("api/run"), {method: "POST", headers: {"Content-Type": "application/json"}, body: "{}"});
+      const body = JSON.stringify({t_end: $("run-t-end").value.trim(), backend: $("run-backend").value});
+      const r = await fetch(url("api/run"), {method: "POST", headers: {"Content-Type": "application/json"}, body});
       const data = await r.json();
       if (!r.ok) throw new Error(data.error || r.statusText);
       showRun(data.run);
