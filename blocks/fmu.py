@@ -279,6 +279,7 @@ class FMU(_Sampled):
     example = {"path": "model.fmu", "params": {"k": 2.0}}
     not_traced = "calls the FMU's C functions through FMPy at every communication step"
     conformance_exempt = "needs an .fmu file: tests/fmi/test_fmu_block.py runs it on every backend"
+    not_cached = "its plan holds a loaded FMU (a native library) and depends on the .fmu file, which the cache key does not cover"
 
     def __init__(self, params: _FmuParams) -> None:
         super().__init__(params)

@@ -11,7 +11,8 @@ fused code is wanted (and up to what size it is generated). The entry itself lis
 files, by SHA-256 of their text) and the source files of the block classes it uses (by size
 and modification time, for blocks from other packages); a hit re-checks all of them. Any
 mismatch, or an entry that does not read back exactly, is a miss: the diagram is compiled
-again and the entry rewritten. A cached entry is never trusted beyond that.
+again and the entry rewritten. A plan with a block that declares `Block.not_cached` (the FMU
+block: it reads an .fmu file) is never stored. A cached entry is never trusted beyond that.
 
 An entry holds pickles and compiled code, so it is read only from a private folder
 (`blockrun.engine.backends.cachedir`: ``$XDG_CACHE_HOME/blockrun/compile``, yours, mode 0700,
@@ -193,6 +194,8 @@ def _store(folder: Path, name: str, made: Compiled) -> None:
     """Write the entry atomically (mode 0600); an entry that cannot be pickled or written is
     simply not kept."""
     d, plan, code = made.diagram, made.plan, made.code
+    if any(type(nd.block).not_cached for nd in plan.nodes):
+        return  # e.g. an FMU block: it depends on a file the key does not cover
     subs: set[str] = set()
     _diagram_files(d, subs)
     top = str(Path(d.path).resolve()) if d.path is not None else None
@@ -205,8 +208,8 @@ def _store(folder: Path, name: str, made: Compiled) -> None:
         buffer = io.BytesIO()
         _Pickler(buffer, protocol=pickle.HIGHEST_PROTOCOL).dump(entry)
         payload = buffer.getvalue()
-    except (DiagramError, OSError, pickle.PicklingError, TypeError, AttributeError):
-        return
+    except (DiagramError, OSError, pickle.PicklingError, TypeError, AttributeError, ValueError):
+        return  # ValueError: e.g. ctypes objects holding pointers
     data = MAGIC + b" " + hashlib.sha256(payload).hexdigest().encode() + b"\n" + payload
     try:
         fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-")

@@ -338,6 +338,10 @@ class Block:
     #: this block from its `example` params alone, e.g. "needs an .fmu file"; its own tests then
     #: run it on the backends. "" (the default): the conformance test runs it.
     conformance_exempt: ClassVar[str] = ""
+    #: Why a plan using this block is never kept in the compile cache
+    #: (engine/backends/compilecache.py), e.g. "it reads an .fmu file the cache key does not
+    #: cover". "" (the default): it may be cached.
+    not_cached: ClassVar[str] = ""
 
     # -- documentation -------------------------------------------------------------------------
 

@@ -220,3 +220,31 @@ def test_a_cache_hit_imports_no_yaml_networkx_or_compiler(cache, tmp_path):
     assert first.returncode == 0 and second.returncode == 0, first.stderr + second.stderr
     assert "'yaml'" in first.stdout  # the first run loads the YAML ...
     assert "HEAVY []" in second.stdout  # ... the second does not need to
+
+
+def test_a_diagram_with_an_fmu_block_is_never_stored(cache, tmp_path, fmu_of):
+    """The FMU block declares not_cached: its plan holds a loaded FMU and depends on the .fmu
+    file, which the key does not cover. The run still works and leaves no entry."""
+    fmu = fmu_of("""\
+        blockrun: 1
+        name: scale
+        params: {k: 2.0}
+        blocks:
+          u: {type: Inport}
+          y: {type: Gain, gain: k, inputs: [u]}
+          out: {type: Outport, inputs: [y]}
+        record: {out: y}
+        """, "scale")
+    (tmp_path / "withfmu.yaml").write_text(textwrap.dedent(f"""\
+        blockrun: 1
+        simulation: {{t_end: 0.01, dt: 0.001}}
+        blocks:
+          c: {{type: Constant, value: 1.5}}
+          f: {{type: FMU, path: '{fmu}', inputs: [c]}}
+        record: {{y: f.out}}
+        """))
+    assert main(["withfmu.yaml", "--out", "o", "--quiet"]) == 0
+    assert main(["withfmu.yaml", "--out", "o2", "--quiet"]) == 0
+    assert not cache.exists() or entries(cache) == []
+    last = (tmp_path / "o2" / "signals.csv").read_text().splitlines()[-1]
+    assert last.split(",")[-1] == "3.0"
