@@ -75,7 +75,7 @@ def run_options(args: argparse.Namespace, monte_carlo: dict | None = None) -> Ru
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    from .export import cmd_export as export
+    from .exportcmd import cmd_export as export
     return export(args)
 
 

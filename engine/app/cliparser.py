@@ -185,7 +185,7 @@ def build_parser() -> argparse.ArgumentParser:
     graph.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
     limit_option(graph)
 
-    from .export import add_parser as add_export
+    from .exportcmd import add_parser as add_export
     add_export(sub, overrides)
 
     edit = sub.add_parser("edit", help="edit a diagram file in place: in a browser page, or apply a JSON list "

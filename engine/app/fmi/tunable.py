@@ -143,6 +143,15 @@ class _Use:
     where: str
 
 
+def _spread_equal(runtime: np.ndarray, bound: np.ndarray) -> bool:
+    """Whether the runtime param's cells, spread to the bound value's shape, are that value
+    (False when they cannot be spread to it: e.g. 4 cells for a value of 1)."""
+    try:
+        return bool(np.array_equal(np.broadcast_to(runtime, bound.shape), bound))
+    except ValueError:
+        return False
+
+
 def _uses(plan: Any, variants: list, sym: symbolic.Symbolic, name: str) -> tuple[str, list[_Use]]:
     """(why `name` cannot be set at run time or "", the values it changes)."""
     base = _structure(plan)
@@ -162,8 +171,7 @@ def _uses(plan: Any, variants: list, sym: symbolic.Symbolic, name: str) -> tuple
             values = [_flat(vars(o.p)[fname]) for o in nodes]
             source = fname if fname in spec else next(
                 (f for f in type(nd.block).runtime_params if f in spec and f in vars(nd.p)
-                 and all(np.array_equal(np.broadcast_to(_flat(vars(o.p)[f]), v.shape), v)
-                         for o, v in zip(nodes, values))), None)
+                 and all(_spread_equal(_flat(vars(o.p)[f]), v) for o, v in zip(nodes, values))), None)
             exprs = sym.cells(nd.path, source, np.shape(value)[1:] if np.ndim(value) else ()) if source else None
             if exprs is not None and exprs.size != values[0].size:
                 exprs = None
