@@ -22,7 +22,8 @@ from .connections import connect_text, disconnect_text, input_ports, output_ref
 from . import listedit, recording
 from .sections import next_top_key as _next_top_key, nested_flow as _nested_flow, section_text as _section_text
 from .figures import set_figures
-from .references import delete_block, rename_block
+from .deletion import delete_block
+from .references import rename_block
 from .values import (block_param_text, expression_text, expression_value, position, reraise_load,
                      simulation_text)
 from .workspace import a, Level, OpError, Workspace, near_hint, split_path
@@ -33,7 +34,7 @@ OPS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "add_block": (("name", "type"), ("params", "inputs")),
     "connect": (("from", "to"), ()),
     "disconnect": (("to",), ()),
-    "delete_block": (("name",), ()),
+    "delete_block": (("name",), ("others",)),
     "rename_block": (("name", "new"), ("others",)),
     "move": (("name", "x", "y"), ()),
     **recording.RECORD_OPS,
@@ -302,7 +303,7 @@ def _disconnect(ws: Workspace, diagram: Diagram, op: dict) -> None:
 
 def _delete(ws: Workspace, diagram: Diagram, op: dict) -> None:
     chain, name = split_path(op["name"], "name")
-    delete_block(ws, chain, name)
+    delete_block(ws, chain, name, op.get("others", "refuse"))
 
 
 def _rename(ws: Workspace, diagram: Diagram, op: dict) -> None:

@@ -1,13 +1,13 @@
-"""Renaming and deleting a block, with every reference to it.
+"""Renaming a block, with every reference to it (deleting one: deletion.py).
 
 A reference to block B of level L is written at L (``B``, ``B.port``) or at a level above
 it through the subsystem names between them (``sub.B`` for an Outport B, ``sub.B.port``):
 in ``inputs``, in ``record`` and, where ``record`` is a list (its columns are then the
 signals' names), in ``plots``. A subsystem's inputs written as a mapping name its Inports.
 A subsystem file used by several subsystem blocks of the diagram is one level written once:
-a rename or a delete inside it follows the references above each of them. A rename also looks
-at the other diagrams in the folder tree that use the file (users.py): those that refer to the
-block are refused, renamed too or left, as the op's 'others' says.
+a rename or a delete inside it follows the references above each of them. A rename (and a
+delete) also looks at the other diagrams in the folder tree that use the file (users.py): those
+that refer to the block are refused, followed too or left, as the op's 'others' says.
 """
 from __future__ import annotations
 
@@ -18,9 +18,6 @@ import yaml
 from ...base import names
 from ...format.diagram import WHY_BLOCK
 from . import yamltext as yt
-from .columns import remove_metrics_of, remove_plot_columns, remove_record_entries
-from .connections import disconnect_text
-from .ports import spec_ports
 from .users import other_users, twins
 from .workspace import Level, OpError, Workspace
 
@@ -115,7 +112,7 @@ def _check_new_name(lvl: Level, new: Any) -> str:
     return new
 
 
-#: What a rename does to the other diagrams that use the renamed block's file ('others').
+#: What a rename or a delete does to the other diagrams that use the block's file ('others').
 OTHERS = ("refuse", "update", "leave")
 
 
@@ -227,58 +224,3 @@ def _follow_up(lvl: Level, old: str, new: str, put: Any, rekey: Any) -> None:
             found = yt.entry(sub, "inputs") if isinstance(sub, yaml.MappingNode) else None
             if found is not None and isinstance(found[1], yaml.MappingNode):
                 rekey(doc, sub, "inputs")
-
-
-def delete_block(ws: Workspace, chain: tuple[str, ...], name: str) -> None:
-    """Delete a block: the wires it feeds are disconnected (the inputs it fed are then
-    unconnected, as in Simulink, until connected again); the 'record' entries of its signals,
-    what 'plots' draws of them and the 'metrics' that read them (see columns.py) and its 'layout'
-    entry go too; so does the wire into a deleted Inport of a subsystem. In a subsystem file
-    used by several subsystem blocks, this is done above each of them."""
-    ws.level(chain).block(name)
-    chains = [twin.chain for twin in twins(ws, ws.level(chain))]
-    for each in chains:
-        while _disconnect_one(ws, each, name):
-            pass
-    for each in chains:
-        for at, prefix in _levels_up(ws.level(each)):
-            removed = remove_record_entries(at.doc, at.mapping, lambda ref: _points_at(ref, prefix, name))
-            remove_plot_columns(at.doc, at.mapping, removed)
-            remove_metrics_of(at.doc, at.mapping, removed)
-    lvl = ws.level(chain)
-    mapping = lvl.mapping()
-    for section in ("layout", "blocks"):
-        found = yt.entry(mapping, section)
-        if found is not None and isinstance(found[1], yaml.MappingNode) and yt.entry(found[1], name):
-            if section == "layout" and len(found[1].value) == 1:
-                lvl.doc.text = yt.remove_entry(lvl.doc.text, mapping, "layout")
-            else:
-                lvl.doc.text = yt.remove_entry(lvl.doc.text, found[1], name)
-            mapping = lvl.mapping()
-
-
-def _disconnect_one(ws: Workspace, chain: tuple[str, ...], name: str) -> bool:
-    """Disconnect one wire from block `name` of level `chain` (or into it, for a subsystem's
-    Inport); False when none is left."""
-    d = ws.load()
-    lvl = ws.level(chain, d)
-    for at, prefix in _levels_up(lvl):
-        for bname, spec in at.diagram.blocks.items():
-            refs = spec.inputs if isinstance(spec.inputs, dict) else dict(enumerate(spec.inputs or []))
-            for port, ref in refs.items():
-                if _points_at(ref.text, prefix, name):
-                    if isinstance(port, int):
-                        ins, _ = spec_ports(spec, at.diagram)
-                        if port >= len(ins):
-                            continue
-                        port = ins[port]
-                    disconnect_text(ws, d, "/".join(at.chain + (bname,)) + "." + port)
-                    return True
-    if lvl.parent is not None and lvl.diagram.blocks[name].type == "Inport":
-        sub = lvl.parent.diagram.blocks[chain[-1]]
-        fed = sub.inputs if isinstance(sub.inputs, dict) else dict(enumerate(sub.inputs or []))
-        inports = [n for n, s in lvl.diagram.blocks.items() if s.type == "Inport"]
-        if name in fed or inports.index(name) in fed:
-            disconnect_text(ws, d, "/".join(chain) + "." + name)
-            return True
-    return False

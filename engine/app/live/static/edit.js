@@ -488,10 +488,19 @@
     }
   }
 
-  function removeBlocks(names) {  // one apply: one step of undo
+  async function removeBlocks(names, others) {  // one apply: one step of undo
+    const selected = state.selected, group = new Set(state.group);
     state.selected = null;
     state.group.clear();
-    apply(names.map((name) => ({op: "delete_block", name: prefix() + name})));
+    const r = await apply(names.map((name) => Object.assign({op: "delete_block", name: prefix() + name},
+                                                            others ? {others} : {})));
+    if (r.refused && r.refused.includes("which other diagrams use too")) {  // as for a rename: the user chooses
+      state.selected = selected;
+      state.group = group;
+      render();   // the blocks stay selected while the question is open
+      notice(r.refused, "", [["Delete there too", () => removeBlocks(names, "update")],
+                             ["Delete here only", () => removeBlocks(names, "leave")]]);
+    }
   }
 
   const selection = () => (state.group.size ? [...state.group] : state.selected ? [state.selected] : []);
