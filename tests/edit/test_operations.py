@@ -142,7 +142,8 @@ def test_delete_block_takes_its_record_columns_and_plots_along(shipped, tmp_path
 
 def test_delete_an_outport_drops_the_commanded_trace(shipped, tmp_path):
     top, controller = shipped / "quad_fl.yaml", shipped / "quad_fl" / "controller.yaml"
-    changes = edit_and_save(top, [{"op": "delete_block", "name": "controller/z_d"}])
+    # others: leave (quad_fl_sensors.yaml records controller.z_d too: tests/edit/test_shared_delete.py)
+    changes = edit_and_save(top, [{"op": "delete_block", "name": "controller/z_d", "others": "leave"}])
     assert changes == {
         controller: (["  z_d:        {type: Outport, inputs: [sticks.z_d]}"], []),
         top: (["  z_d: {signal: controller.z_d, unit: m}",
