@@ -439,6 +439,22 @@ EXAMPLES = [
             ["blockrun edit top.yaml --apply rename.json"],
             'Add `"others": "update"` to the op to rename the references there too (saved with the rest), '
             'or `"others": "leave"` to rename here only (the other diagrams then no longer validate).'),
+    Example("cli", "A delete inside a subsystem file that another diagram uses",
+            "A delete takes every reference to the block in the diagram being edited with it (its wires, "
+            "its record columns and their plots). Other diagrams in its folder tree that use the same "
+            "subsystem file and refer to the block would break, so the delete is refused, naming them, "
+            "unless the op says what to do with them.",
+            {"gain2.yaml": "blockrun: 1\nblocks:\n  u: {type: Inport}\n  k: {type: Gain, gain: 2.0, inputs: [u]}\n"
+                            "  y: {type: Outport, inputs: [k]}\n  y2: {type: Outport, inputs: [u]}\n",
+             "main.yaml": "blockrun: 1\nblocks:\n  c: {type: Constant, value: 1.0}\n"
+                         "  s: {type: Subsystem, diagram: gain2.yaml, inputs: [c]}\nrecord: {y: s.y}\n",
+             "second.yaml": "blockrun: 1\nblocks:\n  c: {type: Constant, value: 3.0}\n"
+                           "  s: {type: Subsystem, diagram: gain2.yaml, inputs: [c]}\nrecord: {y2: s.y2}\n",
+             "delete.json": '[{"op": "delete_block", "name": "s/y2"}]\n'},
+            ["blockrun edit main.yaml --apply delete.json"],
+            'Add `"others": "update"` to the op to delete their references too (their record columns of it '
+            'removed, their wires from it disconnected; saved with the rest), or `"others": "leave"` to '
+            'delete here only (the other diagrams then no longer validate).'),
     Example("limits", "A resource limit",
             "Every limit ([Resource limits](limits.md)) says which limit was hit and how to raise it; "
             "here `--limit blocks=2` lowers one to show the message.", {},
