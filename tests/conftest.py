@@ -58,3 +58,12 @@ def _no_compile_cache(monkeypatch):
     entry never stands in for another's build; tests/engine/test_compile_cache.py switches it on.
     BLOCKRUN_TEST_COMPILE_CACHE=1 runs them all with it on (run twice: the second run hits)."""
     monkeypatch.setenv("BLOCKRUN_COMPILE_CACHE", os.environ.get("BLOCKRUN_TEST_COMPILE_CACHE", "0"))
+
+
+@pytest.fixture(autouse=True)
+def _fused_backend_by_default(monkeypatch):
+    """`blockrun run` runs on the fused backend in tests (BLOCKRUN_BACKEND=fused), so that the
+    suite does not build a C library for every small CLI run; a test of the default (auto)
+    opts in with ``monkeypatch.delenv("BLOCKRUN_BACKEND")``. BLOCKRUN_TEST_BACKEND=auto (or any
+    backend) runs them all on that one."""
+    monkeypatch.setenv("BLOCKRUN_BACKEND", os.environ.get("BLOCKRUN_TEST_BACKEND", "fused"))

@@ -4,7 +4,7 @@
     blockrun run DIAGRAM.yaml [--t-end T] [--dt DT] [--solver S] [--set NAME=VALUE]...
                  [--out DIR] [--format csv|npz|parquet] [--plot] [--plot-format png|svg|pdf] [--quiet]
                  [--sweep NAME=V1,V2,...]... [--sweep-file FILE.csv] [--record-every K] [--force]
-                 [--limit NAME=VALUE]...
+                 [--limit NAME=VALUE]... [--backend auto|fused|numba|c|interpreted]
     blockrun validate DIAGRAM.yaml [--set NAME=VALUE]...
     blockrun blocks [TYPE]
     blockrun schema
@@ -31,6 +31,7 @@ import argparse
 import dataclasses
 import errno
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Any, Sequence
@@ -97,8 +98,29 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return EXIT_USAGE if failed else EXIT_OK
 
 
+def run_backend(args: argparse.Namespace) -> str:
+    """``blockrun run``'s backend: --backend, else $BLOCKRUN_BACKEND, else auto; auto is fused
+    for a batch, a sweep or a replay (C runs one instance), and where no C compiler is found."""
+    from ..backends import BACKENDS, ENV
+    backend = args.backend
+    if backend is None:
+        backend = os.environ.get(ENV, "").strip() or "auto"
+        if backend not in BACKENDS:
+            raise DiagramError(f"environment variable {ENV}={os.environ[ENV]!r}: expected one of "
+                               f"{', '.join(BACKENDS)}", Location("<command line>"),
+                               hint=f"unset {ENV} (the default is auto) or set it to one of those; "
+                                    f"--backend overrides it")
+    if backend == "auto":
+        from ..backends.auto import may_use_c
+        one = not (args.sticks or args.sweep or args.sweep_file or args.monte_carlo or args.vary)
+        if not (one and may_use_c()):
+            backend = "fused"
+    return backend
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from . import runner
+    args.backend = run_backend(args)  # chosen once, before anything runs
     if args.plot:  # before the run, not after minutes of it
         from ..output.plotting import require_matplotlib
         require_matplotlib()
@@ -141,21 +163,23 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def _run_one(args: argparse.Namespace, sets: dict) -> int:
-    """A single run: the diagram loaded, compiled and its fused code generated, or all three
-    from the compile cache (engine/backends/compilecache.py) when nothing they depend on changed."""
+    """A single run: the diagram loaded, compiled and its fused or C code generated (auto: C, and
+    fused only for a plan without C code), or all three from the compile cache
+    (engine/backends/compilecache.py) when nothing they depend on changed."""
     from . import runner
     from ..backends.compilecache import compiled
     options = dict(t_end=number(args.t_end, "--t-end"), dt=number(args.dt, "--dt"), solver=args.solver)
     check_executor_options(args, None)
     with runner.cache_warnings_to_stderr():
-        made = compiled(args.diagram, sets, options, fused=args.backend == "fused")
+        made = compiled(args.diagram, sets, options, fused=args.backend in ("fused", "auto"),
+                        c=args.backend in ("c", "auto"))
     d, plan = made.diagram, made.plan
     out = Path(args.out) if args.out else path_inside("out", d.name, "the output folder")
     _print_warnings(d, [plan], args)
     opts = run_options(args)
     if not args.force:
         runner.check_output_size(d, [plan], opts)
-    return runner.run_single(opts, d, plan, out, code=made.code)
+    return runner.run_single(opts, d, plan, out, code=made.code, c_code=made.c)
 
 
 def cmd_blocks(args: argparse.Namespace) -> int:

@@ -64,8 +64,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", "-q", action="store_true",
                      help="print nothing but errors (no summary, no progress bar) and the warning that "
                           "a cache folder is not used")
-    run.add_argument("--backend", choices=BACKENDS, default="fused",
-                     help="fused: generated straight-line code (default); interpreted: the reference "
+    run.add_argument("--backend", choices=BACKENDS, default=None,
+                     help="auto (the default, or $BLOCKRUN_BACKEND when set): c for one instance where a C "
+                          "compiler is found and every block has C code, else fused (the same numbers either "
+                          "way); fused: generated straight-line Python; interpreted: the reference "
                           "interpreter, block by block; numba: the fused code compiled to machine code "
                           "(pip install 'blockrun[fast]'; cached on disk in a private folder: docs/semantics.md); "
                           "c: the fused code as C, built by the system compiler (cc) and cached likewise (docs/fmi.md)")
@@ -122,7 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
     fly.add_argument("--open", action="store_true", help="open the page in the default browser")
     fly.add_argument("--out", metavar="DIR", help="where the flights are recorded (default out/<diagram name>-live/)")
     fly.add_argument("--format", choices=("csv", "parquet"), default="csv", help="signals file format")
-    fly.add_argument("--backend", choices=BACKENDS, default="fused",
+    fly.add_argument("--backend", choices=[b for b in BACKENDS if b != "auto"], default="fused",
                      help="fused (default), numba (pip install 'blockrun[fast]'), c (the system C compiler) "
                           "or interpreted, as for run")
     fly.add_argument("--failsafe", default="0.5", metavar="S",

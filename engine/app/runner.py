@@ -70,18 +70,31 @@ def check_output_size(d: Any, plans: list[Any], opts: RunOptions) -> None:
                        hint=f"record every K-th step with --record-every {k} (or more), record fewer signals, "
                             f"or pass --force to write it anyway (or raise it: --limit output_bytes=N)")
 
-def simulation_for(plan: Any, backend: str, code: Any = None) -> Any:
-    """The backend's simulation of `plan` (`code`: the plan's fused code, if already generated)."""
+def simulation_for(plan: Any, backend: str, code: Any = None, c_code: Any = None, quiet: bool = False) -> Any:
+    """The backend's simulation of `plan` (`code`: the plan's fused code, `c_code`: its C code or
+    why it has none, if already generated). ``auto`` runs C where it can (engine/backends/auto.py),
+    else fused; a C build that fails says why on stderr (unless `quiet`) and runs fused."""
+    if backend == "auto":
+        from ..backends.auto import c_simulation
+
+        def warn(message: str) -> None:
+            if not quiet:
+                print(f"warning: {message}", file=sys.stderr)
+        with cache_warnings_to_stderr():
+            sim = c_simulation(plan, c_code, warn=warn)
+        if sim is not None:
+            return sim
+        backend = "fused"
     if backend in ("numba", "c"):
         from ..plan.codegen import CodeTooLarge
         from ..backends.numba_backend import BackendUnavailable, NumbaSimulation
         from ..backends.c_backend import CSimulation
         try:
             with cache_warnings_to_stderr():
-                return (CSimulation if backend == "c" else NumbaSimulation)(plan)
+                return CSimulation(plan, c_code=c_code) if backend == "c" else NumbaSimulation(plan)
         except (BackendUnavailable, CodeTooLarge) as exc:
             raise DiagramError(f"--backend {backend}: {exc}", Location("<command line>"),
-                               hint="use --backend fused (the default)") from None
+                               hint="use --backend auto (the default: C where it can, else fused) or fused") from None
     if backend == "fused":
         from ..plan.codegen import CodeTooLarge
         from ..backends.fused import FusedSimulation
@@ -139,22 +152,23 @@ class Outcome:
     write_error: OutputError | None = None  # writing the output failed (nothing of it is kept)
 
 def run_plan(opts: RunOptions, d: Any, plan: Any, out: Path, requested: list[str],
-             label: str = "", extra_info: dict | None = None, drive: Any = None, code: Any = None) -> Outcome:
+             label: str = "", extra_info: dict | None = None, drive: Any = None, code: Any = None,
+             c_code: Any = None) -> Outcome:
     """Run `plan` and write its signals (one instance) or instance folders (a batch) and run.json
     into `out` (a private folder, see outdir.py). A failed write stops the run and is returned
     in `Outcome.write_error`, its partial files removed. `drive(sim, rec, progress, stop)`, when
     given, does the stepping instead of ``sim.run`` (the replay of a live flight's stick trace);
-    `code` is the plan's fused code when it is already at hand (the compile cache)."""
+    `code` and `c_code` are the plan's fused and C code when already at hand (the compile cache)."""
     from ..output.progress import progress_for
     from ..output.parquet import ParquetStream
     from ..output.recording import Recording
     from ..output.writers import CsvStream
     from ..base.units import header_units
-    sim = simulation_for(plan, opts.backend, code)
+    sim = simulation_for(plan, opts.backend, code, c_code, opts.quiet)
     header = Recording(plan).header()
     units = header_units(header, plan.record_units)
     static = dict(run_info(opts, d, plan, header, units), **(extra_info or {}))
-    static["backend"] = getattr(sim, "backend", opts.backend)  # what runs (wide signals: the interpreter)
+    static["backend"] = getattr(sim, "backend", opts.backend)  # what runs (auto: c or fused; wide: interpreted)
     streamed = plan.n == 1 and opts.format in ("csv", "parquet")
     stream: Any = None
     status, message, code = "ok", "", EXIT_OK
@@ -225,8 +239,8 @@ def report(outcome: Outcome, folder: outdir.OutputFolder, opts: RunOptions, plan
     elif not opts.quiet:
         rate = sim.k / wall if wall > 0 else float("inf")
         print(f"{plan.name}: {sim.k} steps to t = {sim.t:g} s in {wall:.3f} s "
-              f"({rate:,.0f} steps/s, {plan.t_end / wall if wall > 0 else float('inf'):,.1f}x real time); "
-              + what)
+              f"({rate:,.0f} steps/s, {plan.t_end / wall if wall > 0 else float('inf'):,.1f}x real time, "
+              f"backend {outcome.info.get('backend', opts.backend)}); " + what)
         metrics = outcome.info.get("metrics") or {}
         if metrics and plan.n == 1:
             print("metrics: " + ", ".join(f"{k} = {'nan' if v is None else f'{v:.6g}'}" for k, v in metrics.items()))
@@ -268,15 +282,15 @@ def prepare_folder(out: Path) -> outdir.OutputFolder:
     return folder
 
 def run_single(opts: RunOptions, d: Any, plan: Any, out: Path, *, drive: Any = None,
-               extra_info: dict | None = None, what: str = "", code: Any = None) -> int:
-    """One run into `out` (`drive`, `extra_info` and `code` as for `run_plan`; `what` is added
-    to the summary line)."""
+               extra_info: dict | None = None, what: str = "", code: Any = None, c_code: Any = None) -> int:
+    """One run into `out` (`drive`, `extra_info`, `code` and `c_code` as for `run_plan`; `what`
+    is added to the summary line)."""
     folder = prepare_folder(out)
     try:
         # signals that come while the figures are drawn or the folder is put in place wait for it
         with stop_on_signals() as requested:
             outcome = run_plan(opts, d, plan, folder.work, requested, drive=drive, extra_info=extra_info,
-                               code=code)
+                               code=code, c_code=c_code)
             if outcome.write_error is not None:
                 return failed_writing(folder, outcome.write_error, outcome.info)
             figures, plot_error = None, None

@@ -9,8 +9,10 @@ from __future__ import annotations
 import warnings
 from typing import Any
 
-#: The backends by the names the command line's ``--backend`` takes.
-BACKENDS = ("fused", "numba", "c", "interpreted")
+#: The backends by the names ``blockrun run --backend`` takes (``auto`` is its default).
+BACKENDS = ("auto", "fused", "numba", "c", "interpreted")
+#: The environment variable that sets ``blockrun run``'s backend when --backend is not given.
+ENV = "BLOCKRUN_BACKEND"
 
 
 def start(plan: Any, backend: str = "fused") -> Any:
@@ -18,12 +20,21 @@ def start(plan: Any, backend: str = "fused") -> Any:
 
     - ``"fused"`` (the default): generated straight-line code, `FusedSimulation`; a plan too
       wide for generated code (`CodeTooLarge`) runs on the interpreter instead, with a warning;
+    - ``"auto"``: ``"c"`` for one instance when a C compiler is found and every block has C
+      code (the same numbers, bit for bit), else ``"fused"`` (`blockrun.engine.backends.auto`;
+      a C build that fails warns and runs fused);
     - ``"numba"``: `NumbaSimulation` (the ``fast`` extra; one instance);
     - ``"c"``: `CSimulation`, the fused code as C built by the system compiler (one instance);
     - ``"interpreted"``: `Simulation`, the reference interpreter (numpy, block by block).
     """
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, not {backend!r}")
+    if backend == "auto":
+        from .auto import c_simulation
+        sim = c_simulation(plan, warn=lambda message: warnings.warn(message, stacklevel=3))
+        if sim is not None:
+            return sim
+        backend = "fused"
     if backend == "numba":
         from .numba_backend import NumbaSimulation
         return NumbaSimulation(plan)

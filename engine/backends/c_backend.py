@@ -18,7 +18,10 @@ is built in a fresh private temporary folder, removed after loading, and a `Cach
 says once why.
 
 Only diagrams whose every block has C code can run (`CUnavailable` names the others), one
-instance (N = 1).
+instance (N = 1). The generated code can come from elsewhere (`compile_c(plan, code=...)`: the
+compile cache keeps it, engine/backends/compilecache.py), so that a run of an unchanged diagram
+imports no C generator; the library is still looked up by the SHA-256 of that source and the
+compiler's identity, and loaded only from a private folder as above.
 """
 from __future__ import annotations
 
@@ -29,15 +32,14 @@ import shutil
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 
 from .cachedir import NotPrivate, cache_home, private_cache_dir, untrusted_file, warn_not_used
 from .ccompile import build_shared, identity
 from .numba_backend import BackendUnavailable, NumbaSimulation
-from ..plan.ccode import CCode, CUnavailable, generate_c
-from ..plan.compiler import Plan
+from ..plan.plan import Plan
 
 _WITHOUT = "the C library is built in a temporary folder instead (each process builds it again)"
 _LIBS: dict[str, ctypes.CDLL] = {}
@@ -95,9 +97,10 @@ def _load(source: str, key: str, directory: Path | None) -> ctypes.CDLL:
 
 @dataclass(frozen=True)
 class CLibrary:
-    """A plan's compiled C, with numba's call shapes (`NumbaSimulation` steps either)."""
+    """A plan's compiled C, with numba's call shapes (`NumbaSimulation` steps either); `code` is
+    its `CCode` (engine/plan/ccode.py) or an object with the same attributes (the compile cache's)."""
 
-    code: CCode
+    code: Any
     lib: ctypes.CDLL
     step: Callable
     observe: Callable
@@ -107,17 +110,41 @@ class CLibrary:
         return getattr(object.__getattribute__(self, "code"), name)
 
 
-def compile_c(plan: Plan, directory: Path | None = None) -> CLibrary:
-    """Generate and build (or load from the cache) the C library of `plan`; raises
-    `BackendUnavailable` (no C code for a block, no compiler, a batch)."""
-    from .ccompile import CompilerUnavailable
+def c_code(plan: Plan) -> Any:
+    """The plan's generated C (a `CCode`), or a str saying why there is none (blocks without C
+    code, a batch, signals wider than the generator takes): what the compile cache keeps."""
+    from ..plan.ccode import CUnavailable, generate_c
+    from ..plan.codegen import CodeTooLarge
     try:
-        code = generate_c(plan)
+        return generate_c(plan)
+    except CUnavailable as exc:
+        return f"the C backend cannot run diagram {plan.name!r}: {exc}"
+    except CodeTooLarge as exc:
+        return str(exc)
+
+
+def compile_c(plan: Plan, directory: Path | None = None, code: Any = None) -> CLibrary:
+    """Build (or load from the cache) the C library of `plan` from its generated `code` (a
+    `CCode` or the compile cache's copy; None: generate it now; a str: why there is none).
+    Raises `BackendUnavailable` (no C code for a block, a batch, no compiler, a build or a load
+    that failed), or `CodeTooLarge` when generating it now."""
+    from .ccompile import CompilerUnavailable
+    if isinstance(code, str):
+        raise BackendUnavailable(code)
+    if code is None:
+        from ..plan.ccode import CUnavailable, generate_c
+        try:
+            code = generate_c(plan)
+        except CUnavailable as exc:
+            raise BackendUnavailable(f"the C backend cannot run diagram {plan.name!r}: {exc}",
+                                     blocks=exc.blocks) from None
+    try:
         key = hashlib.sha256((code.source + "\0" + identity()).encode()).hexdigest()
         lib = _load(code.source, key, directory)
-    except (CUnavailable, CompilerUnavailable) as exc:
-        raise BackendUnavailable(f"the C backend cannot run diagram {plan.name!r}: {exc}",
-                                 blocks=getattr(exc, "blocks", ())) from None
+    except CompilerUnavailable as exc:
+        raise BackendUnavailable(f"the C backend cannot build diagram {plan.name!r}: {exc}") from None
+    except OSError as exc:  # the built library does not load (e.g. a folder mounted noexec)
+        raise BackendUnavailable(f"the C backend cannot load the library of diagram {plan.name!r}: {exc}") from None
     p = code.prefix
     step = getattr(lib, f"{p}step")
     step.argtypes = [ctypes.c_double, ctypes.c_int64] + [_ARRAY] * 6
@@ -144,8 +171,10 @@ class CSimulation(NumbaSimulation):
 
     backend = "c"
 
-    def __init__(self, plan: Plan, code: CLibrary | None = None, *, cache_dir: Path | None = None) -> None:
-        super().__init__(plan, code or compile_c(plan, cache_dir))
+    def __init__(self, plan: Plan, code: CLibrary | None = None, *, cache_dir: Path | None = None,
+                 c_code: Any = None) -> None:
+        """`code`: the built library; else it is built from `c_code` (as for `compile_c`)."""
+        super().__init__(plan, code or compile_c(plan, cache_dir, c_code))
 
 
-__all__ = ["CSimulation", "CLibrary", "compile_c", "default_cache_dir", "NotPrivate"]
+__all__ = ["CSimulation", "CLibrary", "c_code", "compile_c", "default_cache_dir", "NotPrivate"]

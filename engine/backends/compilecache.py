@@ -1,13 +1,15 @@
-"""The compile cache: a diagram's loaded `Diagram`, compiled `Plan` and generated fused code,
-kept on disk so that running an unchanged diagram again skips loading, compiling and code
-generation (and the imports they need: YAML, networkx).
+"""The compile cache: a diagram's loaded `Diagram`, compiled `Plan` and generated code (the fused
+Python and, for the C and auto backends, the C source), kept on disk so that running an
+unchanged diagram again skips loading, compiling and code generation (and the imports they
+need: YAML, networkx, the C generator). The C library itself is the C backend's to find or
+build (engine/backends/c_backend.py: keyed by the source's SHA-256 and the compiler).
 
 An entry is found by a key made of everything that decides what compile produces: the
 format of this cache, blockrun's, Python's and numpy's versions, a fingerprint of the
 engine's and the block library's source files (name, size, modification time: an edited
 checkout misses), the diagram's path (as given and resolved) and the SHA-256 of its text,
-the ``--set`` values, ``--t-end``/``--dt``/``--solver``, the limits in force and whether
-fused code is wanted (and up to what size it is generated). The entry itself lists the other files the diagram read (subsystem
+the ``--set`` values, ``--t-end``/``--dt``/``--solver``, the limits in force and which
+code is wanted (fused, C; and up to what size fused code is generated). The entry itself lists the other files the diagram read (subsystem
 files, by SHA-256 of their text) and the source files of the block classes it uses (by size
 and modification time, for blocks from other packages); a hit re-checks all of them. Any
 mismatch, or an entry that does not read back exactly, is a miss: the diagram is compiled
@@ -19,7 +21,7 @@ An entry holds pickles and compiled code, so it is read only from a private fold
 nothing on the way writable by others), only from a regular file of yours not writable by
 others, and only after the SHA-256 written at its head matches what follows (a torn or
 corrupted file is a miss); the fused source's own SHA-256 is checked again before its code
-runs. Set ``BLOCKRUN_COMPILE_CACHE=0`` to switch the cache off.
+runs, and the C source's before it is handed to the C backend. Set ``BLOCKRUN_COMPILE_CACHE=0`` to switch the cache off.
 """
 from __future__ import annotations
 
@@ -34,7 +36,7 @@ import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from types import ModuleType
+from types import ModuleType, SimpleNamespace
 from typing import Any
 
 from ..base import limits
@@ -43,7 +45,7 @@ from ..base.textfile import read_text
 from .cachedir import private_cache_dir, untrusted_file, warn_once
 
 ENV = "BLOCKRUN_COMPILE_CACHE"
-FORMAT = 1                      # bump when what an entry holds changes
+FORMAT = 2                      # bump when what an entry holds changes
 MAGIC = b"blockrun-compile-cache"
 _WITHOUT = "every run loads and compiles its diagram (nothing is read from or written to disk)"
 _ENGINE_DIR = Path(__file__).resolve().parent.parent
@@ -51,13 +53,16 @@ _ENGINE_DIR = Path(__file__).resolve().parent.parent
 
 @dataclass
 class Compiled:
-    """What a run needs before it steps: `diagram`, `plan`, and `code` (the fused code, or None
-    when not asked for or too large to generate); `hit` says whether it came from the cache."""
+    """What a run needs before it steps: `diagram`, `plan`, `code` (the fused code, or None
+    when not asked for or too large to generate), `c` (the C code: a `CCode`, or from the cache
+    a namespace with its attributes; a str saying why the plan has none; None when not asked
+    for); `hit` says whether it came from the cache."""
 
     diagram: Any
     plan: Any
     code: Any
     hit: bool
+    c: Any = None
 
 
 @dataclass
@@ -91,18 +96,19 @@ def enabled() -> bool:
     return os.environ.get(ENV, "").strip().lower() not in ("0", "off", "no", "false")
 
 
-def compiled(path: str, sets: dict, options: dict, *, fused: bool, directory: str | os.PathLike | None = None
-             ) -> Compiled:
+def compiled(path: str, sets: dict, options: dict, *, fused: bool, c: bool = False,
+             directory: str | os.PathLike | None = None) -> Compiled:
     """The diagram at `path` loaded and compiled with the params `sets` and `options` (t_end, dt,
-    solver), and its fused code when `fused`: from the cache when an entry still matches, else
-    built (and stored). Errors are those of `load` and `compile`."""
+    solver), its fused code when `fused` and its C code when `c` (with both, the fused code only
+    for a plan without C code: what ``--backend auto`` runs then): from the cache when an entry
+    still matches, else built (and stored). Errors are those of `load` and `compile`."""
     folder = private_cache_dir("compile", directory, without=_WITHOUT) if enabled() else None
-    key = _key(path, sets, options, fused) if folder is not None else None
+    key = _key(path, sets, options, fused, c) if folder is not None else None
     if key is not None:
         found = _lookup(folder / f"{key}.bin")
         if found is not None:
             return found
-    made = _build(path, sets, options, fused)
+    made = _build(path, sets, options, fused, c)
     if key is not None:
         _store(folder, f"{key}.bin", made)
     return made
@@ -129,7 +135,7 @@ def code_fingerprint() -> str:
     return h.hexdigest()
 
 
-def _key(path: str, sets: dict, options: dict, fused: bool) -> str | None:
+def _key(path: str, sets: dict, options: dict, fused: bool, c: bool) -> str | None:
     """The entry's name, or None when the diagram cannot be read (loading it says why)."""
     try:
         text = read_text(path)
@@ -142,26 +148,29 @@ def _key(path: str, sets: dict, options: dict, fused: bool) -> str | None:
     parts = [FORMAT, version("blockrun"), sys.version, np.__version__, code_fingerprint(), str(path), resolved,
              _sha(text), sorted((str(k), str(v)) for k, v in sets.items()),
              sorted((k, repr(v)) for k, v in options.items()), sorted(limits.current().items()), fused,
-             MAX_FUSED_ELEMENTS]
+             c, MAX_FUSED_ELEMENTS]
     return hashlib.sha256(json.dumps(parts, default=repr).encode()).hexdigest()
 
 
 # -- building an entry ------------------------------------------------------------------------------
 
 
-def _build(path: str, sets: dict, options: dict, fused: bool) -> Compiled:
+def _build(path: str, sets: dict, options: dict, fused: bool, c: bool) -> Compiled:
     from ..format.diagram import load
     from ..plan.codegen import CodeTooLarge, generate
     from ..plan.compiler import compile
     d = load(path)
     plan = compile(d, params=sets, **options)
-    code = None
-    if fused:
+    code = c_code = None
+    if c:
+        from .c_backend import c_code as generate_c
+        c_code = generate_c(plan)
+    if fused and (c_code is None or isinstance(c_code, str)):
         try:
             code = generate(plan)
         except CodeTooLarge:
             pass  # the runner says so and runs the interpreter
-    return Compiled(d, plan, code, False)
+    return Compiled(d, plan, code, False, c_code)
 
 
 def _diagram_files(d: Any, seen: set[str]) -> None:
@@ -202,7 +211,7 @@ def _store(folder: Path, name: str, made: Compiled) -> None:
     try:
         files = [(f, _sha(read_text(f))) for f in sorted(subs - {top})]
         entry = {"files": files, "modules": _module_files(plan), "diagram": RunDiagram.of(d), "plan": plan,
-                 "code": None}
+                 "code": None, "c": _c_entry(made.c)}
         if code is not None:
             entry["code"] = _code_entry(code, plan)
         buffer = io.BytesIO()
@@ -234,6 +243,29 @@ def _code_entry(code: Any, plan: Any) -> dict:
             "fields": {f: getattr(code, f) for f in _FIELDS}}
 
 
+def _c_entry(c: Any) -> dict | None:
+    """The C code as plain data: its fields (source, sha256, prefix, layout), or why there is none."""
+    if c is None:
+        return None
+    if isinstance(c, str):
+        return {"none": c}
+    return {"fields": dict(vars(c))}
+
+
+def _c_code(entry: dict | None) -> Any:
+    """The cached C code (its attributes, without importing the C generator), the reason there
+    is none, None when none was kept; `_STALE` if its source is not the one hashed."""
+    if entry is None:
+        return None
+    if "none" in entry:
+        return str(entry["none"])
+    fields = entry["fields"]
+    if _sha(fields["source"]) != fields["sha256"]:
+        return _STALE
+    return SimpleNamespace(**fields)
+
+
+_STALE = object()
 _FIELDS = ("batch", "n_xd", "n_held", "host_slices", "xd_slices", "held")
 
 
@@ -294,7 +326,10 @@ def _lookup(file: Path) -> Compiled | None:
     code = _fused_code(entry["code"], entry["plan"]) if entry["code"] is not None else None
     if entry["code"] is not None and code is None:
         return None
-    return Compiled(entry["diagram"], entry["plan"], code, True)
+    c = _c_code(entry.get("c"))
+    if c is _STALE:
+        return None
+    return Compiled(entry["diagram"], entry["plan"], code, True, c)
 
 
 def _still_matches(entry: dict) -> bool:

@@ -22,7 +22,6 @@ from typing import Sequence
 import numpy as np
 
 from ..model.structural import Inport
-from ..plan.ccode import typed_cell
 from ..plan.codegen import _Generator
 from ..plan.compiler import Node, Plan
 from ..plan.liveness import step_liveness
@@ -122,7 +121,11 @@ class NumbaGenerator(_Generator):
               else np.zeros((n, 0), dtype=np.uint64))
         return cf, cu
 
-    _typed = staticmethod(typed_cell)  # a float64 array element read back in the signal's dtype
+    @staticmethod
+    def _typed(cell: str, dtype: str) -> str:
+        """A float64 array element read back in the signal's dtype (as the C code reads it)."""
+        from ..plan.ccode import typed_cell  # here: importing the numba backend imports no C generator
+        return typed_cell(cell, dtype)
 
     def emit(self, code: str) -> None:
         """Write a line, made compilable by numba (see `_numba_line`)."""
