@@ -267,7 +267,7 @@ class Example:
     title: str
     text: str                      # explanation
     files: dict[str, str]          # name -> content (written before any example runs)
-    commands: list[str]            # 'blockrun ...' command lines
+    commands: list[str]            # '[NAME=VALUE ...] blockrun ...' command lines (variables for it)
     fix: str
 
 
@@ -407,6 +407,13 @@ EXAMPLES = [
             "Choices are checked by the argument parser; like every usage error it is one line and "
             "exit code 2.", {},
             ["blockrun run osc.yaml --solver rk5"], "Use `euler`, `heun` or `rk4`."),
+    Example("cli", "A backend variable that names no backend",
+            "`BLOCKRUN_BACKEND` sets `blockrun run`'s backend when `--backend` is not given "
+            "([Execution semantics](semantics.md#backends)); its value is checked like `--backend`'s, "
+            "before anything runs.", {},
+            ["BLOCKRUN_BACKEND=gpu blockrun run osc.yaml"],
+            "Set it to `auto` (the default), `fused`, `numba`, `c` or `interpreted`, or unset it; "
+            "`--backend` overrides it."),
     Example("cli", "An option the command does not have", "", {},
             ["blockrun run osc.yaml --t_end 5"], "Check the spelling with `blockrun run --help` "
             "(options use dashes: `--t-end`)."),
@@ -542,10 +549,33 @@ def normalize(text: str, folder: Path) -> str:
     return USAGE.sub(lambda m: f"usage: {m.group(1)} ...\n", text)
 
 
+ASSIGNMENT = re.compile(r"^[A-Z][A-Z0-9_]*=")
+#: The environment every command runs in, as the test suite's (tests/conftest.py): the fused backend.
+ENVIRONMENT = {"BLOCKRUN_BACKEND": "fused"}
+
+
 def run_blockrun(command: str, folder: Path, subprocess_only: bool = False) -> tuple[int, str]:
-    """Run 'blockrun ARGS' in `folder`; returns (exit code, stdout + stderr, normalized)."""
+    """Run '[NAME=VALUE ...] blockrun ARGS' in `folder` (the variables set for it); returns (exit
+    code, stdout + stderr, normalized)."""
     argv = shlex.split(command)
+    env_vars = dict(ENVIRONMENT)
+    while argv and ASSIGNMENT.match(argv[0]):
+        name, _, value = argv.pop(0).partition("=")
+        env_vars[name] = value
     assert argv[0] == "blockrun", command
+    saved = {name: os.environ.get(name) for name in env_vars}
+    os.environ.update(env_vars)
+    try:
+        return _run_blockrun(argv, folder, subprocess_only)
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
+
+
+def _run_blockrun(argv: list[str], folder: Path, subprocess_only: bool) -> tuple[int, str]:
     if subprocess_only:
         env = dict(os.environ, COLUMNS=COLUMNS, PYTHONIOENCODING="utf-8")
         r = subprocess.run([sys.executable, "-m", "blockrun.engine.app.cli", *argv[1:]], cwd=folder, env=env,

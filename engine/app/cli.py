@@ -68,7 +68,7 @@ def _print_warnings(d: Any, plans: Sequence[Any], args: argparse.Namespace) -> N
 def run_options(args: argparse.Namespace, monte_carlo: dict | None = None) -> RunOptions:
     """The runner's options from the parsed arguments of ``blockrun run`` (`monte_carlo`: what
     run.json says about the draws of --monte-carlo, None without)."""
-    return RunOptions(diagram=str(args.diagram), backend=args.backend, format=args.format,
+    return RunOptions(diagram=str(args.diagram), backend=run_backend(args), format=args.format,
                       record_every=args.record_every, on_fault=args.on_fault, quiet=args.quiet,
                       plot=args.plot, plot_format=args.plot_format,
                       keep_traces=not args.monte_carlo or args.keep_traces, monte_carlo=monte_carlo,

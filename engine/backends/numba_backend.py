@@ -34,7 +34,7 @@ import numpy as np
 
 from ..model.block import NUMPY_DTYPES
 from ..plan.codegen import check_size
-from ..plan.compiler import Plan
+from ..plan.plan import Plan  # not ..plan.compiler: a cached run imports no compiler (YAML)
 from ..plan.layout import State, initial_state
 from . import driver
 from .numbacache import exec_module, place

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..model.structural import Inport
 from ..plan.codegen import _Generator
-from ..plan.compiler import Node, Plan
+from ..plan.plan import Node, Plan
 from ..plan.liveness import step_liveness
 
 _VEC = "float64[::1]"

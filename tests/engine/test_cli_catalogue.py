@@ -211,3 +211,21 @@ def test_bad_option_value(cmd: str, opt: str, argv: list[str], message: str, tmp
     assert message in lines[0], f"expected {message!r} in:\n{lines[0]}"
     if len(lines) == 2:
         assert lines[1].startswith("  hint: "), err
+
+
+@pytest.mark.parametrize("value", ["gpu", "Fused", "c,fused"])
+def test_a_bad_blockrun_backend_variable(value: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                         capfd: pytest.CaptureFixture[str]) -> None:
+    """BLOCKRUN_BACKEND stands in for --backend when it is not given: a bad value is refused
+    like a bad --backend, before anything runs."""
+    monkeypatch.setenv("BLOCKRUN_BACKEND", value)
+    code = main(["run", MASS, "--out", str(tmp_path / "out")])
+    out, err = capfd.readouterr()
+    assert code == 2 and out == "" and "Traceback" not in err
+    lines = err.rstrip("\n").split("\n")
+    assert len(lines) == 2 and lines[1].startswith("  hint: unset BLOCKRUN_BACKEND"), err
+    assert lines[0] == (f"<command line>: error: environment variable BLOCKRUN_BACKEND={value!r}: "
+                        "expected one of auto, fused, numba, c, interpreted")
+    assert not (tmp_path / "out").exists()
+    assert main(["run", MASS, "--out", str(tmp_path / "out"), "--t-end", "0.01", "--quiet",
+                 "--backend", "fused"]) == 0  # --backend wins over the variable

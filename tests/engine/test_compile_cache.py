@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import io
+import json
 import marshal
 import os
 import pickle
@@ -248,3 +249,67 @@ def test_a_diagram_with_an_fmu_block_is_never_stored(cache, tmp_path, fmu_of):
     assert not cache.exists() or entries(cache) == []
     last = (tmp_path / "o2" / "signals.csv").read_text().splitlines()[-1]
     assert last.split(",")[-1] == "3.0"
+
+
+# -- the C code (--backend c and auto) -----------------------------------------------------------------
+
+
+def _no_c_generator(*args, **kwargs):
+    raise AssertionError("the C generator ran on a cache hit")
+
+
+@pytest.mark.parametrize("backend", ["auto", "c"])
+def test_a_hit_with_c_generates_no_c_and_writes_the_same_signals(cache, tmp_path, monkeypatch, backend):
+    monkeypatch.delenv("BLOCKRUN_BACKEND")  # auto: the default
+    argv = [] if backend == "auto" else ["--backend", "c"]
+    assert main(["main.yaml", "--out", "a", "--quiet", *argv]) == 0
+    from blockrun.engine.plan import ccode
+    monkeypatch.setattr(ccode, "generate_c", _no_c_generator)
+    assert main(["main.yaml", "--out", "b", "--quiet", *argv]) == 0
+    assert (tmp_path / "a" / "signals.csv").read_bytes() == (tmp_path / "b" / "signals.csv").read_bytes()
+    assert json.loads((tmp_path / "b" / "run.json").read_text())["backend"] == "c"
+    assert main(["main.yaml", "--out", "f", "--quiet", "--backend", "fused"]) == 0  # an entry of its own
+    assert (tmp_path / "f" / "signals.csv").read_bytes() == (tmp_path / "b" / "signals.csv").read_bytes()
+    assert len(entries(cache)) == 2
+
+
+def test_a_hit_knows_a_plan_has_no_c_code(cache, tmp_path, monkeypatch):
+    """auto on a diagram with a block without C code: the entry says so (and keeps the fused
+    code), so the hit neither tries the C generator nor builds anything."""
+    from blockrun.engine.model import registry
+    monkeypatch.setattr(registry.get("Gain"), "not_traced", "a test's declaration")
+    first = cc.compiled("main.yaml", {}, OPTIONS, fused=True, c=True)
+    from blockrun.engine.plan import ccode
+    monkeypatch.setattr(ccode, "generate_c", _no_c_generator)
+    second = cc.compiled("main.yaml", {}, OPTIONS, fused=True, c=True)
+    assert (first.hit, second.hit) == (False, True)
+    assert isinstance(second.c, str) and "osc.acc (Gain: a test's declaration)" in second.c
+    assert second.code is not None and final_x(second) == final_x(first)
+
+
+def test_c_source_that_does_not_match_its_hash_is_a_miss(cache):
+    cc.compiled("main.yaml", {}, OPTIONS, fused=False, c=True)
+
+    def plant(e):
+        e["c"]["fields"]["source"] += "\n/* changed */\n"
+    rewrite(entries(cache)[0], plant)
+    again = cc.compiled("main.yaml", {}, OPTIONS, fused=False, c=True)
+    assert not again.hit and "changed" not in again.c.source
+
+
+def test_a_c_hit_imports_no_c_generator(cache, tmp_path, monkeypatch):
+    """The default command (auto: C) run twice: the second run (a hit) imports neither the C
+    generator nor its translator (engine/plan/ccode.py, cexpr.py), nor the compiler and YAML."""
+    monkeypatch.delenv("BLOCKRUN_BACKEND")
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    script = ("import sys; from blockrun.engine.app.cli import main; code = main(sys.argv[1:]); "
+              "print('C', sorted(m for m in sys.modules if m.split('.')[0] == 'yaml' or m in ("
+              "'blockrun.engine.plan.ccode', 'blockrun.engine.plan.cexpr', 'blockrun.engine.plan.compiler', "
+              "'blockrun.engine.format.diagram'))); sys.exit(code)")
+    argv = [sys.executable, "-c", script, "main.yaml", "--out", "o", "--quiet"]
+    first = subprocess.run(argv, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
+    second = subprocess.run(argv, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
+    assert first.returncode == 0 and second.returncode == 0, first.stderr + second.stderr
+    assert "'blockrun.engine.plan.cexpr'" in first.stdout  # the first run generates the C ...
+    assert "C []" in second.stdout, second.stdout  # ... the second does not
+    assert json.loads((tmp_path / "o" / "run.json").read_text())["backend"] == "c"

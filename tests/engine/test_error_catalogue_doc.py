@@ -12,7 +12,8 @@ Marked code blocks are what is checked:
     <!-- dir=catalogue --> then ```console    commands run in tests/diagrams/bad/ ...
     <!-- dir=examples --> then ```console     ... or in the folder of the example files
 
-A console block is '$ blockrun ...' lines each followed by its output (stdout then stderr),
+A console block is '$ blockrun ...' lines (optionally after NAME=VALUE assignments, set for
+that command) each followed by its output (stdout then stderr),
 and '$ echo $?' followed by the exit code. Absolute paths of the folder appear as <dir>, and
 argparse's usage lines as 'usage: blockrun CMD ...'.
 """
@@ -79,7 +80,7 @@ def commands(where: str) -> list[Command]:
         lines = b.text.rstrip("\n").split("\n")
         i = 0
         while i < len(lines):
-            assert lines[i].startswith("$ blockrun "), f"docs/errors.md:{b.line}: {lines[i]!r}"
+            assert re.match(r"^\$ ([A-Z][A-Z0-9_]*=\S* )*blockrun ", lines[i]), f"docs/errors.md:{b.line}: {lines[i]!r}"
             command, i = lines[i][2:], i + 1
             output = []
             while i < len(lines) and not lines[i].startswith("$ "):
@@ -110,7 +111,11 @@ def subprocess_only(name: str) -> bool:
 
 
 def run_blockrun(command: str, folder: Path, monkeypatch: pytest.MonkeyPatch) -> tuple[int, str]:
+    """'[NAME=VALUE ...] blockrun ARGS' (the variables set for the command) in `folder`."""
     argv = shlex.split(command)
+    while argv and re.match(r"^[A-Z][A-Z0-9_]*=", argv[0]):
+        name, _, value = argv.pop(0).partition("=")
+        monkeypatch.setenv(name, value)
     assert argv[0] == "blockrun"
     monkeypatch.setenv("COLUMNS", COLUMNS)
     if argv[1:2] == ["validate"] and folder == BAD and subprocess_only(argv[2]):

@@ -22,7 +22,7 @@ def test_run_options_are_frozen_and_checked() -> None:
     opts = RunOptions(diagram=MASS)
     with pytest.raises(dataclasses.FrozenInstanceError):
         opts.backend = "numba"  # type: ignore[misc]
-    with pytest.raises(ValueError, match="RunOptions.backend must be one of fused, numba, c, interpreted, got 'jax'"):
+    with pytest.raises(ValueError, match="RunOptions.backend must be one of auto, fused, numba, c, interpreted, got 'jax'"):
         RunOptions(diagram=MASS, backend="jax")
     with pytest.raises(ValueError, match="record_every must be a whole number >= 1, got 0"):
         RunOptions(diagram=MASS, record_every=0)
