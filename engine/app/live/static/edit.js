@@ -253,7 +253,11 @@
     input.dataset.testid = testid;
     input.spellcheck = false;
     if (placeholder !== undefined && placeholder !== null) input.placeholder = String(placeholder);
-    const commit = () => { if (input.value !== input.defaultValue) onset(input.value === "" ? null : input.value); };
+    const commit = () => {  // once: Enter commits, and the redraw that removes the field must not send it again
+      if (input.value === input.defaultValue) return;
+      input.defaultValue = input.value;
+      onset(input.value === "" ? null : input.value);
+    };
     input.defaultValue = input.value;
     input.addEventListener("change", commit);
     input.addEventListener("keydown", (ev) => { if (ev.key === "Enter") { ev.preventDefault(); commit(); } });
@@ -271,6 +275,7 @@
     area.dataset.testid = "param-" + f.name;
     const commit = () => {
       if (area.value === area.defaultValue) return;
+      area.defaultValue = area.value;
       const lines = area.value.split("\n").map((t) => t.trim()).filter(Boolean);
       onset(lines.length ? "[" + lines.join(", ") + "]" : null);
     };
