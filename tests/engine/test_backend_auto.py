@@ -135,3 +135,24 @@ def test_fly_keeps_its_backends(capfd):
     with pytest.raises(SystemExit):
         build_parser().parse_args(["fly", "x.yaml", "--backend", "auto"])
     capfd.readouterr()
+
+
+@pytest.mark.parametrize("cached", [False, True])
+def test_backend_c_on_a_block_without_c_code_is_refused_naming_it(small, capfd, monkeypatch, tmp_path, cached):
+    """--backend c keeps its meaning: no fallback, a clear error, also from a compile cache entry
+    that says the plan has no C code."""
+    from blockrun.engine.model import registry
+    monkeypatch.setattr(registry.get("Abs"), "not_traced", "a test's declaration")
+    if cached:
+        monkeypatch.setenv("BLOCKRUN_COMPILE_CACHE", "1")
+        assert run(capfd, "small.yaml", "--out", "first", "--backend", "c")[0] == 2
+        from blockrun.engine.plan import ccode
+
+        def no_generator(*args, **kwargs):
+            raise AssertionError("the C generator ran on a cache hit")
+        monkeypatch.setattr(ccode, "generate_c", no_generator)  # the entry says why there is no C
+    code, out, err = run(capfd, "small.yaml", "--out", "o", "--backend", "c")
+    assert code == 2 and out == "" and "Traceback" not in err
+    assert err.splitlines()[0].startswith("<command line>: error: --backend c: the C backend cannot run "
+                                          "diagram 'small': no C code for")
+    assert "a (Abs: a test's declaration)" in err and "hint: use --backend auto" in err
