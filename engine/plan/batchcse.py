@@ -26,6 +26,7 @@ PURE = frozenset({
     "abs", "fabs", "square", "clip", "where", "minimum", "maximum", "sign", "isnan", "power", "full",
     "logical_and", "logical_or", "logical_xor", "logical_not", "asarray",
 })
+_MISSING = object()
 _BUILTINS = frozenset({"abs", "round", "int", "float", "bool", "min", "max"})
 
 
@@ -33,25 +34,39 @@ class Reuse:
     """Value numbers of one generated function's lines (`line` rewrites each as it is emitted)."""
 
     def __init__(self) -> None:
-        self.value: dict[str, Any] = {}     # name -> the value it holds now
-        self.holder: dict[Any, list] = {}   # expression key -> the names that were given its value
+        self.numbers: dict[tuple, int] = {}  # an operation on value numbers -> its value number
+        self.value: dict[str, int] = {}     # name -> the value number it holds now
+        self.holder: dict[int, list] = {}   # value number -> the names that were given it
         self.epoch: dict[str, int] = {}     # list name -> stores into it so far
         self.fresh = 0
         self.assigned: set[str] = set()     # names this function assigns (the rest are globals/args)
+        self._memo: dict[int, tuple] = {}   # id(node) -> (node, key) within one line
 
-    def _new(self) -> tuple:
+    def _number(self, parts: tuple) -> int:
+        """The value number of `parts` (an operation on value numbers): one int per distinct
+        value, so that keys stay small however deep the expressions they stand for."""
+        return self.numbers.setdefault(parts, len(self.numbers))
+
+    def _new(self) -> int:
         self.fresh += 1
-        return ("new", self.fresh)
+        return self._number(("new", self.fresh))
 
     def _name_value(self, name: str) -> Any:
-        return self.value.get(name, ("arg", name))
+        return self.value[name] if name in self.value else self._number(("arg", name))
 
     def _key(self, node: ast.AST) -> Any:
-        """A hashable key of `node`'s value, or None when it is not a pure expression."""
+        """A hashable key of `node`'s value, or None when it is not a pure expression (memoized
+        per line: `_rewrite` asks for a node's key after its children's)."""
+        found = self._memo.get(id(node), _MISSING)
+        if found is _MISSING:
+            found = self._memo[id(node)] = (node, self._compute_key(node))
+        return found[1]
+
+    def _compute_key(self, node: ast.AST) -> Any:
         if isinstance(node, ast.Name):
             return self._name_value(node.id)
         if isinstance(node, ast.Constant):
-            return ("const", type(node.value).__name__, repr(node.value))
+            return self._number(("const", type(node.value).__name__, repr(node.value)))
         parts: list[Any] = [type(node).__name__]
         if isinstance(node, ast.BinOp):
             parts += [type(node.op).__name__, self._key(node.left), self._key(node.right)]
@@ -68,7 +83,7 @@ class Reuse:
             parts += [self._key(e) for e in node.elts]
         elif isinstance(node, ast.Subscript):
             if isinstance(node.value, ast.Name) and node.value.id not in self.assigned:
-                base = ("list", node.value.id, self.epoch.get(node.value.id, 0))
+                base = self._number(("list", node.value.id, self.epoch.get(node.value.id, 0)))
             else:
                 base = self._key(node.value)
             parts += [base, self._key(node.slice)]
@@ -76,7 +91,7 @@ class Reuse:
             parts += [ast.dump(node.func)] + [self._key(a) for a in node.args]
         else:
             return None
-        return None if any(p is None for p in parts[1:]) else tuple(parts)
+        return None if any(p is None for p in parts[1:]) else self._number(tuple(parts))
 
     def _pure(self, func: ast.AST) -> bool:
         if isinstance(func, ast.Attribute) and isinstance(func.value, ast.Name):
@@ -84,30 +99,33 @@ class Reuse:
         return isinstance(func, ast.Name) and func.id in _BUILTINS and func.id not in self.assigned
 
     def _held(self, key: Any) -> str | None:
-        """A name that holds the value `key` now (None: none does)."""
-        for name in self.holder.get(key, ()):
-            if self.value.get(name) == key:
-                return name
-        return None
+        """A name that holds the value `key` now (None: none does); names that were given
+        other values since are dropped from the list."""
+        names = self.holder.get(key)
+        if not names:
+            return None
+        names[:] = [n for n in names if self.value.get(n) == key]
+        return names[-1] if names else None
 
     def _rewrite(self, node: ast.AST) -> ast.AST:
         """`node` with every subexpression whose value a name holds replaced by that name."""
         if isinstance(node, (ast.Name, ast.Constant)):
             return node
-        key = self._key(node)
-        name = self._held(key) if key is not None else None
-        if name is not None:
-            return ast.Name(name, ast.Load())
+        # children first (a replaced child is a name holding the same value, so the node's key
+        # is what it was), then the node: each key is computed once
         for field, child in ast.iter_fields(node):
             if isinstance(child, ast.expr):
                 setattr(node, field, self._rewrite(child))
             elif isinstance(child, list):
                 setattr(node, field, [self._rewrite(c) if isinstance(c, ast.expr) else c for c in child])
-        return node
+        key = self._key(node)
+        name = self._held(key) if key is not None else None
+        return ast.Name(name, ast.Load()) if name is not None else node
 
     def line(self, code: str, nested: bool) -> str:
         """`code` (one generated line, `nested` inside an ``if``/``else``) rewritten to reuse the
         values names hold; the names and lists it writes are noted."""
+        self._memo = {}
         stripped = code.strip()
         if not stripped or stripped.startswith("#") or stripped.endswith(":"):
             return code
@@ -130,7 +148,8 @@ class Reuse:
         key = self._key(stmt.value)
         self.assigned.add(target)
         self.value[target] = self._new() if key is None else key
-        if key is not None:
+        if key is not None and not isinstance(stmt.value, (ast.Name, ast.Constant)):
+            # a copy or a constant is never replaced by a name, so it holds nothing to reuse
             self.holder.setdefault(key, []).append(target)
         if not changed:
             return code
