@@ -1,4 +1,5 @@
-"""Workload 3: quad_fl.yaml as a batch, `compile(load(...), batch=N)` stepped by FusedSimulation.
+"""Workload 3: quad_fl.yaml as a batch, `compile(load(...), batch=N)` stepped by FusedSimulation
+(and, for the largest N, by NumbaSimulation on 1 thread and on every core).
 
 N = 1, 100 and 10,000 identical instances (fewer steps for the large batch), reported as
 CPU time per simulation-step, i.e. CPU time / (N * steps), against the hand-written batched
@@ -59,6 +60,7 @@ def run(quick: bool) -> list[Row]:
             rows.append(Row(WORKLOAD, "blockrun fused, step()", instances=n, steps=steps,
                             cpu_s_per_step=cpu / (n * steps), note="no recording"))
         del sim, rec
+    rows += _numba_rows(diagram, max(plan_steps), plan_steps[max(plan_steps)])
     for n, steps in plan_steps.items():
         if n == 1:
             continue  # a batch of one is the scalar baseline's job (workload 2)
@@ -72,8 +74,41 @@ def run(quick: bool) -> list[Row]:
     return rows
 
 
+def _numba_rows(diagram, n: int, steps: int) -> list[Row]:
+    """The numba backend on the largest batch, its instances on 1 thread and on every core:
+    CPU time per simulation-step (the threads' CPU summed) and, in the note, the wall time."""
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return []
+    import os
+    from blockrun.engine import compile
+    from blockrun.engine.backends.numba_backend import NumbaSimulation
+    from .common import wall_time
+    plan = compile(diagram, batch=n)
+    rows = []
+    for threads in sorted({1, os.cpu_count() or 1}):
+        sim = NumbaSimulation(plan, threads=threads)
+        sim.run(DT)  # compiles (cached on disk), not timed
+
+        def run_batch(sim=sim):
+            sim.reset()
+            return sim.run(steps * DT)
+        cpu, rec = cpu_time(run_batch)
+        wall, _ = wall_time(run_batch)
+        z, psi = rec.column("z")[-1], rec.column("psi")[-1]
+        rows.append(Row(WORKLOAD, f"blockrun numba, {threads} thread{'s' if threads > 1 else ''}", instances=n,
+                        steps=steps, cpu_s_per_step=cpu / (n * steps), error=_final_error(z, psi, steps),
+                        error_what=f"at {steps * DT:g} s",
+                        note=f"NumbaSimulation(threads={threads}).run (records 21 signals); wall "
+                             f"{1e6 * wall / (n * steps):.3g} us per simulation-step"))
+    return rows
+
+
 def targets(rows: list[Row]) -> list[tuple[str, str, bool | None]]:
     n = max(r.instances for r in rows)
     r = ratio(per_step(rows, "blockrun fused", n), per_step(rows, "numpy (hand-written, batched)", n))
     return [(f"batch: N = {n:,} fused <= 1.5x the hand-written batched numpy per simulation-step",
-             "" if r is None else f"{r:.2f}x", None if r is None else r <= 1.5)]
+             "" if r is None else f"{r:.2f}x", None if r is None else r <= 1.5),
+            (f"batch: N = {n:,} fused <= 1.2x the hand-written batched numpy per simulation-step (issue 14)",
+             "" if r is None else f"{r:.2f}x", None if r is None else r <= 1.2)]
