@@ -166,3 +166,43 @@ def test_an_unreachable_scheduler_is_a_located_error_not_a_hang(capsys, tmp_path
                  "--scheduler", "tcp://127.0.0.1:9"]) == 2
     err = capsys.readouterr().err
     assert "--scheduler tcp://127.0.0.1:9: cannot reach a Dask scheduler there" in err and "hint:" in err
+
+
+SMALL = """\
+blockrun: 1
+name: damped
+params: {k: 2.0, c: 0.3}
+simulation: {t_end: 0.5, dt: 0.01, solver: rk4}
+blocks:
+  x: {type: Integrator, initial: 1.0, inputs: [v]}
+  v: {type: Integrator, initial: 0.0, inputs: [a]}
+  a: {type: Expression, expression: "-k * sin(x) - c * v", inputs: {x: x, v: v}}
+record: {x: x, v: v}
+metrics: {peak_v: max(abs(v)), final_x: final(x)}
+"""
+
+
+def test_numba_chunks_give_the_local_numba_batch(tmp_path, cluster):
+    """--backend numba on Dask runs each chunk on the numba backend (its instances on the
+    compiled scalar code), so the summary is the local numba batch's bit for bit."""
+    (tmp_path / "damped.yaml").write_text(SMALL)
+    argv = [str(tmp_path / "damped.yaml"), "--monte-carlo", "6", "--vary", "k=uniform(1, 3)", "--seed", "3",
+            "--backend", "numba", "--quiet"]
+    assert main([*argv, "--out", str(tmp_path / "local")]) == 0
+    assert main([*argv, "--out", str(tmp_path / "dask"), "--executor", "dask",
+                 "--scheduler", cluster.scheduler_address, "--chunk", "4"]) == 0
+    local, remote = _summary(tmp_path / "local"), _summary(tmp_path / "dask")
+    assert remote == local and len(local) == 6 and len({row["peak_v"] for row in local}) == 6
+    assert _run_json(tmp_path / "dask")["backend"] == "numba"
+
+
+def test_a_chunk_runs_on_the_backend_asked_for(tmp_path):
+    from blockrun.engine.app.distributed import _batch_simulation
+    from blockrun.engine.backends.fused import FusedSimulation
+    from blockrun.engine.backends.numba_backend import NumbaSimulation
+    (tmp_path / "damped.yaml").write_text(SMALL)
+    plan = compile(load(tmp_path / "damped.yaml"), batch=[{"k": 1.0}, {"k": 2.0}])
+    sim = _batch_simulation(plan, "numba")
+    assert isinstance(sim, NumbaSimulation) and sim.threads == 1   # Dask runs the tasks in parallel
+    for backend in ("fused", "c", "auto"):                        # no batch code in C
+        assert isinstance(_batch_simulation(plan, backend), FusedSimulation)
