@@ -27,8 +27,9 @@ class RunOptions:
 
     - `diagram`: the diagram file as the user named it (run.json's ``diagram``; its resolved
       path is ``diagram_path``).
-    - `backend`: ``fused`` (generated code, the default), ``interpreted`` (the reference
-      interpreter), ``numba`` or ``c`` (one instance each).
+    - `backend`: ``fused`` (generated code, the default here), ``auto`` (the CLI's default: C
+      for one instance where a C compiler is found and every block has C code, else fused),
+      ``interpreted`` (the reference interpreter), ``numba`` or ``c``.
     - `format`: the signals file, ``csv`` (default), ``npz`` or ``parquet``.
     - `record_every`: record every K-th step (and the last one), K >= 1.
     - `on_fault`: ``stop`` (a NaN or Inf ends the run, exit 1) or ``warn`` (count the faulty

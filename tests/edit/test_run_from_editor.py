@@ -129,7 +129,7 @@ def test_the_run_takes_its_end_time_and_backend_from_the_page(edit_server, mass_
 @pytest.mark.parametrize("choices, message", [
     ({"t_end": "ten"}, "--t-end 'ten' is not a number"),
     ({"t_end": "-1"}, "t_end must be >= 0"),
-    ({"backend": "gpu"}, "--backend 'gpu' is not one of fused, interpreted, numba, c"),
+    ({"backend": "gpu"}, "--backend 'gpu' is not one of fused, auto, interpreted, numba, c"),
 ])
 def test_a_bad_run_setting_is_refused_with_the_clis_words(edit_server, mass_spring, tmp_path, monkeypatch,  # noqa: F811
                                                           choices, message):

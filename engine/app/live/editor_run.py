@@ -38,7 +38,7 @@ FLY_STOP_S = 30.0
 
 
 #: The backends the page offers: those of ``blockrun run --backend``.
-RUN_BACKENDS = ("fused", "interpreted", "numba", "c")
+RUN_BACKENDS = ("fused", "auto", "interpreted", "numba", "c")
 
 
 def run_args(shown: str, backend: str = "fused") -> RunOptions:
@@ -60,7 +60,7 @@ def run_choices(body: dict) -> tuple[str | None, str]:
     backend = body.get("backend") or "fused"
     if backend not in RUN_BACKENDS:
         raise DiagramError(f"--backend {backend!r} is not one of {', '.join(RUN_BACKENDS)}", Location("<editor>"),
-                           hint="fused (generated code) is the default; numba and c need their extras")
+                           hint="fused (generated code) is the page's default; auto runs C where a compiler is found; numba and c need their extras")
     return t_end, str(backend)
 
 
