@@ -1,8 +1,9 @@
 """Monte Carlo of quad_fl with sensor noise on Dask: ``python -m benchmarks.bench_montecarlo``.
 
 Runs ``blockrun diagrams/quad_fl_sensors.yaml --monte-carlo N --vary m=normal(5, 0.1)
---executor dask --workers W`` (no traces: summary.csv and run.json, as a design study does)
-for each W given, as whole commands (wall time, cluster start-up included), and prints the
+--executor dask --workers W --backend numba`` (fused where numba is not installed) (no traces: summary.csv and run.json, as a design study does)
+for each W given, as whole commands (wall time, cluster start-up included; numba's compilation
+is not: an untimed warm-up run fills its disk cache first), and prints the
 wall times, the flights per second, the speed-up from the first W to the others, and from
 these what a million flights would take on 10, 100 and 1,000 workers, assuming each worker
 is one core like these and that the per-flight cost stays that of the largest W measured
@@ -26,12 +27,12 @@ from .common import ROOT
 DIAGRAM = "diagrams/quad_fl_sensors.yaml"
 
 
-def run(flights: int, workers: int, t_end: float | None, chunk: int | None) -> float:
+def run(flights: int, workers: int, t_end: float | None, chunk: int | None, backend: str) -> float:
     """Wall seconds of one whole Monte Carlo command on a LocalCluster of `workers`."""
     with tempfile.TemporaryDirectory() as out:
         cmd = [sys.executable, "-m", "blockrun.engine.app.cli", "run", DIAGRAM, "--monte-carlo", str(flights),
                "--vary", "m=normal(5, 0.1)", "--seed", "1", "--executor", "dask", "--workers", str(workers),
-               "--quiet", "--out", str(Path(out) / "mc")]
+               "--backend", backend, "--quiet", "--out", str(Path(out) / "mc")]
         if t_end is not None:
             cmd += ["--t-end", str(t_end)]
         if chunk is not None:
@@ -41,18 +42,31 @@ def run(flights: int, workers: int, t_end: float | None, chunk: int | None) -> f
         return time.perf_counter() - t0
 
 
+def _fastest() -> str:
+    """numba (each instance the compiled scalar code) where it is installed, else fused batch code."""
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return "fused"
+    return "numba"
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.bench_montecarlo", description=__doc__.splitlines()[0])
     ap.add_argument("--flights", type=int, default=10_000, help="draws (default 10,000)")
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2], help="LocalCluster sizes (default 1 2)")
     ap.add_argument("--t-end", type=float, default=None, help="seconds per flight (default: the diagram's 25 s)")
     ap.add_argument("--chunk", type=int, default=None, help="flights per task (default: blockrun's)")
+    ap.add_argument("--backend", choices=("numba", "fused"), default=None,
+                    help="the chunks' backend (default: numba where it is installed, else fused)")
     args = ap.parse_args(argv)
-    walls = {w: run(args.flights, w, args.t_end, args.chunk) for w in args.workers}
+    backend = args.backend or _fastest()
+    run(2, 1, 0.01, None, backend)  # warm-up, not timed: numba compiles the diagram into its disk cache once
+    walls = {w: run(args.flights, w, args.t_end, args.chunk, backend) for w in args.workers}
     seconds = args.t_end if args.t_end is not None else 25.0
     first = args.workers[0]
     print(f"# Monte Carlo of {DIAGRAM}: {args.flights:,} flights of {seconds:g} s, sensor noise on "
-          f"({os.cpu_count()} cores)\n")
+          f"({os.cpu_count()} cores), --backend {backend}\n")
     print("| workers | wall time | flights/s | speed-up vs " + f"{first} |")
     print("|---|---|---|---|")
     for w, wall in walls.items():
