@@ -18,6 +18,8 @@ collected or the interpreter exits (`weakref.finalize`). FMPy is imported only h
 """
 from __future__ import annotations
 
+import itertools
+
 import shutil
 import tempfile
 import weakref
@@ -67,38 +69,61 @@ class Variables:
         return cls(*(tuple(v) for kind in ("Real", "Integer", "Boolean") for v in groups[kind]))
 
 
-def _logger_type() -> Any:
-    from fmpy.fmi2 import fmi2CallbackLoggerTYPE
-    return fmi2CallbackLoggerTYPE
+#: The log of each live instance, by its (unique) instance name.
+_LOGS: dict[bytes, list[str]] = {}
+_CALLBACKS: list = []          # the one callbacks struct every instance gets (made on first use)
+_NAMES = itertools.count()
+
+
+def _callbacks() -> Any:
+    """The FMI callbacks every instance of the FMU block gets, made once per process.
+
+    FMPy formats an FMU's variadic log messages in a native proxy (fmpy.logging) that calls
+    one Python logger for the whole process: the last one given to `addLoggerProxy`. So
+    blockrun gives it one logger, for the life of the process, that puts a message into the
+    log of the instance that said it and hands any other instance's message (an FMU FMPy
+    runs itself) to FMPy's own printer, as before. A logger per instance would leave the
+    proxy calling a freed callback once that instance is gone (a crash of the process).
+    """
+    if not _CALLBACKS:
+        from ctypes import byref
+        from fmpy import calloc, free
+        from fmpy.fmi1 import printLogMessage
+        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                               fmi2CallbackLoggerTYPE)
+        from fmpy.logging import addLoggerProxy
+
+        def logger(env: Any, name: Any, status: int, category: Any, message: Any) -> None:
+            log = _LOGS.get(name)
+            if log is None:
+                printLogMessage(env, name, status, category, message)
+                return
+            text = (message or b"").decode("utf-8", "replace").strip()
+            if text:
+                log.append(text)
+                del log[:-KEPT_MESSAGES]
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(byref(cb))
+        _CALLBACKS.append(cb)
+    return _CALLBACKS[0]
 
 
 class _Row:
     """One batch row's FMU instance: its slave, the token it is at, the kept states, its log."""
 
     def __init__(self, runtime: "FmuRuntime", index: int) -> None:
-        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                               fmi2CallbackFunctions)
-        from fmpy import calloc, free
+        from fmpy.fmi2 import FMU2Slave
         self.index = index
         self.log: list[str] = []
         info = runtime.info
+        self.name = f"{info.identifier}_{index}_{next(_NAMES)}"   # unique in the process: the log's key
         self.slave = FMU2Slave(guid=info.guid, unzipDirectory=runtime.folder, modelIdentifier=info.identifier,
-                               instanceName=f"{info.identifier}_{index}")
-        log = self.log
-
-        def logger(env: Any, name: Any, status: int, category: Any, message: Any) -> None:
-            text = (message or b"").decode("utf-8", "replace").strip()
-            if text:
-                log.append(text)
-                del log[:-KEPT_MESSAGES]
-        cb = fmi2CallbackFunctions()
-        cb.logger = _logger_type()(logger)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        from fmpy.logging import addLoggerProxy
-        from ctypes import byref
-        addLoggerProxy(byref(cb))
-        self.callbacks = cb  # kept alive as long as the instance
+                               instanceName=self.name)
+        self.callbacks = _callbacks()
+        _LOGS[self.name.encode()] = self.log
         self.instantiated = False
         self.at = -1
         self.states: "OrderedDict[int, Any]" = OrderedDict()
@@ -128,6 +153,7 @@ class _Row:
         self.slave.freeInstance()
         self.instantiated = False
         self.at = -1
+        _LOGS.pop(self.name.encode(), None)
 
 
 def _release(rows: list, folder: str) -> None:
@@ -171,7 +197,7 @@ class FmuRuntime:
     def _start(self, row: _Row) -> None:
         """Instantiate, set the params, initialise; keep the state as token 0 if the FMU can."""
         s = row.slave
-        row.call("fmi2Instantiate", s.instantiate)
+        row.call("fmi2Instantiate", s.instantiate, False, row.callbacks)  # visible=False; the shared logger
         row.instantiated = True
         row.call("fmi2SetupExperiment", s.setupExperiment, None, 0.0)
         self._set(row, self.params, self.values[row.index], "setting the params")

@@ -206,3 +206,19 @@ record:
         assert sim.faults > 0 and sim.first_fault.block == "root"
         np.testing.assert_array_equal(rec["fmu_x"], want["fmu_x"])
         np.testing.assert_array_equal(rec["fmu_v"], want["fmu_v"])
+
+
+def test_fmpys_own_runs_after_a_freed_fmu_block_still_log_and_do_not_crash(scale, tmp_path, capfd):
+    """FMPy's native log proxy calls one logger for the whole process; the FMU block's must
+    outlive its instances (a freed one made FMPy's next logged message call freed memory)."""
+    import gc
+    import fmpy
+    from fmpy.fmi1 import FMICallException
+    fmu, sub = scale
+    plan = compile(load_text(_scale_host(fmu, sub)))
+    assert FusedSimulation(plan).run()["fmu"].shape == (51, 3)
+    del plan
+    gc.collect()
+    with pytest.raises(FMICallException):
+        fmpy.simulate_fmu(str(fmu), output_interval=0.015, stop_time=0.05)   # refused: logs why
+    assert "is not a multiple of the FMU's fixed step" in capfd.readouterr().out

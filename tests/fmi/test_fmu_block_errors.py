@@ -123,9 +123,10 @@ def test_a_params_value_of_the_wrong_kind(cart, tmp_path, capfd, value, words):
 
 
 def test_a_params_value_the_fmu_refuses_quotes_its_log(cart, tmp_path, capfd):
-    message, hint = refused(tmp_path, host(str(cart), "params: {m: 3.0}"), capfd, 9)
+    message, hint = refused(tmp_path, host(str(cart), "params: {m: 0.0}"), capfd, 9)
     assert message.startswith("plant: FMU: the FMU refused to start: fmi2SetReal (setting the params) failed: "
-                              "parameter 'm' = 3 refused: it is compiled into this FMU's code as 2")
+                              "parameter 'm' = 0 refused: a value the diagram computes from it cannot be "
+                              "evaluated: divide by zero (as 'blockrun run --set m=0' refuses it)")
     assert "params" in hint
 
 

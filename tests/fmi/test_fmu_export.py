@@ -328,6 +328,20 @@ def test_a_parameter_out_of_range_is_refused_as_set_refuses_it(tmp_path, capfd):
     assert res["thrust"][0] != FusedSimulation(compile(load(src))).run()["thrust"][0]
 
 
+def test_a_parameter_a_formula_divides_by_is_refused_at_zero_as_set_refuses_it(fmus, capfd):
+    """cart's accel gain is 1 / m: --set m=0 cannot evaluate it; the FMU refuses m = 0 too
+    (from the IEEE flags of its formulas), keeps its parameters, and runs with a valid m."""
+    assert main(["validate", str(DIAGRAMS / "cart.yaml"), "--set", "m=0"]) == 2
+    assert "cannot evaluate '1 / m': divide by zero" in capfd.readouterr().err
+    with pytest.raises(FMICallException, match="fmi2SetReal failed"):
+        fmpy.simulate_fmu(str(fmus["cart.yaml"]), start_values={"m": 0.0}, stop_time=0.05)
+    out = capfd.readouterr().out
+    assert ("parameter 'm' = 0 refused: a value the diagram computes from it cannot be evaluated: divide by zero "
+            "(as 'blockrun run --set m=0' refuses it)") in out
+    res = fmpy.simulate_fmu(str(fmus["cart.yaml"]), start_values={"m": 4.0}, stop_time=0.05, output=["x"])
+    assert np.all(np.isfinite(res["x"]))
+
+
 def test_a_start_time_other_than_zero_and_a_wrong_guid_are_refused(fmus, capfd, tmp_path):
     with pytest.raises(FMICallException):
         fmpy.simulate_fmu(str(fmus["cart.yaml"]), start_time=1.0, stop_time=1.1)

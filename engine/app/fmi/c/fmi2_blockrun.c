@@ -16,6 +16,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <math.h>
+#include <fenv.h>
 #include <stdint.h>
 
 #include "fmi2Functions.h"
@@ -116,7 +117,7 @@ static int broken(const Rule *r, double v, char *why, size_t n) {
 static fmi2Status set_parameter(Instance *in, int i, const char *name, double value) {
     char why[256];
     double saved[ALLOC(BR_NP)];
-    int c;
+    int c, fe;
     if (br_params[i].how == PARAM_CALCULATED)
         return refuse(in, "parameter '%s' is calculated from other parameters (its causality is "
                       "calculatedParameter): set those instead", name);
@@ -134,7 +135,18 @@ static fmi2Status set_parameter(Instance *in, int i, const char *name, double va
     }
     memcpy(saved, in->P, sizeof saved);
     in->P[br_params[i].slot] = value;
+    /* --set evaluates the params' formulas with every floating-point error raised (1 / m with
+       m = 0 is refused there, not made infinite): the same here, from the IEEE flags */
+    feclearexcept(FE_DIVBYZERO | FE_OVERFLOW | FE_INVALID);
     br_derive(in->P);
+    fe = fetestexcept(FE_DIVBYZERO | FE_OVERFLOW | FE_INVALID);
+    if (fe) {
+        memcpy(in->P, saved, sizeof saved);
+        say(in, fmi2Error, "logStatusError", "parameter '%s' = %.17g refused: a value the diagram computes from it "
+            "cannot be evaluated: %s (" AS_SET_REFUSES ")", name, value,
+            fe & FE_DIVBYZERO ? "divide by zero" : fe & FE_OVERFLOW ? "overflow" : "invalid value", name, value);
+        return fmi2Error;
+    }
     for (c = 0; c < BR_NCHECKS; c++) {
         double v = in->P[br_checks[c].slot];
         if (broken(&br_checks[c].rule, v, why, sizeof why)) {
