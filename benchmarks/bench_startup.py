@@ -120,6 +120,10 @@ def run(quick: bool) -> list[Row]:
             rows.append(Row(WORKLOAD, "  stepping + recording (numba)", cpu_s=nb_whole - nb_start,
                             vs_python=ratio(nb_whole - nb_start, hand), x_real_time=ratio(FLIGHT_S, nb_whole - nb_start),
                             note="whole command - start-up command: nearly all of it is writing the CSV"))
+            nb_npz = child_cpu([*exe, "--backend", "numba", "--format", "npz", *out], repeats)
+            rows.append(Row(WORKLOAD, "  stepping + recording (numba, npz)", cpu_s=nb_npz - nb_start,
+                            x_real_time=ratio(FLIGHT_S, nb_npz - nb_start),
+                            note="--format npz: whole command - start-up command"))
         rows += _writer_rows(hand)
     return rows
 
@@ -149,11 +153,14 @@ def targets(rows: list[Row]) -> list[tuple[str, str, bool | None]]:
     start = _cpu(rows, "start-up (--t-end 0.001)")
     step = next((r.vs_python for r in rows if r.system == "  stepping + recording"), None)
     whole = next((r.x_real_time for r in rows if r.system == "  stepping + recording"), None)
-    numba = next((r.x_real_time for r in rows if r.system == "blockrun ... --backend numba"), None)
+    numba = next((r.x_real_time for r in rows if r.system == "  stepping + recording (numba)"), None)
+    numba_npz = next((r.x_real_time for r in rows if r.system == "  stepping + recording (numba, npz)"), None)
     return [_target("start-up + load + compile of quad_fl < 0.25 s CPU", start, "{:.3f} s", lambda v: v < 0.25),
             _target("stepping + recording <= 1.0x the hand loop writing the same CSV", step, "{:.2f}x",
                     lambda v: v <= 1.0),
             _target("whole default command >= 40x real time (whole - start-up)", whole, "{:.3g}x",
                     lambda v: v >= 40),
-            _target("whole command with --backend numba (cache warm) >= 500x real time", numba, "{:.3g}x",
+            _target("whole command with --backend numba (cache warm) >= 500x real time (whole - start-up)", numba,
+                    "{:.3g}x", lambda v: v >= 500),
+            _target("the same with --format npz (the writer no longer the bottleneck)", numba_npz, "{:.3g}x",
                     lambda v: v >= 500)]
