@@ -10,7 +10,7 @@ from pydantic.json_schema import SkipJsonSchema
 
 from blockrun.engine import Block, ParamsModel, Port, ShapeError, Vector, broadcast, lift, register
 from blockrun.engine.base import expr as _expr
-from blockrun.engine.model.params import field_error
+from blockrun.engine.model.params import field_error, refuse_computed
 from blockrun.engine.plan.tracegen import probe
 
 
@@ -39,9 +39,7 @@ class _ExpressionParams(ParamsModel):
     def _bind_params(cls, data: Any, info: ValidationInfo) -> Any:
         if not isinstance(data, dict):
             return data
-        for key in ("constant_names", "constant_values"):
-            if key in data:
-                raise field_error(cls, key, f"'{key}' is computed from the diagram's params; do not set it")
+        refuse_computed(cls, data, ("constant_names", "constant_values"), "the diagram's params")
         text = data.get("expression")
         if not isinstance(text, str):
             return data

@@ -23,7 +23,7 @@ from blockrun.engine import INHERIT, ParamsModel, Port, SimulationFault, Vector,
 from blockrun.engine.base import expr as _expr
 from blockrun.engine.base import names
 from blockrun.engine.model.block import param_error
-from blockrun.engine.model.params import field_error
+from blockrun.engine.model.params import refuse_computed
 
 from .discrete import SampleTime, _Sampled
 from .fmu_runtime import FmuCallError, FmuRuntime, Variables
@@ -224,9 +224,7 @@ class _FmuParams(ParamsModel):
     def _read_fmu(cls, data: Any, info: ValidationInfo) -> Any:
         if not isinstance(data, dict):
             return data
-        for key in ("fmu_file", "param_values"):
-            if key in data:
-                raise field_error(cls, key, f"'{key}' is computed from the FMU file; do not set it")
+        refuse_computed(cls, data, ("fmu_file", "param_values"), "the FMU file")
         ref, given = data.get("path"), data.get("params", {})
         if not isinstance(ref, str) or not ref.strip() or not isinstance(given, dict):
             return data  # refused with its place by the field types

@@ -161,6 +161,15 @@ def field_error(model: type[BaseModel] | BaseModel, field: str, message: str, hi
     return ValidationError.from_exception_data(title, [InitErrorDetails(type=error, loc=(field,), input=None)])
 
 
+def refuse_computed(model: type[BaseModel], data: Any, fields: tuple[str, ...], source: str) -> None:
+    """Raise a `field_error` if the raw params `data` set any of `fields`, which a validator
+    fills in from `source` (e.g. "the diagram's params"): users never write them."""
+    if isinstance(data, dict):
+        for key in fields:
+            if key in data:
+                raise field_error(model, key, f"'{key}' is computed from {source}; do not set it")
+
+
 def _has_numeric_marker(annotation: Any) -> bool:
     """True if `annotation` is (an Optional/Union of) a type annotated with `NUMERIC`."""
     if any(isinstance(m, NumericMarker) for m in getattr(annotation, "__metadata__", ())):

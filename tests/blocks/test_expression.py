@@ -89,3 +89,18 @@ def test_shape_mismatch_between_inputs():
     from blockrun.engine import ShapeError
     with pytest.raises(ShapeError, match="do not match"):
         BlockUnderTest("Expression", expression="a + b", in_shapes=[(2,), (3,)])
+
+
+def test_the_fields_the_validator_fills_in_cannot_be_written(diagram_text):
+    """constant_names/constant_values come from the diagram's params: writing one is a located
+    error naming it, not a silent override of the formula's constants."""
+    d = diagram_text("""\
+        blockrun: 1
+        params: {k: 2.0}
+        blocks:
+          u: {type: Constant, value: 1.0}
+          e: {type: Expression, expression: "k * u", constant_values: [5.0], inputs: {u: u}}
+        """)
+    with pytest.raises(DiagramError) as exc:
+        compile(d)
+    assert "'constant_values' is computed from the diagram's params; do not set it" in str(exc.value)
