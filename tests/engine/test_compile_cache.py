@@ -208,19 +208,30 @@ def test_a_diagram_that_does_not_load_is_an_error_not_a_cache_entry(cache, tmp_p
     assert not cache.exists() or not entries(cache)
 
 
+def imports_of_two_runs(tmp_path: Path, roots: tuple[str, ...], modules: tuple[str, ...]) -> list[list[str]]:
+    """The default command on main.yaml run twice in fresh processes (the second a cache hit):
+    for each run, the imported modules under `roots` or named in `modules`."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    script = ("import sys, json; from blockrun.engine.app.cli import main; code = main(sys.argv[3:]); "
+              "roots, names = json.loads(sys.argv[1]), json.loads(sys.argv[2]); "
+              "print('MODULES', json.dumps(sorted(m for m in sys.modules if m.split('.')[0] in roots "
+              "or m in names))); sys.exit(code)")
+    argv = [sys.executable, "-c", script, json.dumps(roots), json.dumps(modules), "main.yaml", "--out", "o", "--quiet"]
+    found = []
+    for _ in range(2):
+        run = subprocess.run(argv, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
+        assert run.returncode == 0, run.stderr
+        found.append(json.loads(run.stdout.split("MODULES ", 1)[1]))
+    return found
+
+
 def test_a_cache_hit_imports_no_yaml_networkx_or_compiler(cache, tmp_path):
     """The default command, run twice: the second run (a hit) loads none of what compiling needs."""
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    script = ("import sys; from blockrun.engine.app.cli import main; code = main(sys.argv[1:]); "
-              "heavy = sorted(m for m in sys.modules if m.split('.')[0] in ('yaml', 'networkx', 'pandas', "
-              "'pyarrow', 'matplotlib', 'jsonschema', 'ruamel', 'numba') or m in ('blockrun.engine.plan.compiler', "
-              "'blockrun.engine.format.diagram')); print('HEAVY', heavy); sys.exit(code)")
-    argv = [sys.executable, "-c", script, "main.yaml", "--out", "o", "--quiet"]
-    first = subprocess.run(argv, cwd=tmp_path, env=env, capture_output=True, text=True)
-    second = subprocess.run(argv, cwd=tmp_path, env=env, capture_output=True, text=True)
-    assert first.returncode == 0 and second.returncode == 0, first.stderr + second.stderr
-    assert "'yaml'" in first.stdout  # the first run loads the YAML ...
-    assert "HEAVY []" in second.stdout  # ... the second does not need to
+    first, second = imports_of_two_runs(
+        tmp_path, ("yaml", "networkx", "pandas", "pyarrow", "matplotlib", "jsonschema", "ruamel", "numba"),
+        ("blockrun.engine.plan.compiler", "blockrun.engine.format.diagram"))
+    assert "yaml" in first  # the first run loads the YAML ...
+    assert second == []     # ... the second does not need to
 
 
 def test_a_diagram_with_an_fmu_block_is_never_stored(cache, tmp_path, fmu_of):
@@ -301,15 +312,9 @@ def test_a_c_hit_imports_no_c_generator(cache, tmp_path, monkeypatch):
     """The default command (auto: C) run twice: the second run (a hit) imports neither the C
     generator nor its translator (engine/plan/ccode.py, cexpr.py), nor the compiler and YAML."""
     monkeypatch.delenv("BLOCKRUN_BACKEND")
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    script = ("import sys; from blockrun.engine.app.cli import main; code = main(sys.argv[1:]); "
-              "print('C', sorted(m for m in sys.modules if m.split('.')[0] == 'yaml' or m in ("
-              "'blockrun.engine.plan.ccode', 'blockrun.engine.plan.cexpr', 'blockrun.engine.plan.compiler', "
-              "'blockrun.engine.format.diagram'))); sys.exit(code)")
-    argv = [sys.executable, "-c", script, "main.yaml", "--out", "o", "--quiet"]
-    first = subprocess.run(argv, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
-    second = subprocess.run(argv, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
-    assert first.returncode == 0 and second.returncode == 0, first.stderr + second.stderr
-    assert "'blockrun.engine.plan.cexpr'" in first.stdout  # the first run generates the C ...
-    assert "C []" in second.stdout, second.stdout  # ... the second does not
+    first, second = imports_of_two_runs(tmp_path, ("yaml",), (
+        "blockrun.engine.plan.ccode", "blockrun.engine.plan.cexpr", "blockrun.engine.plan.compiler",
+        "blockrun.engine.format.diagram"))
+    assert "blockrun.engine.plan.cexpr" in first  # the first run generates the C ...
+    assert second == [], second                   # ... the second does not
     assert json.loads((tmp_path / "o" / "run.json").read_text())["backend"] == "c"
