@@ -153,12 +153,12 @@ class _Row:
         self.slave.freeInstance()
         self.instantiated = False
         self.at = -1
-        _LOGS.pop(self.name.encode(), None)
 
 
 def _release(rows: list, folder: str) -> None:
     for row in rows:
         row.free()
+        _LOGS.pop(row.name.encode(), None)  # its log lives as long as the row
     shutil.rmtree(folder, ignore_errors=True)
 
 
@@ -237,6 +237,7 @@ class FmuRuntime:
             row.call("fmi2SetFMUstate", row.slave.setFMUstate, row.states[token])
         elif token == 0:  # a new instance: freeing one unloads its library (FMPy's freeInstance)
             row.free()
+            _LOGS.pop(row.name.encode(), None)
             row = self.rows[row.index] = _Row(self, row.index)
             self._start(row)
         else:

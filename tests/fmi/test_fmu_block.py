@@ -187,6 +187,8 @@ def test_instances_and_the_extracted_fmu_are_freed_with_the_plan(scale):
     gc.collect()
     assert not os.path.exists(folder)
     assert not any(row.instantiated for row in rows)
+    from blockrun.blocks.fmu_runtime import _LOGS
+    assert not any(row.name.encode() in _LOGS for row in rows)  # their logs are dropped with them
 
 
 def test_the_drivers_replay_of_a_faulty_chunk_sets_the_fmu_back(cart):
