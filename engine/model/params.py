@@ -211,15 +211,25 @@ class Scope:
         self.overrides = dict(overrides or {})
         self.override_scope = override_scope
         self.override_locs = dict(override_locs or {})
-        self._evaluated: dict[str, Any] = {}  # expression text -> its value in this scope
+        self._evaluated: dict[str, tuple[Any, frozenset]] = {}  # expression text -> (its value here, its names)
+        #: while a set, every name read through `get` is added to it (what a block's params depend
+        #: on: a batch re-validates a block only when one of these has another value, elaborate.py)
+        self.reads: set[str] | None = None
 
     def names(self) -> list[str]:
         return list(self.raw)
+
+    def fresh(self) -> "Scope":
+        """This scope as made, with nothing evaluated yet."""
+        return Scope(self.raw, self.file, self.locs, self.overrides, self.override_scope, self.override_locs,
+                     self.folder)
 
     def loc(self, name: str) -> Location:
         return self.locs.get(name, Location(self.file))
 
     def get(self, name: str) -> Any:
+        if self.reads is not None:
+            self.reads.add(name)
         if name in self.values:
             return self.values[name]
         if name in self._busy:
@@ -280,12 +290,15 @@ class Scope:
         """The value of an expression string in this scope (ExprError, LimitExceeded). It is
         kept: in one scope the same text always has the same value, so 10,000 blocks that share
         one expression evaluate (and are charged for) it once."""
-        if source not in self._evaluated:
+        known = self._evaluated.get(source)
+        if known is None:
             parsed = _expr.parse(source)
             env = self.resolve_names(parsed.names)
             _charge_cost(parsed, env)
-            self._evaluated[source] = _expr.evaluate(parsed, env)
-        return self._evaluated[source]
+            known = self._evaluated[source] = (_expr.evaluate(parsed, env), parsed.names)
+        elif self.reads is not None:
+            self.reads.update(known[1])
+        return known[0]
 
     def evaluate(self, source: str, loc: Location, what: str = "") -> Any:
         """Evaluate an expression string in this scope, raising a located DiagramError."""

@@ -21,7 +21,7 @@ from ..base.errors import DiagramError, Location
 from ..format.diagram import Diagram, load
 from ..model.solvers import SOLVERS
 from .bind import bind_nodes
-from .elaborate import Elaborated, elaborate
+from .elaborate import Elaborated, elaborate_batch
 from .plan import HostInput, Node, Plan, Signal
 from .settings import resolve_settings
 from .typed import TypedGraph, type_graph
@@ -57,14 +57,7 @@ def compile(diagram: Diagram, *, params: dict[str, Any] | None = None,
     instances or a list of per-instance override dicts (applied on top of `params`).
     """
     instances = _instances(params, batch)
-    cache: dict[tuple, Elaborated] = {}
-    els: list[Elaborated] = []
-    for ov in instances:
-        key = tuple(sorted((k, repr(v)) for k, v in ov.items()))
-        if key not in cache:
-            cache[key] = elaborate(diagram, ov)
-        els.append(cache[key])
-    return plan_from(diagram, els, instances, t_end=t_end, dt=dt, solver=solver)
+    return plan_from(diagram, elaborate_batch(diagram, instances), instances, t_end=t_end, dt=dt, solver=solver)
 
 
 def plan_from(diagram: Diagram, els: Sequence[Elaborated], instances: Sequence[dict], *,

@@ -1,0 +1,140 @@
+"""A batch elaborates each structure once (engine/plan/elaborate.py `elaborate_batch`): the
+instances after the first with the same override names share its wiring and re-validate only
+the blocks whose params can differ. Whatever it shares, every instance must equal its own
+full elaboration, block by block; these tests check that on every shipped diagram with each
+of its params changed, and check what is shared where it should be."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from blockrun.engine import compile
+from blockrun.engine.base.errors import DiagramError
+from blockrun.engine.format.diagram import load, load_text
+from blockrun.engine.plan.elaborate import Elaborated, elaborate, elaborate_batch
+
+ROOT = Path(__file__).resolve().parents[2]
+SHIPPED = sorted((ROOT / "diagrams").glob("*.yaml"))
+SENSORS = ROOT / "diagrams" / "quad_fl_sensors.yaml"
+
+
+def _assert_equal(got: Elaborated, want: Elaborated) -> None:
+    assert [fb.path for fb in got.blocks] == [fb.path for fb in want.blocks]
+    for a, b in zip(got.blocks, want.blocks):
+        assert type(a.block) is type(b.block), a.path
+        assert a.model == b.model, a.path
+        assert (a.inputs, a.top_port) == (b.inputs, b.top_port), a.path
+        assert a.block.input_ports() == b.block.input_ports(), a.path
+        assert a.block.output_ports() == b.block.output_ports(), a.path
+    assert [(c, ep) for c, ep, _ in got.record] == [(c, ep) for c, ep, _ in want.record]
+    assert got.aliases == want.aliases
+    assert list(got.params) == list(want.params)
+    for name in want.params:
+        np.testing.assert_array_equal(got.params[name], want.params[name], err_msg=name)
+
+
+def _changed(value: np.ndarray) -> np.ndarray:
+    """A float param's value moved by 10 % (and 0.01, for a zero)."""
+    return np.asarray(value, dtype=float) * 1.1 + 0.01
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
+def test_every_instance_equals_its_own_elaboration_with_any_param_changed(path: Path) -> None:
+    d = load(path)
+    values = elaborate(d).params
+    floats = [n for n, v in values.items()
+              if np.asarray(v).dtype.kind == "f" and not np.all(np.asarray(v) == np.round(np.asarray(v)))]
+    assert floats, "the diagram has float params to change"
+    base = {n: np.asarray(values[n], dtype=float) for n in floats}
+    instances = [dict(base)] + [{**base, n: _changed(values[n])} for n in floats]
+    wanted, refused = [], {}
+    for i, ov in enumerate(instances):
+        try:
+            wanted.append(elaborate(d, ov))
+        except DiagramError as exc:
+            refused[i] = str(exc)
+            wanted.append(None)
+    good = [ov for ov, w in zip(instances, wanted) if w is not None]
+    for got, want in zip(elaborate_batch(d, good), [w for w in wanted if w is not None]):
+        _assert_equal(got, want)
+    for i, message in refused.items():  # a refused value: the same message as on its own
+        with pytest.raises(DiagramError) as exc:
+            elaborate_batch(d, [instances[0], instances[i]])
+        assert str(exc.value) == message
+
+
+def test_a_monte_carlo_draw_remakes_only_the_blocks_that_read_what_it_varies() -> None:
+    d = load(SENSORS)
+    draws = [{"m": "5.0", "imu.seed": "1"}, {"m": "5.2", "imu.seed": "2"}, {"m": "5.0", "imu.seed": "3"}]
+    first, second, third = elaborate_batch(d, draws)
+    for got, ov in zip((first, second, third), draws):
+        _assert_equal(got, elaborate(d, ov))
+    remade = {a.path for a, b in zip(first.blocks, second.blocks) if a is not b}
+    # the plant and the controller's gains read m; the IMU its seed; nothing else changes
+    assert {"quad", "imu", "controller.vertical.weight"} <= remade
+    assert not remade & {"gps", "baro", "mag", "controller.horizontal.c_psi", "controller.attitude.p_phi"}
+    assert {a.path for a, b in zip(first.blocks, third.blocks) if a is not b} == {"imu"}
+    assert second.blocks[0].inputs is first.blocks[0].inputs  # the wiring is shared
+
+
+TEXT = """\
+blockrun: 1
+params: {a: 2.0, n: 2}
+blocks:
+  sub:
+    type: Subsystem
+    params: {k: a * 3}
+    inputs: [c]
+    diagram:
+      blockrun: 1
+      params: {k: 1.0, kk: k * 2}
+      blocks:
+        u: {type: Inport}
+        g: {type: Gain, gain: kk, inputs: [u]}
+        h: {type: Gain, gain: 5, inputs: [u]}
+        y: {type: Outport, inputs: [g]}
+  c: {type: Constant, value: 1}
+  s: {type: Sum, signs: "++", inputs: [c, sub]}
+  m: {type: Mux, n: n, inputs: [c, s]}
+"""
+
+
+def test_subsystem_params_through_expressions_and_dotted_overrides() -> None:
+    d = load_text(TEXT)
+    cases = [{"a": 2.0, "sub.k": "a", "sub.h.gain": 5.0}, {"a": 4.0, "sub.k": "a", "sub.h.gain": 5.0},
+             {"a": 4.0, "sub.k": "a * 2", "sub.h.gain": 5.0}, {"a": 4.0, "sub.k": "a * 2", "sub.h.gain": 6.0}]
+    els = elaborate_batch(d, cases)
+    for got, ov in zip(els, cases):
+        _assert_equal(got, elaborate(d, ov))
+    gain = [next(fb for fb in el.blocks if fb.path == "sub.g").model.gain for el in els]
+    assert gain == [4.0, 8.0, 16.0, 16.0]
+    h = [next(fb for fb in el.blocks if fb.path == "sub.h") for el in els]
+    assert h[0] is h[1] is h[2] and h[3] is not h[2] and h[3].model.gain == 6.0
+
+
+def test_a_param_that_changes_ports_is_elaborated_in_full() -> None:
+    d = load_text(TEXT)
+    with pytest.raises(DiagramError) as alone:
+        elaborate(d, {"n": 3})
+    with pytest.raises(DiagramError) as batch:
+        elaborate_batch(d, [{"n": 2}, {"n": 3}])
+    assert str(batch.value) == str(alone.value) and "not connected" in str(alone.value)
+
+
+def test_overrides_of_other_names_are_elaborated_on_their_own() -> None:
+    d = load_text(TEXT)
+    cases = [{"a": 3.0}, {"sub.h.gain": 7.0}, {}, {"a": 3.0}]
+    els = elaborate_batch(d, cases)
+    for got, ov in zip(els, cases):
+        _assert_equal(got, elaborate(d, ov))
+    assert els[0] is els[3]  # identical overrides: one elaboration
+
+
+def test_a_batch_plan_binds_each_instance_its_own_values() -> None:
+    plan = compile(load(SENSORS), batch=[{"m": 5.0}, {"m": 5.5}, {"m": 5.0}], t_end=0.01)
+    node = {nd.path: nd for nd in plan.nodes}
+    np.testing.assert_array_equal(node["quad"].p.m, [5.0, 5.5, 5.0])
+    np.testing.assert_array_equal(node["controller.vertical.weight"].p.gain, [5.0, 5.5, 5.0])
+    np.testing.assert_array_equal(node["controller.attitude.p_phi"].p.gain, [node["controller.attitude.p_phi"].p.gain[0]] * 3)
