@@ -89,7 +89,18 @@ def _parse_value(name: str, value: object) -> int:
 
 
 def get(name: str) -> int:
-    """The current value of limit `name` (configured, else from the environment, else the default)."""
+    """The current value of limit `name` (configured, else from the environment, else the default).
+    Inside `metering` (one elaboration) each limit is read once, when first asked for."""
+    meter_ = _meter.get()
+    if meter_ is None:
+        return _read(name)
+    value = meter_.limits.get(name)
+    if value is None:
+        value = meter_.limits[name] = _read(name)
+    return value
+
+
+def _read(name: str) -> int:
     if name in _configured:
         return _configured[name]
     env = os.environ.get(ENV_PREFIX + name.upper())
@@ -157,6 +168,7 @@ class CostMeter:
 
     def __init__(self) -> None:
         self.spent = 0
+        self.limits: dict[str, int] = {}  # the limits as read during this meter's elaboration
 
     def charge(self, cost: int) -> None:
         """Add `cost`; raise `LimitExceeded` (the caller locates it) past the limit."""

@@ -85,7 +85,12 @@ def _value_without_names(source: str) -> Any:
 def _reject_bool(value: Any, info: ValidationInfo) -> Any:
     """Evaluate a numeric param; refuse booleans and NaN (never a meaningful parameter)."""
     if isinstance(value, str):  # an expression: checked as one array (a broadcast matrix can be large)
-        out = np.asarray(_expression(value, info))
+        out = _expression(value, info)
+        if isinstance(out, np.float64):  # (most params: a number)
+            if out != out:
+                raise ValueError("expected a number, got NaN")
+            return float(out)
+        out = np.asarray(out)
         if out.dtype.kind == "b":
             raise ValueError("expected a number, got a boolean")
         if out.dtype.kind == "f" and np.isnan(out).any():
@@ -331,11 +336,15 @@ def _charge_cost(parsed: "_expr.Expr", env: Mapping[str, Any]) -> None:
     a (100000, 1) matrix times a 100000-vector before it allocates 80 GB).
     """
     shapes = [np.shape(v) for v in env.values()]
-    try:
-        shape = np.broadcast_shapes(*shapes) if shapes else ()
-    except ValueError:  # operands that do not broadcast: evaluation fails with its own message
-        shape = max(shapes, key=lambda sh: int(np.prod(sh)))
-    size = int(np.prod(shape))
+    if not any(shapes):  # scalars (most params): one element
+        shape: tuple = ()
+        size = 1
+    else:
+        try:
+            shape = np.broadcast_shapes(*shapes)
+        except ValueError:  # operands that do not broadcast: evaluation fails with its own message
+            shape = max(shapes, key=lambda sh: int(np.prod(sh)))
+        size = int(np.prod(shape))
     if size > limits.get("param_elements"):  # the value would be this large: refused before it exists
         raise limits.LimitExceeded(f"the value would have {size:,} elements ({' x '.join(map(str, shape))}), "
                                    f"more than {limits.get('param_elements'):,}", "param_elements")
