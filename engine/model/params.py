@@ -14,6 +14,7 @@ float arrays with a leading batch axis, and a parameter sweep may vary them.
 from __future__ import annotations
 
 import difflib
+import re
 from typing import Annotated, Any, Mapping, Union, get_args
 
 import numpy as np
@@ -193,6 +194,10 @@ def numeric_fields(model: type[BaseModel]) -> list[str]:
 # The scope of a diagram's ``params`` section
 
 
+#: An unsigned decimal number literal (what `parse` reads as one float, e.g. '5.0345', '1e-3', '42').
+_PLAIN_NUMBER = re.compile(r"(?:0|[1-9][0-9]*)(?:\.[0-9]*)?(?:[eE][-+]?[0-9]+)?|\.[0-9]+(?:[eE][-+]?[0-9]+)?")
+
+
 class Scope:
     """Named parameter values of one diagram level, evaluated lazily in dependency order.
 
@@ -296,6 +301,11 @@ class Scope:
         kept: in one scope the same text always has the same value, so 10,000 blocks that share
         one expression evaluate (and are charged for) it once."""
         known = self._evaluated.get(source)
+        if known is None and len(source) <= 40 and _PLAIN_NUMBER.fullmatch(source.strip()):
+            # a number written as text (a swept or drawn value): its value, as parsing would give,
+            # without filling the parse cache with one entry per value
+            limits.meter().charge(1)
+            known = self._evaluated[source] = (np.float64(float(source)), frozenset())
         if known is None:
             parsed = _expr.parse(source)
             env = self.resolve_names(parsed.names)

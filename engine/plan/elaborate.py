@@ -7,6 +7,7 @@ flat blocks, with subsystem `Inport`/`Outport` blocks resolved away.
 from __future__ import annotations
 
 import difflib
+import math
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
@@ -410,6 +411,9 @@ def _same(a: Any, b: Any) -> bool:
     """True if params values `a` and `b` are the same value: type, dtype, shape and every bit."""
     if type(a) is not type(b) or isinstance(a, _Unreadable):
         return False
+    if isinstance(a, float):  # (np.float64 too) equal, and the same zero
+        fa, fb = float(a), float(b)
+        return fa == fb and (fa != 0.0 or math.copysign(1.0, fa) == math.copysign(1.0, fb))
     if isinstance(a, (np.ndarray, np.generic)):
         return a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
     try:

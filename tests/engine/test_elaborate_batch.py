@@ -138,3 +138,13 @@ def test_a_batch_plan_binds_each_instance_its_own_values() -> None:
     np.testing.assert_array_equal(node["quad"].p.m, [5.0, 5.5, 5.0])
     np.testing.assert_array_equal(node["controller.vertical.weight"].p.gain, [5.0, 5.5, 5.0])
     np.testing.assert_array_equal(node["controller.attitude.p_phi"].p.gain, [node["controller.attitude.p_phi"].p.gain[0]] * 3)
+
+
+@pytest.mark.parametrize("text", ["5.034558419206479", "2945652007910632", "1e-3", "5.", ".5", "0", "1e400",
+                                  "12345678901234567890123", " 42 "])
+def test_a_number_written_as_text_has_the_value_parsing_gives(text: str) -> None:
+    from blockrun.engine.base import expr
+    from blockrun.engine.model.params import Scope
+    got = Scope({}).expression_value(text)
+    want = expr.evaluate(expr.parse(text), {})
+    assert type(got) is type(want) and got == want
