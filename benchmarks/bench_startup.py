@@ -129,16 +129,24 @@ def run(quick: bool) -> list[Row]:
 
 
 def _writer_rows(hand: float) -> list[Row]:
-    """signals.csv's writer alone on a table of quad_fl's size, against a repr call per value
-    (the writer before #14)."""
+    """signals.csv's writer alone on a table of quad_fl's size: the C one a run uses where a
+    compiler is found, the Python one otherwise, and a repr call per value (before #14)."""
+    from blockrun.engine.backends import csvtext
     from blockrun.engine.output.writers import csv_lines
 
     rng = np.random.default_rng(14)
     table = rng.standard_normal((STEPS + 1, 22)) * 10.0 ** rng.integers(-6, 4, size=(STEPS + 1, 22))
     per_value, _ = cpu_time(lambda: "".join(",".join(map(repr, map(float, row))) + "\n" for row in table))
     whole, _ = cpu_time(lambda: csv_lines(table))
-    return [Row(WORKLOAD, "CSV writer: csv_lines", cpu_s=whole, note="25,001 x 22 doubles to text (engine/output/writers.py)"),
-            Row(WORKLOAD, "CSV writer: repr per value", cpu_s=per_value, note="the same text, one repr call per value (before)")]
+    rows = []
+    if csvtext.formatter() is csvtext.csv_lines:
+        native, _ = cpu_time(lambda: csvtext.csv_lines(table))
+        rows.append(Row(WORKLOAD, "CSV writer: C", cpu_s=native,
+                        note="the same text in C (engine/backends/csvtext.py; what a run uses with a compiler)"))
+    return rows + [Row(WORKLOAD, "CSV writer: csv_lines", cpu_s=whole,
+                       note="25,001 x 22 doubles to text in Python (engine/output/writers.py; without a compiler)"),
+                   Row(WORKLOAD, "CSV writer: repr per value", cpu_s=per_value,
+                       note="the same text, one repr call per value (before)")]
 
 
 def _cpu(rows: list[Row], system: str) -> float | None:

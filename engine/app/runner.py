@@ -163,6 +163,7 @@ def run_plan(opts: RunOptions, d: Any, plan: Any, out: Path, requested: list[str
     from ..output.parquet import ParquetStream
     from ..output.recording import Recording
     from ..output.writers import CsvStream
+    from ..backends.csvtext import formatter as csv_formatter
     from ..base.units import header_units
     sim = simulation_for(plan, opts.backend, code, c_code, opts.quiet)
     header = Recording(plan).header()
@@ -177,7 +178,8 @@ def run_plan(opts: RunOptions, d: Any, plan: Any, out: Path, requested: list[str
     try:
         if streamed:
             target = out / f"signals.{opts.format}"
-            stream = CsvStream(target, header) if opts.format == "csv" else ParquetStream(target, header, units, static)
+            stream = (CsvStream(target, header, csv_formatter()) if opts.format == "csv" else
+                      ParquetStream(target, header, units, static))
     except OutputError as exc:
         write_error = exc
     rec = Recording(plan, stream, keep=opts.keep_traces)

@@ -92,6 +92,7 @@ def _write_batch_instances(rec: Any, plan: Any, out: Path, opts: RunOptions, uni
     """One trace set per instance of a batch (instances/NNN/)."""
     from ..output.parquet import write_parquet
     from ..output.writers import write_csv, write_json, write_npz_instance
+    from ..backends.csvtext import formatter as csv_formatter
     for i in range(plan.n):
         folder = out / "instances" / f"{i:03d}"
         meta = instance_meta(opts, plan, info, units, i)
@@ -100,7 +101,7 @@ def _write_batch_instances(rec: Any, plan: Any, out: Path, opts: RunOptions, uni
         elif opts.format == "npz":
             write_npz_instance(rec, folder / "signals.npz", instance=i)
         else:
-            write_csv(rec, folder / "signals.csv", instance=i)
+            write_csv(rec, folder / "signals.csv", instance=i, lines=csv_formatter())
         write_json(meta, folder / "run.json")
 
 def write_summary(path: Path, overrides: list[dict], statuses: list[str], finals: list[list[float]],

@@ -27,72 +27,19 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
-import os
-import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 
-from .cachedir import NotPrivate, cache_home, private_cache_dir, untrusted_file, warn_not_used
-from .ccompile import build_shared, identity
+from .cachedir import NotPrivate
+from .ccompile import identity
+from .clibrary import default_cache_dir, load_library
 from .numba_backend import BackendUnavailable, NumbaSimulation
 from ..plan.plan import Plan
 
-_WITHOUT = "the C library is built in a temporary folder instead (each process builds it again)"
-_LIBS: dict[str, ctypes.CDLL] = {}
 _ARRAY = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
-
-
-def default_cache_dir() -> Path:
-    """$XDG_CACHE_HOME/blockrun/c (default ~/.cache/blockrun/c; used only if private)."""
-    return cache_home() / "blockrun" / "c"
-
-
-def _build_into(folder: Path, name: str, source: str) -> Path:
-    """Build ``<folder>/<name>.so`` from `source` (written beside it), atomically."""
-    c_file = folder / f"{name}.c"
-    c_file.write_text(source)
-    fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".so", dir=folder)
-    os.close(fd)
-    try:
-        build_shared([c_file], Path(tmp))
-        os.chmod(tmp, 0o700)
-        os.replace(tmp, folder / f"{name}.so")
-    except BaseException:
-        if os.path.lexists(tmp):
-            os.unlink(tmp)
-        raise
-    return folder / f"{name}.so"
-
-
-def _load(source: str, key: str, directory: Path | None) -> ctypes.CDLL:
-    """The library built from `source`, from the private cache folder if it holds it."""
-    lib = _LIBS.get(key)
-    if lib is not None:
-        return lib
-    name = f"br_{key}"
-    folder = private_cache_dir("c", directory, without=_WITHOUT)
-    if folder is not None:
-        path = folder / f"{name}.so"
-        why = untrusted_file(path)
-        if why is None:
-            if not path.exists():
-                path = _build_into(folder, name, source)
-            lib = ctypes.CDLL(str(path))
-        else:
-            warn_not_used(folder, f"{why} (it would be loaded as machine code)", _WITHOUT,
-                          fix=f"delete the folder {folder} (blockrun makes it again)")
-    if lib is None:
-        tmp = Path(tempfile.mkdtemp(prefix="blockrun-c-"))  # mode 0700
-        try:
-            lib = ctypes.CDLL(str(_build_into(tmp, name, source)))
-        finally:
-            shutil.rmtree(tmp, ignore_errors=True)
-    _LIBS[key] = lib
-    return lib
 
 
 @dataclass(frozen=True)
@@ -140,7 +87,7 @@ def compile_c(plan: Plan, directory: Path | None = None, code: Any = None) -> CL
                                      blocks=exc.blocks) from None
     try:
         key = hashlib.sha256((code.source + "\0" + identity()).encode()).hexdigest()
-        lib = _load(code.source, key, directory)
+        lib = load_library(code.source, key, directory)
     except CompilerUnavailable as exc:
         raise BackendUnavailable(f"the C backend cannot build diagram {plan.name!r}: {exc}") from None
     except OSError as exc:  # the built library does not load (e.g. a folder mounted noexec)

@@ -337,6 +337,26 @@ class Scope:
     def evaluate_all(self) -> dict[str, Any]:
         return {n: self.get(n) for n in self.raw}
 
+    def values_of(self, names: set[str]) -> dict[str, Any]:
+        """The values of `names` (those a block's params read), an `Unreadable` for a name
+        that fails to evaluate (a validator that coped with it)."""
+        out: dict[str, Any] = {}
+        for name in sorted(names):
+            try:
+                out[name] = self.get(name)
+            except (KeyError, DiagramError):
+                out[name] = Unreadable()
+        return out
+
+
+class Unreadable:
+    """A param value that could not be had: equal to nothing, so never taken for unchanged."""
+
+    def __eq__(self, other: object) -> bool:
+        return False
+
+    __hash__ = None  # type: ignore[assignment]
+
 
 def _charge_cost(parsed: "_expr.Expr", env: Mapping[str, Any]) -> None:
     """Charge an evaluation to the diagram's `expr_cost` budget before it runs.

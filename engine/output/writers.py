@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -24,13 +24,15 @@ def csv_lines(table: np.ndarray) -> str:
     return "".join([",".join(map(repr, row)) + "\n" for row in np.asarray(table, dtype=float).tolist()])
 
 
-def write_csv(rec: Recording, path: Path, instance: int = 0) -> None:
-    """CSV with a header line; numbers as the shortest text that round-trips (`csv_lines`)."""
+def write_csv(rec: Recording, path: Path, instance: int = 0,
+              lines: Callable[[np.ndarray], str] = csv_lines) -> None:
+    """CSV with a header line; numbers as the shortest text that round-trips (`csv_lines`, or
+    `lines` that writes the same text: engine/backends/csvtext.py's, in C)."""
     table = rec.table(instance)
 
     def write(f: Any) -> None:
         f.write(",".join(rec.header()) + "\n")
-        f.write(csv_lines(table))
+        f.write(lines(table))
     atomic_write(path, write)
 
 
@@ -39,15 +41,16 @@ class CsvStream(StreamedFile):
     target, renamed over it by `close`, so memory stays bounded however long the run is and
     a reader never sees a half-written file."""
 
-    def __init__(self, path: Path, header: list[str]) -> None:
+    def __init__(self, path: Path, header: list[str], lines: Callable[[np.ndarray], str] = csv_lines) -> None:
         self.path = Path(path)
+        self.lines = lines  # the rows' text: `csv_lines`, or one that writes the same (in C)
         fd, self.tmp = temporary_beside(self.path)
         self.f = os.fdopen(fd, "w", newline="")
         self._guarded(self.f.write, ",".join(header) + "\n")
 
     def write(self, times: np.ndarray, table: np.ndarray) -> None:
         rows = np.concatenate([np.asarray(times, dtype=float)[:, None], np.asarray(table, dtype=float)], axis=1)
-        self._guarded(self.f.write, csv_lines(rows))
+        self._guarded(self.f.write, self.lines(rows))
 
     def close(self) -> None:
         self._guarded(self.f.close)

@@ -21,7 +21,8 @@ from ..base.errors import DiagramError, Location
 from ..format.diagram import Diagram, load
 from ..model.solvers import SOLVERS
 from .bind import bind_nodes
-from .elaborate import Elaborated, elaborate_batch
+from .batchelab import elaborate_batch
+from .elaborate import Elaborated
 from .plan import HostInput, Node, Plan, Signal
 from .settings import resolve_settings
 from .typed import TypedGraph, type_graph

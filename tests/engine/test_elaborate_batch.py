@@ -13,7 +13,8 @@ import pytest
 from blockrun.engine import compile
 from blockrun.engine.base.errors import DiagramError
 from blockrun.engine.format.diagram import load, load_text
-from blockrun.engine.plan.elaborate import Elaborated, elaborate, elaborate_batch
+from blockrun.engine.plan.batchelab import elaborate_batch
+from blockrun.engine.plan.elaborate import Elaborated, elaborate
 
 ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = sorted((ROOT / "diagrams").glob("*.yaml"))

@@ -113,8 +113,8 @@ def test_a_library_file_others_can_write_is_not_loaded(tmp_path, diagram_text):
     so.unlink()  # a new file: this process has the old one mapped (rewriting it in place would crash it)
     so.write_bytes(b"not a library")
     os.chmod(so, 0o666)
-    from blockrun.engine.backends import c_backend
-    c_backend._LIBS.clear()
+    from blockrun.engine.backends import clibrary
+    clibrary._LIBS.clear()
     with pytest.warns(CacheWarning, match="writable by other users"):
         sim = CSimulation(plan, cache_dir=folder)
     _same(FusedSimulation(plan).run(), sim.run())

@@ -20,6 +20,7 @@ from typing import Any
 from ...base.errors import DiagramError, Location
 from ...output.parquet import ParquetStream
 from ...output.recording import Recording
+from ...backends.csvtext import formatter as csv_formatter
 from ...output.writers import CsvStream, write_json
 
 
@@ -58,7 +59,8 @@ class FlightRecorder:
                       t_end=rt.t_end)
         self._static[number] = static
         target = folder / f"signals.{self.fmt}"
-        stream = CsvStream(target, header) if self.fmt == "csv" else ParquetStream(target, header, units, static)
+        stream = (CsvStream(target, header, csv_formatter()) if self.fmt == "csv" else
+                  ParquetStream(target, header, units, static))
         self._streams[number] = stream
         return Recording(plan, stream)
 
