@@ -95,9 +95,9 @@ def dask_drive_for(args: argparse.Namespace, opts: Any, d: Any, sets: dict, opti
     """The runner's `drive` that runs the batch on Dask (None with --executor local)."""
     if args.executor != "dask":
         return None
-    from .distributed import DaskSettings, dask_drive
+    from .distributed import DaskDrive, DaskSettings
     from .sweeprun import runs_one_by_one
     settings = DaskSettings(scheduler=args.scheduler, workers=args.workers, chunk=args.chunk)
-    return dask_drive(settings, d, sets, options, instances, backend=opts.backend,
-                      record_every=opts.record_every, on_fault=opts.on_fault, keep=opts.keep_traces,
-                      scalar=runs_one_by_one(len(instances), opts.keep_traces))
+    return DaskDrive(settings, d, sets, options, instances, backend=opts.backend,
+                     record_every=opts.record_every, on_fault=opts.on_fault, keep=opts.keep_traces,
+                     scalar=runs_one_by_one(len(instances), opts.keep_traces))

@@ -153,13 +153,23 @@ def cmd_run(args: argparse.Namespace) -> int:
             runner.check_output_size(d, plans, opts)
         from .sweeprun import run_one_by_one
         return run_one_by_one(opts, d, plans, instances, out)
-    plan = compile(d, params=sets, batch=instances, **options)
-    _print_warnings(d, [plan], args)
-    if not args.force:
-        runner.check_output_size(d, [plan], opts)
-    if plan.n > 1:
-        return runner.run_batch(opts, d, plan, out, drive=dask_drive_for(args, opts, d, sets, options, instances))
-    return runner.run_single(opts, d, plan, out)
+    drive = dask_drive_for(args, opts, d, sets, options, instances)
+    if drive is not None and len(instances) > 1:
+        if not args.force:  # checked before the workers start on the chunks
+            first = compile(d, params={**sets, **instances[0]}, **options)
+            runner.check_output_size(d, [first], opts, instances=len(instances))
+        drive.start()  # the cluster starts and runs the chunks while this process compiles the batch
+    try:
+        plan = compile(d, params=sets, batch=instances, **options)
+        _print_warnings(d, [plan], args)
+        if not args.force and drive is None:
+            runner.check_output_size(d, [plan], opts)
+        if plan.n > 1:
+            return runner.run_batch(opts, d, plan, out, drive=drive)
+        return runner.run_single(opts, d, plan, out)
+    finally:
+        if drive is not None:
+            drive.close()
 
 
 def _run_one(args: argparse.Namespace, sets: dict) -> int:

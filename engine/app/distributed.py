@@ -165,16 +165,19 @@ def connect(settings: DaskSettings) -> tuple[Any, Any]:
     return Client(cluster, timeout=CONNECT_TIMEOUT_S), cluster
 
 
-def run_chunks(client: Any, d: Any, params: dict, options: dict, instances: list[dict], chunk: int, *,
-               backend: str, record_every: int, on_fault: str, keep: bool, scalar: bool = False,
-               stop: Callable[[], bool] = lambda: False,
-               on_result: Callable[[ChunkResult], None] | None = None) -> Iterator[ChunkResult]:
-    """Submit every chunk, then yield the results in instance order as they come in.
-    `on_result` sees each result as it arrives (in any order); `stop()` true cancels the rest."""
-    from dask.distributed import as_completed
+def submit_chunks(client: Any, d: Any, params: dict, options: dict, instances: list[dict], chunk: int, *,
+                  backend: str, record_every: int, on_fault: str, keep: bool, scalar: bool = False) -> list[Any]:
+    """Submit every chunk of `instances` as a task; the futures, in instance order."""
     data = client.scatter(d, broadcast=True)
-    futures = [client.submit(run_chunk, data, params, options, instances[a:b], a, backend, record_every,
-                             on_fault, keep, scalar, pure=False) for a, b in chunk_bounds(len(instances), chunk)]
+    return [client.submit(run_chunk, data, params, options, instances[a:b], a, backend, record_every,
+                          on_fault, keep, scalar, pure=False) for a, b in chunk_bounds(len(instances), chunk)]
+
+
+def collect_chunks(client: Any, futures: list[Any], stop: Callable[[], bool] = lambda: False,
+                   on_result: Callable[[ChunkResult], None] | None = None) -> Iterator[ChunkResult]:
+    """The results of `futures` in instance order as they come in. `on_result` sees each result
+    as it arrives (in any order); `stop()` true cancels the rest."""
+    from dask.distributed import as_completed
     done: dict[int, ChunkResult] = {}
     following = 0
     try:
@@ -191,6 +194,16 @@ def run_chunks(client: Any, d: Any, params: dict, options: dict, instances: list
                 return
     finally:
         client.cancel(futures)
+
+
+def run_chunks(client: Any, d: Any, params: dict, options: dict, instances: list[dict], chunk: int, *,
+               backend: str, record_every: int, on_fault: str, keep: bool, scalar: bool = False,
+               stop: Callable[[], bool] = lambda: False,
+               on_result: Callable[[ChunkResult], None] | None = None) -> Iterator[ChunkResult]:
+    """Submit every chunk, then yield the results in instance order as they come in."""
+    futures = submit_chunks(client, d, params, options, instances, chunk, backend=backend,
+                            record_every=record_every, on_fault=on_fault, keep=keep, scalar=scalar)
+    yield from collect_chunks(client, futures, stop, on_result)
 
 
 def merge_state(states: list[State]) -> State:
@@ -216,40 +229,59 @@ class MergedMetrics:
         return {name: v.copy() for name, v in self._values.items()}
 
 
-def dask_drive(settings: DaskSettings, d: Any, params: dict, options: dict, instances: list[dict], *,
-               backend: str, record_every: int, on_fault: str, keep: bool,
-               scalar: bool = False) -> Callable[..., None]:
-    """A `drive(sim, rec, progress, stop)` for the runner (`run_plan`): runs the batch `sim`
-    stands for on Dask and leaves `sim` and `rec` as a run in this process would have
-    (`scalar`: each instance on scalar code, as a local sweep run one by one)."""
+class DaskDrive:
+    """A batch run on Dask, as the runner's `drive(sim, rec, progress, stop)` (`run_plan`): it
+    leaves `sim` and `rec` as a run in this process would have (`scalar`: each instance on
+    scalar code, as a local sweep run one by one). `start()` connects and submits the chunks
+    ahead of the call, so that the cluster starts and its workers run while this process
+    compiles the batch's plan; `close()` cancels what is left and stops a LocalCluster."""
 
-    def drive(sim: Any, rec: Any, progress: Any, stop: Callable[[], bool]) -> None:
-        client, cluster = connect(settings)
+    def __init__(self, settings: DaskSettings, d: Any, params: dict, options: dict, instances: list[dict], *,
+                 backend: str, record_every: int, on_fault: str, keep: bool, scalar: bool = False) -> None:
+        self.settings, self.instances = settings, instances
+        self.task = dict(d=d, params=params, options=options, instances=instances, backend=backend,
+                         record_every=record_every, on_fault=on_fault, keep=keep, scalar=scalar)
+        self.client: Any = None
+        self.cluster: Any = None
+        self.futures: list[Any] = []
+
+    def start(self) -> None:
+        """Connect (a LocalCluster, or the scheduler given) and submit every chunk; once."""
+        if self.client is not None:
+            return
+        self.client, self.cluster = connect(self.settings)
+        workers = len(self.client.scheduler_info().get("workers", {})) or self.settings.workers or 1
+        chunk = self.settings.chunk or default_chunk(len(self.instances), workers)
+        self.futures = submit_chunks(self.client, chunk=chunk, **self.task)
+
+    def __call__(self, sim: Any, rec: Any, progress: Any, stop: Callable[[], bool]) -> None:
         try:
-            workers = len(client.scheduler_info().get("workers", {})) or settings.workers or 1
-            chunk = settings.chunk or default_chunk(len(instances), workers)
+            self.start()
             results, finished = [], [0]
             end = sim.plan.end_step(None)
 
             def arrived(result: ChunkResult) -> None:
                 finished[0] += result.stop - result.start
                 if progress is not None:
-                    progress(end * finished[0] // len(instances), end)
+                    progress(end * finished[0] // len(self.instances), end)
 
-            for result in run_chunks(client, d, params, options, instances, chunk, backend=backend,
-                                     record_every=record_every, on_fault=on_fault, keep=keep, scalar=scalar,
-                                     stop=stop, on_result=arrived):
+            for result in collect_chunks(self.client, self.futures, stop=stop, on_result=arrived):
                 if result.fault is not None:
                     raise result.fault
                 results.append(result)
-            if results and results[-1].stop == len(instances):   # else stopped: nothing is merged
+            if results and results[-1].stop == len(self.instances):   # else stopped: nothing is merged
                 _merge(sim, rec, results)
         finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+            self.close()
 
-    return drive
+    def close(self) -> None:
+        """Cancel the chunks still running and disconnect (stopping a LocalCluster); idempotent."""
+        client, cluster, self.client, self.cluster = self.client, self.cluster, None, None
+        if client is not None:
+            client.cancel(self.futures)
+            client.close()
+        if cluster is not None:
+            cluster.close()
 
 
 def _merge(sim: Any, rec: Any, results: list[ChunkResult]) -> None:

@@ -48,12 +48,13 @@ def _size_text(n: float) -> str:
         n /= 1000
     return ""  # unreachable
 
-def check_output_size(d: Any, plans: list[Any], opts: RunOptions) -> None:
-    """Refuse runs whose recorded output would exceed the 'output_bytes' limit (unless --force)."""
+def check_output_size(d: Any, plans: list[Any], opts: RunOptions, instances: int | None = None) -> None:
+    """Refuse runs whose recorded output would exceed the 'output_bytes' limit (unless --force);
+    `instances`: how many instances like `plans[0]` run (default: those of `plans`)."""
     from ..output.recording import Recording
     plan = plans[0]
     columns = len(Recording(plan).header())
-    instances = sum(p.n for p in plans)
+    instances = sum(p.n for p in plans) if instances is None else instances
     if not opts.keep_traces:
         return  # only summary.csv and run.json are written
     per_row = columns * instances * BYTES_PER_VALUE[opts.format]

@@ -168,6 +168,27 @@ def test_an_unreachable_scheduler_is_a_located_error_not_a_hang(capsys, tmp_path
     assert "--scheduler tcp://127.0.0.1:9: cannot reach a Dask scheduler there" in err and "hint:" in err
 
 
+def test_too_much_output_is_refused_before_a_cluster_starts(capsys, tmp_path, monkeypatch):
+    from blockrun.engine.app import distributed
+
+    def no_cluster(settings):
+        raise AssertionError("a cluster was started for a run that is refused")
+    monkeypatch.setattr(distributed, "connect", no_cluster)
+    assert main([*MONTE_CARLO, "--out", str(tmp_path / "o"), "--executor", "dask", "--keep-traces",
+                 "--limit", "output_bytes=1000"]) == 2
+    assert "more than the limit 'output_bytes'" in capsys.readouterr().err
+
+
+def test_a_batch_that_fails_to_compile_stops_the_cluster_it_started(capsys, tmp_path, monkeypatch):
+    from blockrun.engine.app import distributed
+    closed = []
+    monkeypatch.setattr(distributed.DaskDrive, "start", lambda self: None)
+    monkeypatch.setattr(distributed.DaskDrive, "close", lambda self: closed.append(True))
+    bad = [SENSORS, "--t-end", "0.4", "--sweep", "m=5,-1", "--quiet"]  # m = -1: refused at compile
+    assert main([*bad, "--out", str(tmp_path / "o"), "--executor", "dask", "--workers", "1"]) == 2
+    assert closed and "cannot evaluate 'sqrt(m * g / (4 * k))'" in capsys.readouterr().err
+
+
 SMALL = """\
 blockrun: 1
 name: damped
