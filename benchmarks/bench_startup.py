@@ -12,8 +12,10 @@ side with the hand-written loop that writes the same signals.csv.
 - the same with ``--backend fused`` (the default before auto) and ``--backend numba``, its disk
   cache warm.
 
-CPU time of a child is its user + system time (``resource.getrusage(RUSAGE_CHILDREN)``), median
-of 3 runs (1 with --quick) after one untimed run that warms the caches. Children run as an
+CPU time of a child is its user + system time (``resource.getrusage(RUSAGE_CHILDREN)``), the
+least of 5 runs (1 with --quick) after one untimed run that warms the caches: on a shared
+machine a run is only ever slowed by others, and a difference of two commands (stepping +
+recording) is otherwise mostly their noise. Children run as an
 installed blockrun does, writing and reading .pyc files (PYTHONDONTWRITEBYTECODE unset), with
 the default backend (BLOCKRUN_BACKEND unset).
 """
@@ -22,7 +24,6 @@ from __future__ import annotations
 import os
 import resource
 import shutil
-import statistics
 import subprocess
 import sys
 import tempfile
@@ -36,7 +37,7 @@ from .common import QUAD_FL, ROOT, Row, cpu_time, ratio
 WORKLOAD = "startup"
 TITLE = "4. Whole commands (fresh processes, CPU seconds)"
 ABOUT = ("CPU seconds (user + system) of `blockrun` commands run as fresh processes on diagrams/quad_fl.yaml "
-         "(the 25 s flight, 25,000 RK4 steps, 22 CSV columns), median of 3 after a warm-up run; "
+         "(the 25 s flight, 25,000 RK4 steps, 22 CSV columns), the least of 5 runs after a warm-up run; "
          "`vs Python` compares stepping + recording (whole command - start-up command) with the "
          "hand-written Python loop that writes the same signals.csv; `x real time` is 25 s / CPU s.")
 COLUMNS = ["system", "CPU s", "vs Python", "x real time", "note"]
@@ -57,7 +58,7 @@ def _blockrun_command() -> list[str]:
 
 
 def child_cpu(argv: list[str], repeats: int, env: dict[str, str] | None = None) -> float:
-    """Median CPU seconds of `repeats` runs of `argv` as a child process, after one warm-up run."""
+    """The least CPU seconds of `repeats` runs of `argv` as a child process, after one warm-up run."""
     env = {k: v for k, v in (env or os.environ).items() if k not in ("PYTHONDONTWRITEBYTECODE", "BLOCKRUN_BACKEND")}
     times = []
     for i in range(repeats + 1):
@@ -68,7 +69,7 @@ def child_cpu(argv: list[str], repeats: int, env: dict[str, str] | None = None) 
             raise RuntimeError(f"{' '.join(argv)} exited with {done.returncode}:\n{done.stderr}")
         if i:
             times.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
-    return statistics.median(times)
+    return min(times)
 
 
 def _numba_available() -> bool:
@@ -80,7 +81,7 @@ def _numba_available() -> bool:
 
 
 def run(quick: bool) -> list[Row]:
-    repeats = 1 if quick else 3
+    repeats = 1 if quick else 5
     exe = [*_blockrun_command(), str(QUAD_FL.relative_to(ROOT))]
     rows: list[Row] = []
     with tempfile.TemporaryDirectory(prefix="blockrun-bench-") as tmp:
