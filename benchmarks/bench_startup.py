@@ -21,6 +21,7 @@ the default backend (BLOCKRUN_BACKEND unset).
 """
 from __future__ import annotations
 
+import json
 import os
 import resource
 import shutil
@@ -59,8 +60,20 @@ def _blockrun_command() -> list[str]:
 
 def child_cpu(argv: list[str], repeats: int, env: dict[str, str] | None = None) -> float:
     """The least CPU seconds of `repeats` runs of `argv` as a child process, after one warm-up run."""
+    return _children(argv, repeats, env)[0]
+
+
+def run_cpu(argv: list[str], repeats: int, out: Path) -> tuple[float, float]:
+    """The least CPU seconds of `repeats` runs of the blockrun command `argv` (writing into
+    `out`), and the least CPU seconds of the run itself as its run.json says (`cpu_time_s`:
+    stepping, recording and writing the streamed signals, measured inside the process)."""
+    return _children(argv, repeats, None, out / "run.json")
+
+
+def _children(argv: list[str], repeats: int, env: dict[str, str] | None,
+              run_json: Path | None = None) -> tuple[float, float]:
     env = {k: v for k, v in (env or os.environ).items() if k not in ("PYTHONDONTWRITEBYTECODE", "BLOCKRUN_BACKEND")}
-    times = []
+    times, inside = [], []
     for i in range(repeats + 1):
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         done = subprocess.run(argv, cwd=ROOT, env=env, capture_output=True, text=True)
@@ -69,7 +82,9 @@ def child_cpu(argv: list[str], repeats: int, env: dict[str, str] | None = None) 
             raise RuntimeError(f"{' '.join(argv)} exited with {done.returncode}:\n{done.stderr}")
         if i:
             times.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
-    return min(times)
+            if run_json is not None:
+                inside.append(json.loads(run_json.read_text())["cpu_time_s"])
+    return min(times), (min(inside) if inside else float("nan"))
 
 
 def _numba_available() -> bool:
@@ -96,11 +111,13 @@ def run(quick: bool) -> list[Row]:
         rows.append(Row(WORKLOAD, "start-up (--t-end 0.001)", cpu_s=start,
                         note="compile cache warm: import, the cached plan and code, 1 step, signals.csv, run.json"))
         hand, _ = cpu_time(lambda: qb.run_python_csv(STEPS, Path(tmp) / "hand.csv"), repeats)
-        whole = child_cpu([*exe, *out], repeats)
+        whole, inside = run_cpu([*exe, *out], repeats, Path(tmp) / "out")
         rows.append(Row(WORKLOAD, "blockrun diagrams/quad_fl.yaml", cpu_s=whole, x_real_time=ratio(FLIGHT_S, whole),
                         note="the whole default command (backend auto: C with a compiler, signals.csv)"))
         rows.append(Row(WORKLOAD, "  stepping + recording", cpu_s=whole - start, vs_python=ratio(whole - start, hand),
                         x_real_time=ratio(FLIGHT_S, whole - start), note="whole command - start-up command"))
+        rows.append(Row(WORKLOAD, "  stepping + recording, in process", cpu_s=inside, vs_python=ratio(inside, hand),
+                        x_real_time=ratio(FLIGHT_S, inside), note="run.json cpu_time_s of the whole command"))
         fu_start = child_cpu([*exe, "--backend", "fused", "--t-end", "0.001", *out], repeats)
         fu_whole = child_cpu([*exe, "--backend", "fused", *out], repeats)
         rows.append(Row(WORKLOAD, "start-up, --backend fused", cpu_s=fu_start, note="--t-end 0.001, compile cache warm"))
@@ -113,18 +130,25 @@ def run(quick: bool) -> list[Row]:
                         x_real_time=ratio(FLIGHT_S, hand), note="quad_baseline.run_python_csv, in process"))
         if _numba_available():
             nb_start = child_cpu([*exe, "--backend", "numba", "--t-end", "0.001", *out], repeats)
-            nb_whole = child_cpu([*exe, "--backend", "numba", *out], repeats)
+            nb_whole, nb_inside = run_cpu([*exe, "--backend", "numba", *out], repeats, Path(tmp) / "out")
             rows.append(Row(WORKLOAD, "start-up, --backend numba", cpu_s=nb_start,
                             note="--t-end 0.001, numba's cache warm (importing numba is most of it)"))
             rows.append(Row(WORKLOAD, "blockrun ... --backend numba", cpu_s=nb_whole,
                             x_real_time=ratio(FLIGHT_S, nb_whole), note="the whole command, numba's cache warm"))
             rows.append(Row(WORKLOAD, "  stepping + recording (numba)", cpu_s=nb_whole - nb_start,
                             vs_python=ratio(nb_whole - nb_start, hand), x_real_time=ratio(FLIGHT_S, nb_whole - nb_start),
-                            note="whole command - start-up command: nearly all of it is writing the CSV"))
-            nb_npz = child_cpu([*exe, "--backend", "numba", "--format", "npz", *out], repeats)
+                            note="whole command - start-up command"))
+            rows.append(Row(WORKLOAD, "  stepping + recording (numba), in process", cpu_s=nb_inside,
+                            vs_python=ratio(nb_inside, hand), x_real_time=ratio(FLIGHT_S, nb_inside),
+                            note="run.json cpu_time_s of the whole command"))
+            nb_npz, nb_npz_inside = run_cpu([*exe, "--backend", "numba", "--format", "npz", *out], repeats,
+                                            Path(tmp) / "out")
             rows.append(Row(WORKLOAD, "  stepping + recording (numba, npz)", cpu_s=nb_npz - nb_start,
                             x_real_time=ratio(FLIGHT_S, nb_npz - nb_start),
                             note="--format npz: whole command - start-up command"))
+            rows.append(Row(WORKLOAD, "  stepping + recording (numba, npz), in process", cpu_s=nb_npz_inside,
+                            x_real_time=ratio(FLIGHT_S, nb_npz_inside),
+                            note="run.json cpu_time_s (signals.npz is written after it)"))
         rows += _writer_rows(hand)
     return rows
 
@@ -164,12 +188,18 @@ def targets(rows: list[Row]) -> list[tuple[str, str, bool | None]]:
     whole = next((r.x_real_time for r in rows if r.system == "  stepping + recording"), None)
     numba = next((r.x_real_time for r in rows if r.system == "  stepping + recording (numba)"), None)
     numba_npz = next((r.x_real_time for r in rows if r.system == "  stepping + recording (numba, npz)"), None)
+    inside = next((r.x_real_time for r in rows if r.system == "  stepping + recording, in process"), None)
+    numba_inside = next((r.x_real_time for r in rows if r.system == "  stepping + recording (numba), in process"), None)
     return [_target("start-up + load + compile of quad_fl < 0.25 s CPU", start, "{:.3f} s", lambda v: v < 0.25),
             _target("stepping + recording <= 1.0x the hand loop writing the same CSV", step, "{:.2f}x",
                     lambda v: v <= 1.0),
             _target("whole default command >= 40x real time (whole - start-up)", whole, "{:.3g}x",
                     lambda v: v >= 40),
+            _target("  the same measured inside the process (run.json cpu_time_s)", inside, "{:.3g}x",
+                    lambda v: v >= 40),
             _target("whole command with --backend numba (cache warm) >= 500x real time (whole - start-up)", numba,
                     "{:.3g}x", lambda v: v >= 500),
+            _target("  the same measured inside the process (run.json cpu_time_s)", numba_inside, "{:.3g}x",
+                    lambda v: v >= 500),
             _target("the same with --format npz (the writer no longer the bottleneck)", numba_npz, "{:.3g}x",
                     lambda v: v >= 500)]

@@ -175,7 +175,7 @@ def run_plan(opts: RunOptions, d: Any, plan: Any, out: Path, requested: list[str
     stream: Any = None
     status, message, code = "ok", "", EXIT_OK
     write_error: OutputError | None = None
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     try:
         if streamed:
             target = out / f"signals.{opts.format}"
@@ -204,7 +204,7 @@ def run_plan(opts: RunOptions, d: Any, plan: Any, out: Path, requested: list[str
                 bar.close()
     if requested and status == "ok" and write_error is None:
         status, message, code = "interrupted", f"interrupted by {requested[0]}", EXIT_INTERRUPTED
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
     if rec.metrics is not None:
         try:
             rec.flush()
@@ -214,7 +214,7 @@ def run_plan(opts: RunOptions, d: Any, plan: Any, out: Path, requested: list[str
     info = dict(static, status=status, message=message, t_final=rec.last_time, steps=sim.k,
                 faults=getattr(sim, "faults", 0),
                 first_fault=getattr(sim, "first_fault", None) and sim.first_fault.format(),
-                rows=len(rec), wall_time_s=round(wall, 6))
+                rows=len(rec), wall_time_s=round(wall, 6), cpu_time_s=round(cpu, 6))
     if write_error is None:
         try:
             write_results(rec, stream, plan, out, opts, units, info, status, header)
