@@ -31,7 +31,7 @@ POW5_BITS = 125        # the powers of five (and their inverses) are kept to thi
 INV_TABLE = 342        # 5^-q for 0 <= q < INV_TABLE (e2 >= 0)
 POS_TABLE = 326        # 5^i  for 0 <= i < POS_TABLE (e2 < 0)
 MAX_TEXT = 24          # the longest text of a double: -2.2250738585072014e-308
-VERSION = "1"          # of the C below: part of the library's cache key
+VERSION = "2"          # of the C below: part of the library's cache key
 
 
 def _pow5bits(e: int) -> int:
@@ -177,9 +177,16 @@ static char *format_double(double d, char *p) {
     uint64_t digits;
     const int32_t e = shortest(mantissa, exponent, &digits);
     char buf[20];
-    int n = 0;
-    while (digits) { buf[19 - n++] = (char)('0' + digits % 10); digits /= 10; }
-    const char *s = buf + 20 - n;
+    char *q = buf + 20;  /* the digits, written from the last, two at a time */
+    while (digits >= 100) {
+        const uint32_t r = (uint32_t)(digits % 100);
+        digits /= 100;
+        q -= 2; memcpy(q, DIGIT_PAIRS + 2 * r, 2);
+    }
+    if (digits >= 10) { q -= 2; memcpy(q, DIGIT_PAIRS + 2 * digits, 2); }
+    else *--q = (char)('0' + digits);
+    const int n = (int)(buf + 20 - q);
+    const char *s = q;
     const int32_t point = n + e;  /* the value is 0.<s> * 10^point */
     if (point <= -4 || point > 16) {
         *p++ = s[0];
@@ -224,7 +231,9 @@ int64_t br_csv_lines(const double *table, int64_t rows, int64_t cols, char *out)
 
 def source() -> str:
     """The C of the formatter, its tables included."""
-    return ("#include <stdint.h>\n" + f"#define POW5_BITS_C {POW5_BITS}\n" + _table() + _C)
+    pairs = "".join(f"{i:02d}" for i in range(100))
+    return ("#include <stdint.h>\n" + f"#define POW5_BITS_C {POW5_BITS}\n"
+            + f'static const char DIGIT_PAIRS[201] = "{pairs}";\n' + _table() + _C)
 
 
 @functools.lru_cache(maxsize=1)
@@ -237,7 +246,7 @@ def _library() -> Callable | None:
     except (CompilerUnavailable, OSError):  # no compiler, or a library that does not load: the Python writer
         return None
     fn = lib.br_csv_lines
-    fn.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64, ctypes.c_char_p]
+    fn.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64, ctypes.c_void_p]
     fn.restype = ctypes.c_int64
     return fn
 
@@ -251,9 +260,9 @@ def csv_lines(table: np.ndarray) -> str:
         from ..output.writers import csv_lines as python_lines
         return python_lines(t)
     rows, cols = t.shape
-    buf = ctypes.create_string_buffer(max(rows * (cols * (MAX_TEXT + 1) + 1), 1))
-    n = fn(t.ctypes.data, rows, cols, buf)
-    return ctypes.string_at(buf, n).decode("ascii")
+    buf = np.empty(max(rows * (cols * (MAX_TEXT + 1) + 1), 1), dtype=np.uint8)  # (not zeroed: written before read)
+    n = fn(t.ctypes.data, rows, cols, buf.ctypes.data)
+    return str(memoryview(buf)[:n], "ascii")  # one copy, into the str
 
 
 def formatter() -> Callable[[np.ndarray], str]:
