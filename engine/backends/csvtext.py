@@ -1,7 +1,7 @@
 """CSV lines of a float table in C: every number the text Python's ``repr`` gives it.
 
 `csv_lines` is `blockrun.engine.output.writers.csv_lines` (``",".join(map(repr, row))``)
-done by a small C library, about ten times faster: the run's signals.csv, 25,001 rows of 22
+done by a small C library, about fifteen times faster: the run's signals.csv, 25,001 rows of 22
 doubles for quad_fl, is otherwise most of a whole command on the C or numba backend.
 
 The digits are the shortest that read back as exactly the same double, the nearest to it when
