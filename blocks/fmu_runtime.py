@@ -154,11 +154,15 @@ class _Row:
         self.instantiated = False
         self.at = -1
 
+    def discard(self) -> None:
+        """`free`, and drop the row's entry in the process-wide log table (it lives as long as the row)."""
+        self.free()
+        _LOGS.pop(self.name.encode(), None)
+
 
 def _release(rows: list, folder: str) -> None:
     for row in rows:
-        row.free()
-        _LOGS.pop(row.name.encode(), None)  # its log lives as long as the row
+        row.discard()
     shutil.rmtree(folder, ignore_errors=True)
 
 
@@ -236,8 +240,7 @@ class FmuRuntime:
         if token in row.states:
             row.call("fmi2SetFMUstate", row.slave.setFMUstate, row.states[token])
         elif token == 0:  # a new instance: freeing one unloads its library (FMPy's freeInstance)
-            row.free()
-            _LOGS.pop(row.name.encode(), None)
+            row.discard()
             row = self.rows[row.index] = _Row(self, row.index)
             self._start(row)
         else:

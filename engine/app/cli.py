@@ -154,15 +154,16 @@ def cmd_run(args: argparse.Namespace) -> int:
         from .sweeprun import run_one_by_one
         return run_one_by_one(opts, d, plans, instances, out)
     drive = dask_drive_for(args, opts, d, sets, options, instances)
-    if drive is not None and len(instances) > 1:
+    early = drive is not None and len(instances) > 1  # the chunks start before the batch compiles
+    if early:
         if not args.force:  # checked before the workers start on the chunks
             first = compile(d, params={**sets, **instances[0]}, **options)
             runner.check_output_size(d, [first], opts, instances=len(instances))
-        drive.start()  # the cluster starts and runs the chunks while this process compiles the batch
+        drive.start()
     try:
         plan = compile(d, params=sets, batch=instances, **options)
         _print_warnings(d, [plan], args)
-        if not args.force and drive is None:
+        if not args.force and not early:
             runner.check_output_size(d, [plan], opts)
         if plan.n > 1:
             return runner.run_batch(opts, d, plan, out, drive=drive)

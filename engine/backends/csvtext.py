@@ -11,8 +11,8 @@ back as the same value still holds the shorter number), and the layout is ``repr
 notation for decimal exponents from -4 to 16 (``0.0001``, ``1234567890123456.0``, always a
 digit after the point), else ``1e-05``, ``1.5e+300`` (two exponent digits at least); ``-0.0``,
 ``nan``, ``inf``, ``-inf``. The powers of five are computed here with Python's integers when
-the source is made. tests/engine/test_csv_writer.py compares it with ``repr`` on millions of
-doubles and the hard cases.
+the source is made. tests/engine/test_csv_writer.py compares it with ``repr`` on a million
+random doubles and the hard cases.
 
 The library is built once per compiler into the C backend's private cache folder
 (engine/backends/clibrary.py). Without a compiler, or when it fails to build or load,

@@ -179,6 +179,12 @@ def test_too_much_output_is_refused_before_a_cluster_starts(capsys, tmp_path, mo
     assert "more than the limit 'output_bytes'" in capsys.readouterr().err
 
 
+def test_too_much_output_of_a_one_instance_batch_on_dask_is_refused_too(capsys, tmp_path):
+    one = [SENSORS, "--t-end", "0.4", "--sweep", "m=5", "--quiet", "--keep-traces", "--limit", "output_bytes=1000"]
+    assert main([*one, "--out", str(tmp_path / "o"), "--executor", "dask", "--workers", "1"]) == 2
+    assert "more than the limit 'output_bytes'" in capsys.readouterr().err
+
+
 def test_a_batch_that_fails_to_compile_stops_the_cluster_it_started(capsys, tmp_path, monkeypatch):
     from blockrun.engine.app import distributed
     closed = []
