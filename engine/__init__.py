@@ -1,12 +1,34 @@
-"""blockrun's engine: load a YAML diagram, compile it once, step it cheaply."""
+"""blockrun's engine: load a YAML diagram, compile it once, step it cheaply.
+
+Every name here is imported on first use (PEP 562), so ``import blockrun.engine`` (and the
+``blockrun`` command, which lives under it) costs nothing until a name is asked for: the
+command sets its thread defaults before numpy loads (engine/app/cli.py), and a block module's
+``from blockrun.engine import Block, Port`` imports only the model layer.
+"""
 from __future__ import annotations
 
-from .model.block import INHERIT, Block, Port, PortShapes, ShapeError, broadcast, lift
-from .base.errors import DiagramError, DiagramWarning, Location, SimulationFault
-from .model.constraints import Bounds, Length
-from .model.params import Array, Boolean, Integer, Matrix, ParamsModel, PortCount, Scalar, ScalarOrVector, Vector
-from .model.registry import register
-from .model.traceops import ops
+from importlib import import_module
+from typing import Any
+
+from .base.version import __version__
+
+# name -> the module (relative to this package) that defines it
+_NAMES = {
+    **dict.fromkeys(("INHERIT", "Block", "Port", "PortShapes", "ShapeError", "broadcast", "lift"), ".model.block"),
+    **dict.fromkeys(("DiagramError", "DiagramWarning", "Location", "SimulationFault"), ".base.errors"),
+    **dict.fromkeys(("Bounds", "Length"), ".model.constraints"),
+    **dict.fromkeys(("Array", "Boolean", "Integer", "Matrix", "ParamsModel", "PortCount", "Scalar",
+                     "ScalarOrVector", "Vector"), ".model.params"),
+    "register": ".model.registry",
+    "ops": ".model.traceops",
+    **dict.fromkeys(("load", "load_text"), ".format.diagram"),
+    "compile": ".plan.compiler",
+    "start": ".backends",
+    "Simulation": ".backends.simulation",
+    "FusedSimulation": ".backends.fused",
+    **dict.fromkeys(("NumbaSimulation", "BackendUnavailable"), ".backends.numba_backend"),
+    "CSimulation": ".backends.c_backend",
+}
 
 __all__ = [
     "INHERIT", "Block", "Port", "PortShapes", "ShapeError", "broadcast", "lift", "DiagramError", "DiagramWarning",
@@ -16,26 +38,14 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):  # lazy: keeps `import blockrun.engine` light for block modules
-    if name in ("load", "load_text"):
-        from .format import diagram
-        return getattr(diagram, name)
-    if name == "compile":
-        from .plan.compiler import compile
-        return compile
-    if name == "start":
-        from .backends import start
-        return start
-    if name == "Simulation":
-        from .backends.simulation import Simulation
-        return Simulation
-    if name == "FusedSimulation":
-        from .backends.fused import FusedSimulation
-        return FusedSimulation
-    if name in ("NumbaSimulation", "BackendUnavailable"):
-        from .backends import numba_backend
-        return getattr(numba_backend, name)
-    if name == "CSimulation":
-        from .backends.c_backend import CSimulation
-        return CSimulation
-    raise AttributeError(name)
+def __getattr__(name: str) -> Any:
+    module = _NAMES.get(name)
+    if module is None:
+        raise AttributeError(f"module 'blockrun.engine' has no attribute '{name}'")
+    value = getattr(import_module(module, __name__), name)
+    globals()[name] = value  # the next lookup is an ordinary one
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_NAMES))

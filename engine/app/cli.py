@@ -289,7 +289,19 @@ def _limits_from(args: argparse.Namespace) -> Any:
                            hint="see docs/limits.md for the limits and their defaults") from None
 
 
+BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")
+
+
+def one_blas_thread() -> None:
+    """Before numpy loads: its OpenBLAS to one thread unless the user chose a number. OpenBLAS
+    starts a thread per core at import and they spin (about 0.1 s of CPU on two cores) for
+    matrix products of 3x3 and 4x4; numba's parallel batches have threads of their own."""
+    if "numpy" not in sys.modules and not any(os.environ.get(v) for v in BLAS_THREADS):
+        os.environ["OPENBLAS_NUM_THREADS"] = "1"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    one_blas_thread()
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] not in COMMANDS and not argv[0].startswith("-"):
         argv.insert(0, "run")

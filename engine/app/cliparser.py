@@ -11,7 +11,7 @@ from typing import Any
 
 from ..backends import BACKENDS
 from ..model.solvers import SOLVER_NAMES
-from .runinfo import version
+from ..base.version import __version__
 from .runner import EXIT_USAGE
 
 COMMANDS = ("run", "validate", "blocks", "schema", "compile", "plot", "graph", "fly", "view", "edit", "export")
@@ -30,7 +30,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The parser of every subcommand (``blockrun run``, ``validate``, ``fly``, ...)."""
     ap = _Parser(prog="blockrun", description="Fixed-step block-diagram simulation from YAML.",
                                  epilog="'blockrun DIAGRAM.yaml' is short for 'blockrun run DIAGRAM.yaml'.")
-    ap.add_argument("--version", action="version", version=f"blockrun {version('blockrun')}")
+    ap.add_argument("--version", action="version", version=f"blockrun {__version__}")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
 
     def limit_option(p: argparse.ArgumentParser) -> None:

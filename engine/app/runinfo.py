@@ -4,9 +4,10 @@ starts (`run_info`), and a sweep's run.json put together from its instances' (`s
 from __future__ import annotations
 
 import hashlib
+import os
 import platform
+import sys
 from datetime import datetime, timezone
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
@@ -15,10 +16,56 @@ from .runoptions import RunOptions
 
 
 def version(dist: str) -> str:
+    """The installed version of the distribution `dist` ("unknown" when it is not installed).
+    blockrun's own is its ``__version__``; another's is read from the name of its
+    ``NAME-VERSION.dist-info`` folder (what installers write, wheel spec), the first folder on
+    sys.path that has one, without importing importlib.metadata (about 0.07 s of CPU, a sixth of
+    a cached run's start-up); anything else (an .egg-info, two candidates) asks importlib.metadata."""
+    if dist == "blockrun":
+        from ..base.version import __version__
+        return __version__
+    found = _dist_info_version(dist)
+    if found is not None:
+        return found
+    from importlib import metadata
     try:
         return metadata.version(dist)
     except metadata.PackageNotFoundError:
         return "unknown"
+
+
+_listings: dict[str, list[str]] = {}
+
+
+def _dist_info_version(dist: str) -> str | None:
+    want = _normalized(dist)
+    for entry in sys.path:
+        names = _listings.get(entry)
+        if names is None:
+            try:
+                names = _listings[entry] = os.listdir(entry or ".")
+            except OSError:
+                names = _listings[entry] = []
+        found = [n for n in names if n.endswith((".dist-info", ".egg-info"))
+                 and _normalized(n.partition("-")[0].removesuffix(".dist-info").removesuffix(".egg-info")) == want]
+        if not found:
+            continue
+        rest = found[0].partition("-")[2]
+        if len(found) == 1 and rest.endswith(".dist-info"):
+            return rest.removesuffix(".dist-info")
+        return None  # an .egg-info, or two of them: importlib.metadata decides
+    return None
+
+
+def _normalized(name: str) -> str:
+    """A distribution name as PEP 503 compares them (runs of -, _ and . alike, any case)."""
+    out, last = [], ""
+    for ch in name.lower():
+        ch = "_" if ch in "-_." else ch
+        if not (ch == "_" and last == "_"):
+            out.append(ch)
+        last = ch
+    return "".join(out)
 
 def versions(fmt: str = "csv") -> dict[str, str]:
     out = {"blockrun": version("blockrun"), "python": platform.python_version(),

@@ -5,7 +5,8 @@ need: YAML, networkx, the C generator). The C library itself is the C backend's 
 build (engine/backends/c_backend.py: keyed by the source's SHA-256 and the compiler).
 
 An entry is found by a key made of everything that decides what compile produces: the
-format of this cache, blockrun's, Python's and numpy's versions, a fingerprint of the
+format of this cache, blockrun's, Python's and numpy's versions, the environment (sys.prefix: two
+virtual environments of one checkout do not share entries), a fingerprint of the
 engine's and the block library's source files (name, size, modification time: an edited
 checkout misses), the diagram's path (as given and resolved) and the SHA-256 of its text,
 the ``--set`` values, ``--t-end``/``--dt``/``--solver``, the limits in force and which
@@ -143,9 +144,9 @@ def _key(path: str, sets: dict, options: dict, fused: bool, c: bool) -> str | No
     except (DiagramError, OSError, RuntimeError):
         return None
     import numpy as np
-    from importlib.metadata import version  # run.json's versions import it all the same
+    from ..base.version import __version__
     from ..plan.codegen import MAX_FUSED_ELEMENTS
-    parts = [FORMAT, version("blockrun"), sys.version, np.__version__, code_fingerprint(), str(path), resolved,
+    parts = [FORMAT, __version__, sys.version, sys.prefix, np.__version__, code_fingerprint(), str(path), resolved,
              _sha(text), sorted((str(k), str(v)) for k, v in sets.items()),
              sorted((k, repr(v)) for k, v in options.items()), sorted(limits.current().items()), fused,
              c, MAX_FUSED_ELEMENTS]

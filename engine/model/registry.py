@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import difflib
-from importlib import metadata
 
 from .block import Block
 
@@ -28,6 +27,7 @@ def _load_entry_points() -> None:
     if _loaded:
         return
     _loaded = True
+    from importlib import metadata  # here, not at import: a cached run never looks a type up
     from .structural import STRUCTURAL
     for cls in STRUCTURAL:
         register(cls)

@@ -59,7 +59,7 @@ def acme(tmp_path, monkeypatch):
         return [*found, ours] if selection.get("group") == "blockrun.blocks" else found
 
     monkeypatch.syspath_prepend(str(tmp_path))
-    monkeypatch.setattr(registry.metadata, "entry_points", entry_points)
+    monkeypatch.setattr(metadata, "entry_points", entry_points)  # what the registry looks the group up in
     monkeypatch.setattr(registry, "_REGISTRY", dict(registry._REGISTRY))  # restored afterwards
     monkeypatch.setattr(registry, "_loaded", False)                        # look the group up again
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))          # numba's cache
