@@ -1,7 +1,7 @@
 """CSV lines of a float table in C: every number the text Python's ``repr`` gives it.
 
-`csv_lines` is `blockrun.engine.output.writers.csv_lines` (``",".join(map(repr, row))``)
-done by a small C library, about fifteen times faster: the run's signals.csv, 25,001 rows of 22
+`csv_lines` is `blockrun.engine.output.writers.csv_lines` (``",".join(map(repr, row))``, as
+ASCII bytes) done by a small C library, about fifteen times faster: the run's signals.csv, 25,001 rows of 22
 doubles for quad_fl, is otherwise most of a whole command on the C or numba backend.
 
 The digits are the shortest that read back as exactly the same double, the nearest to it when
@@ -31,7 +31,8 @@ POW5_BITS = 125        # the powers of five (and their inverses) are kept to thi
 INV_TABLE = 342        # 5^-q for 0 <= q < INV_TABLE (e2 >= 0)
 POS_TABLE = 326        # 5^i  for 0 <= i < POS_TABLE (e2 < 0)
 MAX_TEXT = 24          # the longest text of a double: -2.2250738585072014e-308
-VERSION = "2"          # of the C below: part of the library's cache key
+SLACK = 64             # bytes past the last text that format_double may write (it writes up to 40 from a text's start)
+VERSION = "4"          # of the C below: part of the library's cache key
 
 
 def _pow5bits(e: int) -> int:
@@ -159,7 +160,8 @@ static int shortest(uint64_t mantissa, uint32_t exponent, uint64_t *out) {
     return e10 + removed;
 }
 
-/* The repr of `d` at `p`; returns the end. */
+/* The repr of `d` at `p`; returns the end. It may write up to 40 bytes from `p` (the text is
+   at most 24; what follows the end is written over by the next text). */
 static char *format_double(double d, char *p) {
     uint64_t bits;
     memcpy(&bits, &d, 8);
@@ -176,8 +178,11 @@ static char *format_double(double d, char *p) {
     if (exponent == 0 && mantissa == 0) { memcpy(p, "0.0", 3); return p + 3; }
     uint64_t digits;
     const int32_t e = shortest(mantissa, exponent, &digits);
-    char buf[20];
-    char *q = buf + 20;  /* the digits, written from the last, two at a time */
+    /* The digits end at buf + 20, written from the last, two at a time; the copies below are of
+       fixed sizes (moves, not calls) and may write past the text's end (the caller's buffer
+       has room) and read past the digits (buf has room): only the text's bytes are kept. */
+    char buf[48];
+    char *q = buf + 20;
     while (digits >= 100) {
         const uint32_t r = (uint32_t)(digits % 100);
         digits /= 100;
@@ -190,7 +195,7 @@ static char *format_double(double d, char *p) {
     const int32_t point = n + e;  /* the value is 0.<s> * 10^point */
     if (point <= -4 || point > 16) {
         *p++ = s[0];
-        if (n > 1) { *p++ = '.'; memcpy(p, s + 1, (size_t)(n - 1)); p += n - 1; }
+        if (n > 1) { *p++ = '.'; memcpy(p, s + 1, 16); p += n - 1; }
         *p++ = 'e';
         int32_t x = point - 1;
         if (x < 0) { *p++ = '-'; x = -x; } else *p++ = '+';
@@ -198,31 +203,37 @@ static char *format_double(double d, char *p) {
         else { *p++ = (char)('0' + x / 10); }
         *p++ = (char)('0' + x % 10);
     } else if (point <= 0) {
-        *p++ = '0'; *p++ = '.';
-        memset(p, '0', (size_t)(-point)); p += -point;
-        memcpy(p, s, (size_t)n); p += n;
+        memcpy(p, "0.0000", 6); p += 2 - point;  /* 0. and up to four zeros */
+        memcpy(p, s, 20); p += n;
     } else if (point >= n) {
-        memcpy(p, s, (size_t)n); p += n;
-        memset(p, '0', (size_t)(point - n)); p += point - n;
+        memcpy(p, s, 20); p += n;
+        memcpy(p, "0000000000000000", 16); p += point - n;
         *p++ = '.'; *p++ = '0';
     } else {
-        memcpy(p, s, (size_t)point); p += point;
-        *p++ = '.';
-        memcpy(p, s + point, (size_t)(n - point)); p += n - point;
+        memcpy(p, s, 20);
+        memcpy(p + point + 1, s + point, 20);
+        p[point] = '.';
+        p += n + 1;
     }
     return p;
 }
 
-/* The CSV lines of a C-ordered rows x cols table into `out` (at least rows*cols*(MAX+1) bytes); returns their length. */
-int64_t br_csv_lines(const double *table, int64_t rows, int64_t cols, char *out) {
+/* The CSV lines of a C-ordered rows x cols table into `out` (at least rows*(cols+1)*(MAX+1)
+   bytes and SLACK more: format_double writes past a text's end), each row after first[r]
+   when `first` is not NULL (a time column kept apart); returns their length. */
+int64_t br_csv_lines(const double *first, const double *table, int64_t rows, int64_t cols, char *out) {
     char *p = out;
     for (int64_t r = 0; r < rows; ++r) {
         const double *row = table + r * cols;
+        if (first != 0) {
+            p = format_double(first[r], p);
+            *p++ = cols > 0 ? ',' : '\n';
+        }
         for (int64_t c = 0; c < cols; ++c) {
             p = format_double(row[c], p);
             *p++ = c + 1 < cols ? ',' : '\n';
         }
-        if (cols == 0) *p++ = '\n';
+        if (cols == 0 && first == 0) *p++ = '\n';
     }
     return (int64_t)(p - out);
 }
@@ -246,26 +257,34 @@ def _library() -> Callable | None:
     except (CompilerUnavailable, OSError):  # no compiler, or a library that does not load: the Python writer
         return None
     fn = lib.br_csv_lines
-    fn.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64, ctypes.c_void_p]
+    fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64, ctypes.c_void_p]
     fn.restype = ctypes.c_int64
     return fn
 
 
-def csv_lines(table: np.ndarray) -> str:
-    """The rows of a 2-D table as CSV lines, each number as ``repr`` writes it (see the module);
-    the Python writer when the library is not there."""
+def csv_lines(table: np.ndarray, first: np.ndarray | None = None) -> memoryview | bytes:
+    """The rows of a 2-D table as CSV lines in ASCII, each number as ``repr`` writes it (see the
+    module), each row after its value in `first` when given (the time column, not joined to the
+    table first); the Python writer's bytes when the library is not there. The C text is a view
+    of the buffer it was written into: a binary file writes it without a copy."""
     fn = _library()
     t = np.ascontiguousarray(table, dtype=np.float64)
     if fn is None or t.ndim != 2:
         from ..output.writers import csv_lines as python_lines
-        return python_lines(t)
+        return python_lines(t, first)
     rows, cols = t.shape
-    buf = np.empty(max(rows * (cols * (MAX_TEXT + 1) + 1), 1), dtype=np.uint8)  # (not zeroed: written before read)
-    n = fn(t.ctypes.data, rows, cols, buf.ctypes.data)
-    return str(memoryview(buf)[:n], "ascii")  # one copy, into the str
+    head = None
+    if first is not None:
+        head = np.ascontiguousarray(first, dtype=np.float64).reshape(-1)
+        if len(head) != rows:
+            raise ValueError(f"first column: {len(head)} values for {rows} rows")
+    width = cols + (head is not None)
+    buf = np.empty(rows * (width * (MAX_TEXT + 1) + 1) + SLACK, dtype=np.uint8)  # (not zeroed: written before read)
+    n = fn(None if head is None else head.ctypes.data, t.ctypes.data, rows, cols, buf.ctypes.data)
+    return memoryview(buf)[:n]
 
 
-def formatter() -> Callable[[np.ndarray], str]:
+def formatter() -> Callable[..., memoryview | bytes]:
     """`csv_lines` when its library builds and loads here, else the Python writer's."""
     if _library() is not None:
         return csv_lines

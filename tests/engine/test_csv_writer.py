@@ -18,12 +18,23 @@ TRICKY = [0.0, -0.0, 5e-324, -5e-324, 2.2250738585072014e-308, 2.225073858507201
 
 
 @pytest.fixture(params=["python", "c"])
-def csv_lines(request):
-    """Each writer; the C one must build here (CI installs a compiler)."""
+def writer(request):
+    """Each writer as it is (bytes-like ASCII); the C one must build here (CI installs a compiler)."""
     if request.param == "python":
         return writers.csv_lines
     assert csvtext.formatter() is csvtext.csv_lines, "the C formatter did not build"
     return csvtext.csv_lines
+
+
+@pytest.fixture
+def csv_lines(writer):
+    """Each writer's lines as a str."""
+    return lambda table, first=None: text(writer(table, first))
+
+
+def text(lines) -> str:
+    assert isinstance(lines, (bytes, memoryview))
+    return bytes(lines).decode("ascii")
 
 
 def read_back(text: str) -> list[list[float]]:
@@ -62,9 +73,16 @@ def test_booleans_and_integers_are_written_as_floats_and_no_rows_as_nothing(csv_
     assert csv_lines(np.zeros((0, 4))) == ""
 
 
-def test_the_stream_writes_time_then_the_columns(tmp_path, csv_lines):
+def test_a_first_column_is_written_before_each_row(csv_lines):
+    table = np.array([[0.5, -0.0], [1e-05, math.nan]])
+    assert csv_lines(table, np.array([0.0, 0.001])) == "0.0,0.5,-0.0\n0.001,1e-05,nan\n"
+    assert csv_lines(np.zeros((2, 0)), np.array([1.0, 2.5])) == "1.0\n2.5\n"
+    assert csv_lines(np.zeros((0, 3)), np.zeros(0)) == ""
+
+
+def test_the_stream_writes_time_then_the_columns(tmp_path, writer):
     path = tmp_path / "signals.csv"
-    stream = CsvStream(path, ["time", "a", "b"], csv_lines)
+    stream = CsvStream(path, ["time", "a", "b"], writer)
     stream.write(np.array([0.0, 0.001]), np.array([[TRICKY[2], TRICKY[3]], [TRICKY[6], TRICKY[9]]]))
     stream.write(np.array([0.002]), np.array([[True, 7]]))
     stream.close()
@@ -98,12 +116,13 @@ def _hard_cases() -> list[float]:
 def test_the_c_writer_is_repr_on_the_hard_cases_and_a_million_random_doubles():
     assert csvtext.formatter() is csvtext.csv_lines
     hard = np.array(_hard_cases())
-    assert csvtext.csv_lines(hard[:, None]) == _reprs(hard)
+    assert text(csvtext.csv_lines(hard[:, None])) == _reprs(hard)
     rng = np.random.default_rng(2024)
     bits = rng.integers(0, 2 ** 64 - 1, size=(125_000, 8), dtype=np.uint64, endpoint=True).view(np.float64)
-    assert csvtext.csv_lines(bits) == writers.csv_lines(bits)  # (NaN payloads and signs: 'nan', as repr)
+    assert bytes(csvtext.csv_lines(bits)) == writers.csv_lines(bits)  # (NaN payloads and signs: 'nan', as repr)
     walk = np.cumsum(rng.normal(size=(5000, 22)), axis=0) * 0.37  # a run's signals
-    assert csvtext.csv_lines(walk) == writers.csv_lines(walk)
+    assert bytes(csvtext.csv_lines(walk)) == writers.csv_lines(walk)
+    assert bytes(csvtext.csv_lines(walk[:, 1:], walk[:, 0])) == writers.csv_lines(walk)
 
 
 def test_without_a_compiler_the_python_writer_is_used(monkeypatch):
@@ -111,6 +130,6 @@ def test_without_a_compiler_the_python_writer_is_used(monkeypatch):
     csvtext._library.cache_clear()
     try:
         assert csvtext.formatter() is writers.csv_lines
-        assert csvtext.csv_lines(np.array([[0.1, -0.0]])) == "0.1,-0.0\n"
+        assert csvtext.csv_lines(np.array([[0.1, -0.0]])) == b"0.1,-0.0\n"
     finally:
         csvtext._library.cache_clear()
