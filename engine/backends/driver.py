@@ -108,6 +108,13 @@ class _Reference:
 
 
 def _finite(table: np.ndarray) -> bool:
+    """Every value of `table` finite: its sum, one pass without a table of flags (a NaN or an
+    Inf carries through a sum, so a finite sum says every value is), looked at value by value
+    only when the sum is not finite (a fault, or finite values that overflow it)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        total = np.sum(table)
+    if np.isfinite(total):
+        return True
     return bool(np.isfinite(table).all())
 
 

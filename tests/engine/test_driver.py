@@ -258,3 +258,17 @@ def test_cli_on_fault_warn_runs_on_the_backend_asked_for(tmp_path, capsys, backe
     main(["run", str(d), "--out", str(tmp_path / "i"), "--on-fault", "warn", "--backend", "interpreted",
           "--quiet"])
     assert (out / "signals.csv").read_bytes() == (tmp_path / "i" / "signals.csv").read_bytes()
+
+
+def test_the_finite_check_of_a_chunk_is_exact_also_when_its_sum_overflows():
+    table = np.ones((4, 3, 5))
+    assert driver._finite(table) and driver._finite(np.zeros((0, 3))) and driver._finite(np.array([[True, False]]))
+    for bad in (np.nan, np.inf, -np.inf):
+        t = table.copy()
+        t[2, 1, 3] = bad
+        assert not driver._finite(t)
+    huge = np.full((3, 4), 1e308)  # every value finite, their sum not: looked at value by value
+    with np.errstate(all="raise"):
+        assert driver._finite(huge)
+        huge[1, 2] = np.nan
+        assert not driver._finite(huge)
