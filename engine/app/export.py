@@ -146,7 +146,7 @@ def export_fmu(d: Any, output: Path, *, sets: dict | None = None, **options: Any
     parameters). Raises `DiagramError` for a diagram that cannot be exported."""
     from ..backends.ccompile import CompilerUnavailable, build_shared
     from ..plan.ccode import CUnavailable, generate_c
-    from ..plan.codegen import CodeTooLarge
+    from ..plan.sizecheck import CodeTooLarge
     from ..plan.compiler import compile
     from .fmi.model_description import guid, model_description  # here: xml.sax loads urllib
     from .runinfo import version

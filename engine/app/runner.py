@@ -87,7 +87,7 @@ def simulation_for(plan: Any, backend: str, code: Any = None, c_code: Any = None
             return sim
         backend = "fused"
     if backend in ("numba", "c"):
-        from ..plan.codegen import CodeTooLarge
+        from ..plan.sizecheck import CodeTooLarge
         from ..backends.numba_backend import BackendUnavailable, NumbaSimulation
         from ..backends.c_backend import CSimulation
         try:
@@ -97,7 +97,7 @@ def simulation_for(plan: Any, backend: str, code: Any = None, c_code: Any = None
             raise DiagramError(f"--backend {backend}: {exc}", Location("<command line>"),
                                hint="use --backend auto (the default: C where it can, else fused) or fused") from None
     if backend == "fused":
-        from ..plan.codegen import CodeTooLarge
+        from ..plan.sizecheck import CodeTooLarge
         from ..backends.fused import FusedSimulation
         try:
             return FusedSimulation(plan, code)

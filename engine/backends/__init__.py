@@ -42,7 +42,7 @@ def start(plan: Any, backend: str = "fused") -> Any:
         from .c_backend import CSimulation
         return CSimulation(plan)
     if backend == "fused":
-        from ..plan.codegen import CodeTooLarge
+        from ..plan.sizecheck import CodeTooLarge
         from .fused import FusedSimulation
         try:
             return FusedSimulation(plan)

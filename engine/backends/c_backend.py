@@ -61,7 +61,7 @@ def c_code(plan: Plan) -> Any:
     """The plan's generated C (a `CCode`), or a str saying why there is none (blocks without C
     code, a batch, signals wider than the generator takes): what the compile cache keeps."""
     from ..plan.ccode import CUnavailable, generate_c
-    from ..plan.codegen import CodeTooLarge
+    from ..plan.sizecheck import CodeTooLarge
     try:
         return generate_c(plan)
     except CUnavailable as exc:

@@ -145,7 +145,7 @@ def _key(path: str, sets: dict, options: dict, fused: bool, c: bool) -> str | No
         return None
     import numpy as np
     from ..base.version import __version__
-    from ..plan.codegen import MAX_FUSED_ELEMENTS
+    from ..plan.sizecheck import MAX_FUSED_ELEMENTS
     parts = [FORMAT, __version__, sys.version, sys.prefix, np.__version__, code_fingerprint(), str(path), resolved,
              _sha(text), sorted((str(k), str(v)) for k, v in sets.items()),
              sorted((k, repr(v)) for k, v in options.items()), sorted(limits.current().items()), fused,

@@ -33,12 +33,9 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from ..model.block import NUMPY_DTYPES
-from ..plan.codegen import check_size
 from ..plan.plan import Plan  # not ..plan.compiler: a cached run imports no compiler (YAML)
 from ..plan.layout import State, initial_state
 from . import driver
-from .numbacache import exec_module, place
-from .numbagen import NumbaGenerator
 from .simulation import Simulation, signal_id
 
 _DTYPES = NUMPY_DTYPES
@@ -83,6 +80,9 @@ def compile_numba(plan: Plan, directory: Path | None = None) -> NumbaCode:
     """Generate and compile the numba module of `plan` (raises `BackendUnavailable`, or
     `CodeTooLarge` for signals wider than the fused generator takes), with numba's disk cache in
     `directory` or the default cache folder if private (see `numbacache.place`), in memory otherwise."""
+    from ..plan.sizecheck import check_size  # (here: a C run, which is this class too, generates nothing)
+    from .numbacache import exec_module, place
+    from .numbagen import NumbaGenerator
     check_size(plan)
     try:
         import numba  # noqa: F401  (the optional `fast` extra)

@@ -36,6 +36,7 @@ from .batchcse import Reuse
 from .emitter import Emitter
 from .liveness import held_signals, live, producers, step_liveness
 from .numpycalls import NumpyCalls
+from .sizecheck import MAX_FUSED_ELEMENTS, CodeTooLarge, check_size  # noqa: F401  (part of this module's face)
 from .tracegen import derive, untraced
 from .tracegen import literal as _lit  # a Python literal that round-trips the value exactly
 
@@ -324,25 +325,6 @@ class FusedCode:
     xd_slices: dict
     held: dict          # signal id -> offset of its cells in H (sampled blocks)
     sha256: str
-
-
-#: Signal elements above which no fused code is generated: the generator writes one line per
-#: element, so 100,000 elements took 8-24 s and up to 2.9 GB to generate, against about 1 s for
-#: the whole run interpreted (whose numpy operations take a vector at a time). Measured on
-#: 2 cores: 11,000 elements 0.4 s, 41,000 1.5 s, 101,000 4.1 s of generation.
-MAX_FUSED_ELEMENTS = 20_000
-
-
-class CodeTooLarge(RuntimeError):
-    """The plan's signals have more elements than `MAX_FUSED_ELEMENTS`: run it interpreted."""
-
-
-def check_size(plan: Plan) -> None:
-    """Raise `CodeTooLarge` if `plan` is too wide for generated code (see `MAX_FUSED_ELEMENTS`)."""
-    elements = sum(s.size for s in plan.signals)
-    if elements > MAX_FUSED_ELEMENTS:
-        raise CodeTooLarge(f"the diagram's signals have {elements:,} elements; fused code (one line per "
-                           f"element) is generated up to {MAX_FUSED_ELEMENTS:,}")
 
 
 def generate(plan: Plan, batch: bool | None = None) -> FusedCode:

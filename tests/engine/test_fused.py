@@ -218,9 +218,9 @@ def test_signals_too_wide_for_generated_code_run_interpreted(tmp_path, monkeypat
     run.json records what ran, and numba refuses with the reason."""
     import json
 
-    from blockrun.engine.plan import codegen
+    from blockrun.engine.plan import codegen, sizecheck
     from blockrun.engine.app.cli import main
-    monkeypatch.setattr(codegen, "MAX_FUSED_ELEMENTS", 6)
+    monkeypatch.setattr(sizecheck, "MAX_FUSED_ELEMENTS", 6)  # what check_size reads
     path = tmp_path / "wide.yaml"
     path.write_text("blockrun: 1\nsimulation: {t_end: 0.01, dt: 0.001}\nblocks:\n"
                     "  c: {type: Constant, value: [1.0, 2.0, 3.0]}\n  g: {type: Gain, gain: 2.0, inputs: [c]}\n"

@@ -22,13 +22,15 @@ import json, os, sys
 from blockrun.engine.app.cli import main
 code = main(sys.argv[1:])
 print(json.dumps({"code": code, "blas": os.environ.get("OPENBLAS_NUM_THREADS"),
-                  "modules": sorted(m for m in ("importlib.metadata", "yaml", "networkx", "email") if m in sys.modules)}))
+                  "modules": sorted(m for m in ("importlib.metadata", "yaml", "networkx", "email",
+                                                "blockrun.engine.plan.codegen", "blockrun.engine.backends.numbagen")
+                                    if m in sys.modules)}))
 """
 
 
-def _probe(tmp_path: Path, env: dict[str, str]) -> dict:
+def _probe(tmp_path: Path, env: dict[str, str], backend: str = "fused") -> dict:
     args = [sys.executable, "-c", PROBE, "diagrams/quad_fl.yaml", "--t-end", "0.002", "--quiet",
-            "--out", str(tmp_path / "out"), "--backend", "fused"]
+            "--out", str(tmp_path / "out"), "--backend", backend]
     base = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")}
     cache = {"XDG_CACHE_HOME": str(tmp_path / "cache"), "BLOCKRUN_COMPILE_CACHE": "1"}  # conftest turns it off
     done = subprocess.run(args, cwd=ROOT, env={**base, **cache, **env},
@@ -41,7 +43,10 @@ def test_the_command_runs_numpy_on_one_blas_thread_and_a_cached_run_skips_metada
     first = _probe(tmp_path, {})
     assert first["code"] == 0 and first["blas"] == "1"
     again = _probe(tmp_path, {})  # the compile cache's entry: no YAML, no networkx, no importlib.metadata
-    assert again["modules"] == [], again
+    assert again["modules"] == ["blockrun.engine.plan.codegen"], again  # (the cached fused code is a FusedCode)
+    _probe(tmp_path, {}, "c")
+    cached_c = _probe(tmp_path, {}, "c")  # and the C run generates nothing: no code generators
+    assert cached_c["modules"] == [], cached_c
     described = json.loads((tmp_path / "out" / "run.json").read_text())
     assert described["versions"]["blockrun"] == __version__ == metadata.version("blockrun")
     assert described["versions"]["numpy"] == metadata.version("numpy")
