@@ -3,7 +3,9 @@
 
 N = 1, 100 and 10,000 identical instances (fewer steps for the large batch), reported as
 CPU time per simulation-step, i.e. CPU time / (N * steps), against the hand-written batched
-numpy baseline (`quad_baseline.run_numpy`, state (18, N)) at the same N. Every instance's
+numpy baseline (`quad_baseline.run_numpy`, state (18, N)) at the same N; for the largest N also
+that loop keeping its 18 states every step (what keeping traces costs any program: the copies,
+and the kernel's zeroing of the fresh memory, 336 MB for 200 steps of 10,000 instances). Every instance's
 final z and psi are checked against the scalar Python baseline after the same steps.
 """
 from __future__ import annotations
@@ -68,6 +70,13 @@ def run(quick: bool) -> list[Row]:
         rows.append(Row(WORKLOAD, "numpy (hand-written, batched)", instances=n, steps=steps,
                         cpu_s_per_step=cpu / (n * steps), error=_final_error(S[2], S[8], steps),
                         error_what=f"at {steps * DT:g} s", note="quad_baseline.run_numpy, state (18, N)"))
+        if n == max(plan_steps):  # what keeping traces costs a hand-written loop too: context, not the target's baseline
+            cpu, kept = cpu_time(lambda: qb.run_numpy(steps, n, keep=True))
+            rows.append(Row(WORKLOAD, "numpy (hand-written, batched), keeping its state", instances=n, steps=steps,
+                            cpu_s_per_step=cpu / (n * steps), error=_final_error(kept[-1][2], kept[-1][8], steps),
+                            error_what=f"at {steps * DT:g} s",
+                            note="run_numpy(keep=True): the 18 states of every step kept, (steps + 1, 18, N)"))
+            del kept
     for r in rows:
         r.vs_numpy = ratio(r.cpu_s_per_step, per_step(rows, "numpy (hand-written, batched)", r.instances))
         r.x_real_time = ratio(DT, r.cpu_s_per_step)
@@ -111,4 +120,15 @@ def targets(rows: list[Row]) -> list[tuple[str, str, bool | None]]:
     return [(f"batch: N = {n:,} fused <= 1.5x the hand-written batched numpy per simulation-step",
              "" if r is None else f"{r:.2f}x", None if r is None else r <= 1.5),
             (f"batch: N = {n:,} fused <= 1.2x the hand-written batched numpy per simulation-step (issue 14)",
-             "" if r is None else f"{r:.2f}x", None if r is None else r <= 1.2)]
+             "" if r is None else f"{r:.2f}x", None if r is None else r <= 1.2)] + _kept_context(rows, n)
+
+
+def _kept_context(rows: list[Row], n: int) -> list[tuple[str, str, bool | None]]:
+    """The same ratio against the hand-written loop that also keeps its rows (context for the
+    target above, whose baseline keeps nothing; not the target's measure)."""
+    kept = per_step(rows, "numpy (hand-written, batched), keeping its state", n)
+    r = ratio(per_step(rows, "blockrun fused", n), kept)
+    if kept is None or r is None:
+        return []
+    return [("  context: the same against the hand-written loop keeping its 18 states every step",
+             f"{r:.2f}x", r <= 1.2)]

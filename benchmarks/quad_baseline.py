@@ -11,7 +11,8 @@ Three versions of one model:
   it by hand (the baseline the fused backend is measured against);
 - `run_numba`: the same `derivatives` function compiled with numba's @njit, with an @njit
   RK4 loop (import numba only when used);
-- `run_numpy`: a batch of N instances vectorized with numpy, state (18, N).
+- `run_numpy`: a batch of N instances vectorized with numpy, state (18, N) (optionally keeping
+  the state of every step).
 
 Timing follows the diagram's semantics: the sticks are read once per step at t_k (with the
 `Step` rounding tolerance 1e-9) and held over the RK4 stages; the hold set points are
@@ -334,9 +335,13 @@ def derivatives_batch(S, left_x, left_y, right_x, right_y, x_d, y_d):
     return out
 
 
-def run_numpy(n_steps: int, n: int, dt: float = DT) -> np.ndarray:
-    """`n_steps` RK4 steps of N = `n` identical instances; returns the final state (18, N)."""
+def run_numpy(n_steps: int, n: int, dt: float = DT, keep: bool = False) -> np.ndarray:
+    """`n_steps` RK4 steps of N = `n` identical instances; returns the final state (18, N).
+    With `keep`, the state at the start and after every step is kept in a (steps + 1, 18, N)
+    table, as a run records its rows (what keeping traces costs a hand-written loop: the copies
+    and the fresh memory), and that table is returned (its last row the final state)."""
     S = np.repeat(np.array(initial_state())[:, None], n, axis=1)
+    kept = np.empty((n_steps + 1, len(S), n)) if keep else None
     h2, h6 = 0.5 * dt, dt / 6.0
     row, last = 0, len(SCRIPT) - 1
     x_d = np.zeros(n)
@@ -352,5 +357,10 @@ def run_numpy(n_steps: int, n: int, dt: float = DT) -> np.ndarray:
         k2 = derivatives_batch(S + h2 * k1, lx, ly, rx, ry, x_d, y_d)
         k3 = derivatives_batch(S + h2 * k2, lx, ly, rx, ry, x_d, y_d)
         k4 = derivatives_batch(S + dt * k3, lx, ly, rx, ry, x_d, y_d)
+        if kept is not None:
+            kept[k] = S
         S = S + h6 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    if kept is not None:
+        kept[n_steps] = S
+        return kept
     return S
