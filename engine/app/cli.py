@@ -174,8 +174,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def _run_one(args: argparse.Namespace, sets: dict) -> int:
-    """A single run: the diagram loaded, compiled and its fused or C code generated (auto: C, and
-    fused only for a plan without C code), or all three from the compile cache
+    """A single run: the diagram loaded, compiled and its fused, C or numba code generated (auto:
+    C, and fused only for a plan without C code), or all of it from the compile cache
     (engine/backends/compilecache.py) when nothing they depend on changed."""
     from . import runner
     from ..backends.compilecache import compiled
@@ -183,14 +183,14 @@ def _run_one(args: argparse.Namespace, sets: dict) -> int:
     check_executor_options(args, None)
     with runner.cache_warnings_to_stderr():
         made = compiled(args.diagram, sets, options, fused=args.backend in ("fused", "auto"),
-                        c=args.backend in ("c", "auto"))
+                        c=args.backend in ("c", "auto"), numba=args.backend == "numba")
     d, plan = made.diagram, made.plan
     out = Path(args.out) if args.out else path_inside("out", d.name, "the output folder")
     _print_warnings(d, [plan], args)
     opts = run_options(args)
     if not args.force:
         runner.check_output_size(d, [plan], opts)
-    return runner.run_single(opts, d, plan, out, code=made.code, c_code=made.c)
+    return runner.run_single(opts, d, plan, out, code=made.code, c_code=made.c, numba_source=made.numba)
 
 
 def cmd_blocks(args: argparse.Namespace) -> int:

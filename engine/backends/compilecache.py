@@ -1,5 +1,5 @@
 """The compile cache: a diagram's loaded `Diagram`, compiled `Plan` and generated code (the fused
-Python and, for the C and auto backends, the C source), kept on disk so that running an
+Python; for the C and auto backends the C source; for numba the numba module's source), kept on disk so that running an
 unchanged diagram again skips loading, compiling and code generation (and the imports they
 need: YAML, networkx, the C generator). The C library itself is the C backend's to find or
 build (engine/backends/c_backend.py: keyed by the source's SHA-256 and the compiler).
@@ -10,7 +10,7 @@ virtual environments of one checkout do not share entries), a fingerprint of the
 engine's and the block library's source files (name, size, modification time: an edited
 checkout misses), the diagram's path (as given and resolved) and the SHA-256 of its text,
 the ``--set`` values, ``--t-end``/``--dt``/``--solver``, the limits in force and which
-code is wanted (fused, C; and up to what size fused code is generated). The entry itself lists the other files the diagram read (subsystem
+code is wanted (fused, C, numba; and up to what size fused code is generated). The entry itself lists the other files the diagram read (subsystem
 files, by SHA-256 of their text) and the source files of the block classes it uses (by size
 and modification time, for blocks from other packages); a hit re-checks all of them. Any
 mismatch, or an entry that does not read back exactly, is a miss: the diagram is compiled
@@ -22,7 +22,7 @@ An entry holds pickles and compiled code, so it is read only from a private fold
 nothing on the way writable by others), only from a regular file of yours not writable by
 others, and only after the SHA-256 written at its head matches what follows (a torn or
 corrupted file is a miss); the fused source's own SHA-256 is checked again before its code
-runs, and the C source's before it is handed to the C backend. Set ``BLOCKRUN_COMPILE_CACHE=0`` to switch the cache off.
+runs, and the C and numba sources' before they are handed to their backends. Set ``BLOCKRUN_COMPILE_CACHE=0`` to switch the cache off.
 """
 from __future__ import annotations
 
@@ -46,7 +46,7 @@ from ..base.textfile import read_text
 from .cachedir import private_cache_dir, untrusted_file, warn_once
 
 ENV = "BLOCKRUN_COMPILE_CACHE"
-FORMAT = 2                      # bump when what an entry holds changes
+FORMAT = 3                      # bump when what an entry holds changes
 MAGIC = b"blockrun-compile-cache"
 _WITHOUT = "every run loads and compiles its diagram (nothing is read from or written to disk)"
 _ENGINE_DIR = Path(__file__).resolve().parent.parent
@@ -57,13 +57,15 @@ class Compiled:
     """What a run needs before it steps: `diagram`, `plan`, `code` (the fused code, or None
     when not asked for or too large to generate), `c` (the C code: a `CCode`, or from the cache
     a namespace with its attributes; a str saying why the plan has none; None when not asked
-    for); `hit` says whether it came from the cache."""
+    for), `numba` (the numba module's `NumbaSource`; None when not asked for or when the plan
+    has none: the numba backend then says why); `hit` says whether it came from the cache."""
 
     diagram: Any
     plan: Any
     code: Any
     hit: bool
     c: Any = None
+    numba: Any = None
 
 
 @dataclass
@@ -97,19 +99,20 @@ def enabled() -> bool:
     return os.environ.get(ENV, "").strip().lower() not in ("0", "off", "no", "false")
 
 
-def compiled(path: str, sets: dict, options: dict, *, fused: bool, c: bool = False,
+def compiled(path: str, sets: dict, options: dict, *, fused: bool, c: bool = False, numba: bool = False,
              directory: str | os.PathLike | None = None) -> Compiled:
     """The diagram at `path` loaded and compiled with the params `sets` and `options` (t_end, dt,
-    solver), its fused code when `fused` and its C code when `c` (with both, the fused code only
-    for a plan without C code: what ``--backend auto`` runs then): from the cache when an entry
-    still matches, else built (and stored). Errors are those of `load` and `compile`."""
+    solver), its fused code when `fused`, its C code when `c` (with both, the fused code only
+    for a plan without C code: what ``--backend auto`` runs then) and its numba source when
+    `numba`: from the cache when an entry still matches, else built (and stored). Errors are
+    those of `load` and `compile`."""
     folder = private_cache_dir("compile", directory, without=_WITHOUT) if enabled() else None
-    key = _key(path, sets, options, fused, c) if folder is not None else None
+    key = _key(path, sets, options, fused, c, numba) if folder is not None else None
     if key is not None:
         found = _lookup(folder / f"{key}.bin")
         if found is not None:
             return found
-    made = _build(path, sets, options, fused, c)
+    made = _build(path, sets, options, fused, c, numba)
     if key is not None:
         _store(folder, f"{key}.bin", made)
     return made
@@ -136,7 +139,7 @@ def code_fingerprint() -> str:
     return h.hexdigest()
 
 
-def _key(path: str, sets: dict, options: dict, fused: bool, c: bool) -> str | None:
+def _key(path: str, sets: dict, options: dict, fused: bool, c: bool, numba: bool) -> str | None:
     """The entry's name, or None when the diagram cannot be read (loading it says why)."""
     try:
         text = read_text(path)
@@ -149,14 +152,14 @@ def _key(path: str, sets: dict, options: dict, fused: bool, c: bool) -> str | No
     parts = [FORMAT, __version__, sys.version, sys.prefix, np.__version__, code_fingerprint(), str(path), resolved,
              _sha(text), sorted((str(k), str(v)) for k, v in sets.items()),
              sorted((k, repr(v)) for k, v in options.items()), sorted(limits.current().items()), fused,
-             c, MAX_FUSED_ELEMENTS]
+             c, numba, MAX_FUSED_ELEMENTS]
     return hashlib.sha256(json.dumps(parts, default=repr).encode()).hexdigest()
 
 
 # -- building an entry ------------------------------------------------------------------------------
 
 
-def _build(path: str, sets: dict, options: dict, fused: bool, c: bool) -> Compiled:
+def _build(path: str, sets: dict, options: dict, fused: bool, c: bool, numba: bool) -> Compiled:
     from ..format.diagram import load
     from ..plan.codegen import CodeTooLarge, generate
     from ..plan.compiler import compile
@@ -171,7 +174,15 @@ def _build(path: str, sets: dict, options: dict, fused: bool, c: bool) -> Compil
             code = generate(plan)
         except CodeTooLarge:
             pass  # the runner says so and runs the interpreter
-    return Compiled(d, plan, code, False, c_code)
+    numba_code = None
+    if numba:
+        from ..plan.sizecheck import CodeTooLarge as TooLarge
+        from .numba_backend import BackendUnavailable, numba_source
+        try:
+            numba_code = numba_source(plan)
+        except (BackendUnavailable, TooLarge):
+            pass  # the numba backend says why when it runs
+    return Compiled(d, plan, code, False, c_code, numba_code)
 
 
 def _diagram_files(d: Any, seen: set[str]) -> None:
@@ -212,7 +223,8 @@ def _store(folder: Path, name: str, made: Compiled) -> None:
     try:
         files = [(f, _sha(read_text(f))) for f in sorted(subs - {top})]
         entry = {"files": files, "modules": _module_files(plan), "diagram": RunDiagram.of(d), "plan": plan,
-                 "code": None, "c": _c_entry(made.c)}
+                 "code": None, "c": _c_entry(made.c),
+                 "numba": None if made.numba is None else dict(vars(made.numba))}
         if code is not None:
             entry["code"] = _code_entry(code, plan)
         buffer = io.BytesIO()
@@ -264,6 +276,17 @@ def _c_code(entry: dict | None) -> Any:
     if _sha(fields["source"]) != fields["sha256"]:
         return _STALE
     return SimpleNamespace(**fields)
+
+
+def _numba_source(fields: dict | None) -> Any:
+    """The cached numba source (a `NumbaSource`), None when none was kept, `_STALE` if its
+    source is not the one hashed."""
+    if fields is None:
+        return None
+    if _sha(fields["source"]) != fields["sha256"]:
+        return _STALE
+    from .numba_backend import NumbaSource
+    return NumbaSource(**fields)
 
 
 _STALE = object()
@@ -330,7 +353,10 @@ def _lookup(file: Path) -> Compiled | None:
     c = _c_code(entry.get("c"))
     if c is _STALE:
         return None
-    return Compiled(entry["diagram"], entry["plan"], code, True, c)
+    numba = _numba_source(entry.get("numba"))
+    if numba is _STALE:
+        return None
+    return Compiled(entry["diagram"], entry["plan"], code, True, c, numba)
 
 
 def _still_matches(entry: dict) -> bool:

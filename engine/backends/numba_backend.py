@@ -76,20 +76,30 @@ class NumbaCode:
 _MODULES: dict[str, ModuleType] = {}
 
 
-def compile_numba(plan: Plan, directory: Path | None = None) -> NumbaCode:
-    """Generate and compile the numba module of `plan` (raises `BackendUnavailable`, or
-    `CodeTooLarge` for signals wider than the fused generator takes), with numba's disk cache in
-    `directory` or the default cache folder if private (see `numbacache.place`), in memory otherwise."""
+@dataclass
+class NumbaSource:
+    """A plan's generated numba module before numba compiles it (what the compile cache keeps):
+    the source and its SHA-256, and what the simulation needs to call it."""
+
+    source: str
+    sha256: str
+    columns: tuple          # (CF, CU), as NumbaCode.columns
+    n_xd: int
+    n_held: int
+    n_sig: int
+    width: int
+    host_slices: dict
+    xd_slices: dict
+    held: dict
+    sig_offsets: dict
+
+
+def numba_source(plan: Plan) -> NumbaSource:
+    """Generate the numba module of `plan` (numba itself is not needed for this): raises
+    `BackendUnavailable` naming the blocks without generated code, or `CodeTooLarge`."""
     from ..plan.sizecheck import check_size  # (here: a C run, which is this class too, generates nothing)
-    from .numbacache import exec_module, place
     from .numbagen import NumbaGenerator
     check_size(plan)
-    try:
-        import numba  # noqa: F401  (the optional `fast` extra)
-    except ImportError:
-        raise BackendUnavailable("the numba backend needs numba: pip install 'blockrun[fast]'") from None
-    from numba.core.errors import NumbaError
-
     gen = NumbaGenerator(plan)
     source = gen.generate_module()
     if gen.unsupported:
@@ -99,12 +109,34 @@ def compile_numba(plan: Plan, directory: Path | None = None) -> NumbaCode:
         raise BackendUnavailable(
             f"the numba backend cannot compile diagram {plan.name!r}: no generated code for "
             f"{listed}" + (f" ({why})" if why else ""), blocks=list(gen.unsupported))
-    sha = hashlib.sha256(source.encode()).hexdigest()
+    return NumbaSource(source, hashlib.sha256(source.encode()).hexdigest(), gen.columns(), gen.n_xd, gen.n_held,
+                       gen.n_sig, len(gen.record_cells()), dict(gen.host_slices), dict(gen.xd_slices),
+                       dict(gen.held), dict(gen.sig_offsets))
+
+
+def compile_numba(plan: Plan, directory: Path | None = None, source: NumbaSource | None = None) -> NumbaCode:
+    """Compile the numba module of `plan` (`source`: its `numba_source`, generated here when not
+    given, e.g. by the compile cache; raises `BackendUnavailable`, or `CodeTooLarge` for signals
+    wider than the fused generator takes), with numba's disk cache in `directory` or the
+    default cache folder if private (see `numbacache.place`), in memory otherwise."""
+    from ..plan.sizecheck import check_size
+    from .numbacache import exec_module, place
+    check_size(plan)
+    try:
+        import numba  # noqa: F401  (the optional `fast` extra)
+    except ImportError:
+        raise BackendUnavailable("the numba backend needs numba: pip install 'blockrun[fast]'") from None
+    from numba.core.errors import NumbaError
+
+    src = source if source is not None else numba_source(plan)
+    sha = src.sha256
+    if hashlib.sha256(src.source.encode()).hexdigest() != sha:
+        raise ValueError(f"the numba source of diagram {plan.name!r} is not the one its SHA-256 names")
     module = _MODULES.get(sha)
     if module is None:
-        path, njit = place(directory, sha, source)
+        path, njit = place(directory, sha, src.source)
         try:
-            module = exec_module(source, sha, path, njit)
+            module = exec_module(src.source, sha, path, njit)
         except NumbaError as exc:
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             where = path if path is not None else "in memory"
@@ -112,10 +144,10 @@ def compile_numba(plan: Plan, directory: Path | None = None) -> NumbaCode:
                                      f"{first}") from exc
         _MODULES[sha] = module
     file = getattr(module, "__file__", None)
-    return NumbaCode(source, Path(file) if file else None, sha, module.step, module.observe,
+    return NumbaCode(src.source, Path(file) if file else None, sha, module.step, module.observe,
                      module.run_chunk, getattr(module, "run_batch", None), getattr(module, "observe_batch", None),
-                     gen.columns(), gen.n_xd, gen.n_held, gen.n_sig, len(gen.record_cells()),
-                     dict(gen.host_slices), dict(gen.xd_slices), dict(gen.held), dict(gen.sig_offsets))
+                     src.columns, src.n_xd, src.n_held, src.n_sig, src.width,
+                     dict(src.host_slices), dict(src.xd_slices), dict(src.held), dict(src.sig_offsets))
 
 
 # -- the simulation ------------------------------------------------------------------------------------

@@ -318,3 +318,40 @@ def test_a_c_hit_imports_no_c_generator(cache, tmp_path, monkeypatch):
     assert "blockrun.engine.plan.cexpr" in first  # the first run generates the C ...
     assert second == [], second                   # ... the second does not
     assert json.loads((tmp_path / "o" / "run.json").read_text())["backend"] == "c"
+
+
+def _no_numba_generator(*args, **kwargs):
+    raise AssertionError("the numba generator ran on a cache hit")
+
+
+def test_a_numba_hit_generates_no_numba_code_and_writes_the_same_signals(cache, tmp_path, monkeypatch):
+    assert main(["main.yaml", "--out", "a", "--quiet", "--backend", "numba"]) == 0
+    from blockrun.engine.backends import numbagen
+    monkeypatch.setattr(numbagen.NumbaGenerator, "generate_module", _no_numba_generator)
+    assert main(["main.yaml", "--out", "b", "--quiet", "--backend", "numba"]) == 0
+    assert (tmp_path / "a" / "signals.csv").read_bytes() == (tmp_path / "b" / "signals.csv").read_bytes()
+    assert json.loads((tmp_path / "b" / "run.json").read_text())["backend"] == "numba"
+    assert main(["main.yaml", "--out", "f", "--quiet", "--backend", "fused"]) == 0  # an entry of its own
+    assert (tmp_path / "f" / "signals.csv").read_bytes() == (tmp_path / "b" / "signals.csv").read_bytes()
+    assert len(entries(cache)) == 2
+
+
+def test_numba_source_that_does_not_match_its_hash_is_a_miss(cache):
+    first = cc.compiled("main.yaml", {}, OPTIONS, fused=False, numba=True)
+    assert first.numba is not None and "def run_chunk" in first.numba.source
+
+    def plant(e):
+        e["numba"]["source"] += "\n# changed\n"
+    rewrite(entries(cache)[0], plant)
+    again = cc.compiled("main.yaml", {}, OPTIONS, fused=False, numba=True)
+    assert not again.hit and "changed" not in again.numba.source
+    assert cc.compiled("main.yaml", {}, OPTIONS, fused=False, numba=True).hit  # rewritten whole
+
+
+def test_a_plan_without_numba_code_keeps_no_numba_source_and_the_run_says_why(cache, tmp_path, monkeypatch, capsys):
+    from blockrun.engine.model import registry
+    monkeypatch.setattr(registry.get("Gain"), "not_traced", "a test's declaration")
+    made = cc.compiled("main.yaml", {}, OPTIONS, fused=False, numba=True)
+    assert made.numba is None
+    assert main(["main.yaml", "--out", "n", "--quiet", "--backend", "numba"]) == 2
+    assert "no generated code for osc.acc" in capsys.readouterr().err
