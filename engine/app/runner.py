@@ -74,8 +74,9 @@ def check_output_size(d: Any, plans: list[Any], opts: RunOptions, instances: int
 def simulation_for(plan: Any, backend: str, code: Any = None, c_code: Any = None, quiet: bool = False,
                    numba_source: Any = None) -> Any:
     """The backend's simulation of `plan` (`code`: the plan's fused code, `c_code`: its C code or
-    why it has none, `numba_source`: its numba module's source, if already generated). ``auto`` runs C where it can (engine/backends/auto.py),
-    else fused; a C build that fails says why on stderr (unless `quiet`) and runs fused."""
+    why it has none, `numba_source`: its numba module's source, if already generated). ``auto``
+    runs C where it can (engine/backends/auto.py), else fused; a C build that fails says why on
+    stderr (unless `quiet`) and runs fused."""
     if backend == "auto":
         from ..backends.auto import c_simulation
 
@@ -291,8 +292,8 @@ def prepare_folder(out: Path) -> outdir.OutputFolder:
 def run_single(opts: RunOptions, d: Any, plan: Any, out: Path, *, drive: Any = None,
                extra_info: dict | None = None, what: str = "", code: Any = None, c_code: Any = None,
                numba_source: Any = None) -> int:
-    """One run into `out` (`drive`, `extra_info`, `code`, `c_code` and `numba_source` as for `run_plan`; `what`
-    is added to the summary line)."""
+    """One run into `out` (`drive`, `extra_info`, `code`, `c_code` and `numba_source` as for
+    `run_plan`; `what` is added to the summary line)."""
     folder = prepare_folder(out)
     try:
         # signals that come while the figures are drawn or the folder is put in place wait for it

@@ -1,7 +1,7 @@
 """The compile cache: a diagram's loaded `Diagram`, compiled `Plan` and generated code (the fused
-Python; for the C and auto backends the C source; for numba the numba module's source), kept on disk so that running an
-unchanged diagram again skips loading, compiling and code generation (and the imports they
-need: YAML, networkx, the C generator). The C library itself is the C backend's to find or
+Python; for the C and auto backends the C source; for numba the numba module's source), kept
+on disk so that running an unchanged diagram again skips loading, compiling and code
+generation (and the imports they need: YAML, networkx, the code generators). The C library itself is the C backend's to find or
 build (engine/backends/c_backend.py: keyed by the source's SHA-256 and the compiler).
 
 An entry is found by a key made of everything that decides what compile produces: the
@@ -22,7 +22,8 @@ An entry holds pickles and compiled code, so it is read only from a private fold
 nothing on the way writable by others), only from a regular file of yours not writable by
 others, and only after the SHA-256 written at its head matches what follows (a torn or
 corrupted file is a miss); the fused source's own SHA-256 is checked again before its code
-runs, and the C and numba sources' before they are handed to their backends. Set ``BLOCKRUN_COMPILE_CACHE=0`` to switch the cache off.
+runs, and the C and numba sources' before they are handed to their backends. Set
+``BLOCKRUN_COMPILE_CACHE=0`` to switch the cache off.
 """
 from __future__ import annotations
 
