@@ -5,8 +5,9 @@ N = 1, 100 and 10,000 identical instances (fewer steps for the large batch), rep
 CPU time per simulation-step, i.e. CPU time / (N * steps), against the hand-written batched
 numpy baseline (`quad_baseline.run_numpy`, state (18, N)) at the same N; for the largest N also
 that loop keeping its 18 states every step (what keeping traces costs any program: the copies,
-and the kernel's zeroing of the fresh memory, 336 MB for 200 steps of 10,000 instances). Every instance's
-final z and psi are checked against the scalar Python baseline after the same steps.
+and the kernel's zeroing of the fresh memory, 336 MB for 200 steps of 10,000 instances).
+Every instance's final z and psi are checked against the scalar Python baseline after the
+same steps.
 """
 from __future__ import annotations
 
@@ -70,7 +71,7 @@ def run(quick: bool) -> list[Row]:
         rows.append(Row(WORKLOAD, "numpy (hand-written, batched)", instances=n, steps=steps,
                         cpu_s_per_step=cpu / (n * steps), error=_final_error(S[2], S[8], steps),
                         error_what=f"at {steps * DT:g} s", note="quad_baseline.run_numpy, state (18, N)"))
-        if n == max(plan_steps):  # what keeping traces costs a hand-written loop too: context, not the target's baseline
+        if n == max(plan_steps):  # what keeping traces costs a hand-written loop: context, not the baseline
             cpu, kept = cpu_time(lambda: qb.run_numpy(steps, n, keep=True))
             rows.append(Row(WORKLOAD, "numpy (hand-written, batched), keeping its state", instances=n, steps=steps,
                             cpu_s_per_step=cpu / (n * steps), error=_final_error(kept[-1][2], kept[-1][8], steps),
