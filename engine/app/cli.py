@@ -190,7 +190,7 @@ def _run_one(args: argparse.Namespace, sets: dict) -> int:
     opts = run_options(args)
     if not args.force:
         runner.check_output_size(d, [plan], opts)
-    return runner.run_single(opts, d, plan, out, code=made.code, c_code=made.c, numba_source=made.numba)
+    return runner.run_single(opts, d, plan, out, generated=made)
 
 
 def cmd_blocks(args: argparse.Namespace) -> int:

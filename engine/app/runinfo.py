@@ -6,6 +6,7 @@ from __future__ import annotations
 import hashlib
 import os
 import platform
+import re
 import sys
 from datetime import datetime, timezone
 from pathlib import Path
@@ -46,26 +47,22 @@ def _dist_info_version(dist: str) -> str | None:
                 names = _listings[entry] = os.listdir(entry or ".")
             except OSError:
                 names = _listings[entry] = []
-        found = [n for n in names if n.endswith((".dist-info", ".egg-info"))
-                 and _normalized(n.partition("-")[0].removesuffix(".dist-info").removesuffix(".egg-info")) == want]
+        found = []  # (kind, NAME-VERSION) of the metadata folders of `dist` here
+        for n in names:
+            stem, _, kind = n.rpartition(".")
+            if kind in ("dist-info", "egg-info") and _normalized(stem.partition("-")[0]) == want:
+                found.append((kind, stem))
         if not found:
             continue
-        rest = found[0].partition("-")[2]
-        if len(found) == 1 and rest.endswith(".dist-info"):
-            return rest.removesuffix(".dist-info")
+        if len(found) == 1 and found[0][0] == "dist-info" and "-" in found[0][1]:
+            return found[0][1].partition("-")[2]
         return None  # an .egg-info, or two of them: importlib.metadata decides
     return None
 
 
 def _normalized(name: str) -> str:
     """A distribution name as PEP 503 compares them (runs of -, _ and . alike, any case)."""
-    out, last = [], ""
-    for ch in name.lower():
-        ch = "_" if ch in "-_." else ch
-        if not (ch == "_" and last == "_"):
-            out.append(ch)
-        last = ch
-    return "".join(out)
+    return re.sub(r"[-_.]+", "_", name).lower()
 
 def versions(fmt: str = "csv") -> dict[str, str]:
     out = {"blockrun": version("blockrun"), "python": platform.python_version(),

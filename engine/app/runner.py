@@ -71,12 +71,13 @@ def check_output_size(d: Any, plans: list[Any], opts: RunOptions, instances: int
                        hint=f"record every K-th step with --record-every {k} (or more), record fewer signals, "
                             f"or pass --force to write it anyway (or raise it: --limit output_bytes=N)")
 
-def simulation_for(plan: Any, backend: str, code: Any = None, c_code: Any = None, quiet: bool = False,
-                   numba_source: Any = None) -> Any:
-    """The backend's simulation of `plan` (`code`: the plan's fused code, `c_code`: its C code or
-    why it has none, `numba_source`: its numba module's source, if already generated). ``auto``
-    runs C where it can (engine/backends/auto.py), else fused; a C build that fails says why on
-    stderr (unless `quiet`) and runs fused."""
+def simulation_for(plan: Any, backend: str, generated: Any = None, quiet: bool = False) -> Any:
+    """The backend's simulation of `plan`; `generated`, when given, is its code already at hand
+    (the compile cache's `Compiled`: `code` the fused code, `c` the C code or why it has none,
+    `numba` the numba module's source; a None attribute is generated here). ``auto`` runs C
+    where it can (engine/backends/auto.py), else fused; a C build that fails says why on stderr
+    (unless `quiet`) and runs fused."""
+    code, c_code, numba_source = (getattr(generated, k, None) for k in ("code", "c", "numba"))
     if backend == "auto":
         from ..backends.auto import c_simulation
 
@@ -157,21 +158,20 @@ class Outcome:
     write_error: OutputError | None = None  # writing the output failed (nothing of it is kept)
 
 def run_plan(opts: RunOptions, d: Any, plan: Any, out: Path, requested: list[str],
-             label: str = "", extra_info: dict | None = None, drive: Any = None, code: Any = None,
-             c_code: Any = None, numba_source: Any = None) -> Outcome:
+             label: str = "", extra_info: dict | None = None, drive: Any = None,
+             generated: Any = None) -> Outcome:
     """Run `plan` and write its signals (one instance) or instance folders (a batch) and run.json
     into `out` (a private folder, see outdir.py). A failed write stops the run and is returned
     in `Outcome.write_error`, its partial files removed. `drive(sim, rec, progress, stop)`, when
     given, does the stepping instead of ``sim.run`` (the replay of a live flight's stick trace);
-    `code`, `c_code` and `numba_source` are the plan's fused code, C code and numba source when
-    already at hand (the compile cache)."""
+    `generated` is the plan's code when already at hand (the compile cache; see `simulation_for`)."""
     from ..output.progress import progress_for
     from ..output.parquet import ParquetStream
     from ..output.recording import Recording
     from ..output.writers import CsvStream
     from ..backends.csvtext import formatter as csv_formatter
     from ..base.units import header_units
-    sim = simulation_for(plan, opts.backend, code, c_code, opts.quiet, numba_source)
+    sim = simulation_for(plan, opts.backend, generated, opts.quiet)
     header = Recording(plan).header()
     units = header_units(header, plan.record_units)
     static = dict(run_info(opts, d, plan, header, units), **(extra_info or {}))
@@ -290,16 +290,15 @@ def prepare_folder(out: Path) -> outdir.OutputFolder:
     return folder
 
 def run_single(opts: RunOptions, d: Any, plan: Any, out: Path, *, drive: Any = None,
-               extra_info: dict | None = None, what: str = "", code: Any = None, c_code: Any = None,
-               numba_source: Any = None) -> int:
-    """One run into `out` (`drive`, `extra_info`, `code`, `c_code` and `numba_source` as for
-    `run_plan`; `what` is added to the summary line)."""
+               extra_info: dict | None = None, what: str = "", generated: Any = None) -> int:
+    """One run into `out` (`drive`, `extra_info` and `generated` as for `run_plan`; `what` is
+    added to the summary line)."""
     folder = prepare_folder(out)
     try:
         # signals that come while the figures are drawn or the folder is put in place wait for it
         with stop_on_signals() as requested:
             outcome = run_plan(opts, d, plan, folder.work, requested, drive=drive, extra_info=extra_info,
-                               code=code, c_code=c_code, numba_source=numba_source)
+                               generated=generated)
             if outcome.write_error is not None:
                 return failed_writing(folder, outcome.write_error, outcome.info)
             figures, plot_error = None, None

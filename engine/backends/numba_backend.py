@@ -79,7 +79,8 @@ _MODULES: dict[str, ModuleType] = {}
 @dataclass
 class NumbaSource:
     """A plan's generated numba module before numba compiles it (what the compile cache keeps):
-    the source and its SHA-256, and what the simulation needs to call it."""
+    the source and its SHA-256, and the layout of its arrays (fields of `NumbaCode` by the same
+    names)."""
 
     source: str
     sha256: str
@@ -128,10 +129,8 @@ def compile_numba(plan: Plan, directory: Path | None = None, source: NumbaSource
         raise BackendUnavailable("the numba backend needs numba: pip install 'blockrun[fast]'") from None
     from numba.core.errors import NumbaError
 
-    src = source if source is not None else numba_source(plan)
+    src = source if source is not None else numba_source(plan)  # (a cached one: its hash checked on reading)
     sha = src.sha256
-    if hashlib.sha256(src.source.encode()).hexdigest() != sha:
-        raise ValueError(f"the numba source of diagram {plan.name!r} is not the one its SHA-256 names")
     module = _MODULES.get(sha)
     if module is None:
         path, njit = place(directory, sha, src.source)
@@ -144,10 +143,9 @@ def compile_numba(plan: Plan, directory: Path | None = None, source: NumbaSource
                                      f"{first}") from exc
         _MODULES[sha] = module
     file = getattr(module, "__file__", None)
-    return NumbaCode(src.source, Path(file) if file else None, sha, module.step, module.observe,
-                     module.run_chunk, getattr(module, "run_batch", None), getattr(module, "observe_batch", None),
-                     src.columns, src.n_xd, src.n_held, src.n_sig, src.width,
-                     dict(src.host_slices), dict(src.xd_slices), dict(src.held), dict(src.sig_offsets))
+    return NumbaCode(**vars(src), path=Path(file) if file else None, step=module.step, observe=module.observe,
+                     run_chunk=module.run_chunk, run_batch=getattr(module, "run_batch", None),
+                     observe_batch=getattr(module, "observe_batch", None))
 
 
 # -- the simulation ------------------------------------------------------------------------------------
