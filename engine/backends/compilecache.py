@@ -274,7 +274,7 @@ def _c_code(entry: dict | None) -> Any:
     if "none" in entry:
         return str(entry["none"])
     fields = entry["fields"]
-    if _sha(fields["source"]) != fields["sha256"]:
+    if not _source_matches(fields):
         return _STALE
     return SimpleNamespace(**fields)
 
@@ -284,10 +284,15 @@ def _numba_source(fields: dict | None) -> Any:
     source is not the one hashed."""
     if fields is None:
         return None
-    if _sha(fields["source"]) != fields["sha256"]:
+    if not _source_matches(fields):
         return _STALE
     from .numba_backend import NumbaSource
     return NumbaSource(**fields)
+
+
+def _source_matches(fields: dict) -> bool:
+    """The generated source in `fields` is the one its ``sha256`` names (fused, C and numba alike)."""
+    return _sha(fields["source"]) == fields["sha256"]
 
 
 _STALE = object()
@@ -301,7 +306,7 @@ def _filename(plan: Any) -> str:
 def _fused_code(entry: dict, plan: Any) -> Any:
     """The cached fused code made runnable again, or None if its source is not the one hashed."""
     from ..plan.codegen import FusedCode
-    if _sha(entry["source"]) != entry["sha256"]:
+    if not _source_matches(entry):
         return None
     namespace = dict(entry["globals"])
     exec(marshal.loads(entry["bytecode"]), namespace)  # checked: private file, payload and source hashes
