@@ -195,7 +195,7 @@ def numeric_fields(model: type[BaseModel]) -> list[str]:
 
 
 #: An unsigned decimal number literal (what `parse` reads as one float, e.g. '5.0345', '1e-3', '42').
-_PLAIN_NUMBER = re.compile(r"(?:0|[1-9][0-9]*)(?:\.[0-9]*)?(?:[eE][-+]?[0-9]+)?|\.[0-9]+(?:[eE][-+]?[0-9]+)?")
+PLAIN_NUMBER = re.compile(r"(?:0|[1-9][0-9]*)(?:\.[0-9]*)?(?:[eE][-+]?[0-9]+)?|\.[0-9]+(?:[eE][-+]?[0-9]+)?")
 
 
 class Scope:
@@ -301,7 +301,7 @@ class Scope:
         kept: in one scope the same text always has the same value, so 10,000 blocks that share
         one expression evaluate (and are charged for) it once."""
         known = self._evaluated.get(source)
-        if known is None and len(source) <= 40 and _PLAIN_NUMBER.fullmatch(source.strip()):
+        if known is None and len(source) <= 40 and PLAIN_NUMBER.fullmatch(source.strip()):
             # a number written as text (a swept or drawn value): its value, as parsing would give,
             # without filling the parse cache with one entry per value
             limits.meter().charge(1)
@@ -333,6 +333,15 @@ class Scope:
         listed = ", ".join(known[:12]) + (f", ... ({len(known)} in all)" if len(known) > 12 else "")
         return (f"the params here are {listed}" if known else "this diagram has no params") + \
             "; numbers are written with digits (5, 2.5e-3), and functions as listed in docs/format.md"
+
+    def take_values(self, other: "Scope", changed: set[str]) -> None:
+        """Take the values and evaluated expressions of `other`, the same level's scope for
+        another batch instance, except those of the names in `changed` and the expressions
+        that refer to them: the caller knows the rest have the same values here
+        (engine/plan/batchelab.py)."""
+        self.values.update((k, v) for k, v in other.values.items() if k not in changed)
+        self._evaluated.update((text, known) for text, known in other._evaluated.items()
+                               if known[1].isdisjoint(changed))
 
     def evaluate_all(self) -> dict[str, Any]:
         return {n: self.get(n) for n in self.raw}

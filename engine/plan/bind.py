@@ -98,16 +98,24 @@ def _bind_params(fbs: Sequence[Sequence[FlatBlock]], i: int, n: int, dt: float, 
     fb0 = fbs[0][i]
     cls = type(fb0.block)
     numeric = numeric_fields(cls.Params)
-    for inst in range(1, n):
-        fbi = fbs[inst][i]
+    models = [inst[i].model for inst in fbs]
+    shared = all(m is fb0.model for m in models)  # most blocks of a batch: one model for all
+    for model in models:
+        if model is fb0.model:
+            continue
         for name in cls.Params.model_fields:
-            if name not in numeric and getattr(fbi.model, name) != getattr(fb0.model, name):
+            if name not in numeric and getattr(model, name) != getattr(fb0.model, name):
                 raise DiagramError(f"parameter '{name}' differs between batch instances; only numeric "
                                    "parameters can vary in a batch", fb0.spec.param_loc(name), path=fb0.path,
                                    hint="run the variants as separate simulations")
     values = {}
     for name in numeric:
-        rows = [getattr(fbs[k][i].model, name) for k in range(n)]
+        if shared:
+            value = getattr(fb0.model, name)
+            if value is not None:
+                values[name] = np.repeat(np.asarray(value, dtype=float)[np.newaxis], n, axis=0)
+            continue
+        rows = [getattr(m, name) for m in models]
         if any(r is None for r in rows):
             if not all(r is None for r in rows):
                 raise DiagramError(f"parameter '{name}' is set in some batch instances but not others",

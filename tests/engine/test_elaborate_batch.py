@@ -149,3 +149,59 @@ def test_a_number_written_as_text_has_the_value_parsing_gives(text: str) -> None
     got = Scope({}).expression_value(text)
     want = expr.evaluate(expr.parse(text), {})
     assert type(got) is type(want) and got == want
+
+
+CHAINED = """\
+blockrun: 1
+params: {a: 2.0, b: a * 2, c: 7.0}
+blocks:
+  c0: {type: Constant, value: 1}
+  sub:
+    type: Subsystem
+    params: {k: b, j: c + 1}
+    inputs: [c0]
+    diagram:
+      blockrun: 1
+      params: {k: 1.0, j: 1.0, kk: k * 2, jj: j * 3}
+      blocks:
+        u: {type: Inport}
+        g: {type: Gain, gain: kk, inputs: [u]}
+        h: {type: Gain, gain: jj, inputs: [u]}
+        e: {type: Gain, gain: jj + kk, inputs: [u]}
+        f: {type: Gain, gain: jj * 2, inputs: [u]}
+        inner:
+          type: Subsystem
+          params: {q: kk + 1, r: jj}
+          inputs: [u]
+          diagram:
+            blockrun: 1
+            params: {q: 0.0, r: 0.0}
+            blocks:
+              v: {type: Inport}
+              gq: {type: Gain, gain: q, inputs: [v]}
+              gr: {type: Gain, gain: r * 2, inputs: [v]}
+              w: {type: Outport, inputs: [gq]}
+        y: {type: Outport, inputs: [inner]}
+  s: {type: Sum, signs: "++", inputs: [c0, sub]}
+"""
+
+
+def test_a_changed_param_remakes_what_depends_on_it_through_chains_and_subsystems() -> None:
+    """Only what refers to `a`, directly or through b, the subsystem's k and kk, the nested
+    subsystem's q, is evaluated and made again; values that cannot differ (c, j, jj, r, and the
+    block expressions over them) are carried from the first instance."""
+    d = load_text(CHAINED)
+    cases = [{"a": "2.0"}, {"a": "3.0"}, {"a": "3.0 + 0"}, {"a": "5.0"}]
+    els = elaborate_batch(d, cases)
+    for got, ov in zip(els, cases):
+        _assert_equal(got, elaborate(d, ov))
+    gains = {fb.path: [fb2.model.gain for fb2 in (next(b for b in el.blocks if b.path == fb.path) for el in els)]
+             for fb in els[0].blocks if fb.spec.type == "Gain"}
+    assert gains["sub.g"] == [8.0, 12.0, 12.0, 20.0]
+    assert gains["sub.e"] == [32.0, 36.0, 36.0, 44.0]
+    assert gains["sub.inner.gq"] == [9.0, 13.0, 13.0, 21.0]
+    assert gains["sub.h"] == [24.0] * 4 and gains["sub.f"] == gains["sub.inner.gr"] == [48.0] * 4
+    for el in els[1:]:
+        blocks = {fb.path: fb for fb in el.blocks}
+        first = {fb.path: fb for fb in els[0].blocks}
+        assert {p for p in blocks if blocks[p] is not first[p]} == {"sub.g", "sub.e", "sub.inner.gq"}
