@@ -94,7 +94,7 @@ def derived_seed(base: int, draw: int, path: str) -> int:
 
 def seeded_blocks(plan: Any) -> list[str]:
     """The paths of the blocks with a `seed` param (their noise is reseeded per draw)."""
-    return [nd.path for nd in plan.nodes if "seed" in type(nd.block.params).model_fields]
+    return list(plan.seeds)
 
 
 def instances(grid: list[dict[str, str]] | None, n: int, varies: list[Vary], seed: int,

@@ -75,14 +75,7 @@ def versions(fmt: str = "csv") -> dict[str, str]:
 def seeds(plan: Any) -> dict[str, Any]:
     """The random seed of every block that has one (sensor noise), by block path; a seed that
     differs between batch instances is listed per instance."""
-    import numpy as np
-    found: dict[str, Any] = {}
-    for nd in plan.nodes:
-        if "seed" in type(nd.block.params).model_fields:
-            value = getattr(nd.p, "seed", None)
-            arr = np.asarray(nd.block.params.seed if value is None else value).reshape(-1)
-            found[nd.path] = int(arr[0]) if np.all(arr == arr[0]) else [int(v) for v in arr]
-    return found
+    return {path: values[0] if len(set(values)) == 1 else list(values) for path, values in plan.seeds.items()}
 
 def run_info(opts: RunOptions, d: Any, plan: Any, header: list[str], units: dict[str, str]) -> dict:
     """What run.json says about a run that is known before it starts (the rest is added at the end)."""

@@ -17,7 +17,7 @@ import numpy as np
 
 from . import driver
 from .simulation import Simulation, signal_id
-from ..model.block import NUMPY_DTYPES
+from ..model.dtypes import NUMPY_DTYPES
 from ..plan.codegen import FusedCode, generate
 from ..plan.plan import Plan
 from ..plan.layout import State, initial_state

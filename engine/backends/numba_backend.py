@@ -32,7 +32,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from ..model.block import NUMPY_DTYPES
+from ..model.dtypes import NUMPY_DTYPES
 from ..plan.plan import Plan  # not ..plan.compiler: a cached run imports no compiler (YAML)
 from ..plan.layout import State, initial_state
 from . import driver

@@ -20,7 +20,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from . import driver
-from ..model.block import NUMPY_DTYPES
+from ..model.dtypes import NUMPY_DTYPES
 from ..plan.plan import Node, Plan
 from ..base.errors import SimulationFault
 from ..plan.layout import State, initial_state

@@ -16,6 +16,7 @@ import functools
 import keyword
 import math
 import re
+import sys
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
 
@@ -88,6 +89,15 @@ class Expr:
 
     def __call__(self, env: Mapping[str, Any]) -> Any:
         return self._fn(env)
+
+    def __reduce__(self) -> tuple:
+        """Pickled as its text, checked again when read back (its function is a closure): with
+        no limits, which it passed when it was made (a compile cache entry, a Dask task)."""
+        return (_reparsed, (self.source,))
+
+
+def _reparsed(source: str) -> "Expr":
+    return _parse(source.strip(), sys.maxsize, sys.maxsize, sys.maxsize)
 
 
 def _describe(node: ast.AST) -> str:

@@ -27,13 +27,12 @@ from typing import Any, ClassVar, Sequence
 import numpy as np
 
 from ..base import names
+from .dtypes import DTYPES, NUMPY_DTYPES  # noqa: F401 - where blocks have always found them
 from .params import ParamsModel
 
 Shape = tuple
-DTYPES = ("float", "bool", "int", "any")
 #: `sample_time()` value meaning "the diagram's base step dt".
 INHERIT = -1.0
-NUMPY_DTYPES = {"float": np.float64, "bool": np.bool_, "int": np.int64}
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 from typing import Any, Sequence
 
+import numpy as np
+
 from ..base import limits
 from ..base.errors import DiagramError, Location
 from ..format.diagram import Diagram, load
@@ -89,7 +91,18 @@ def plan_from(diagram: Diagram, els: Sequence[Elaborated], instances: Sequence[d
         outports=outports, params=tuple(el.params for el in els), overrides=tuple(instances),
         names=_names(signals, el0, sig_of), source=diagram.file,
         record_units={col: stated.get(col) or signals[sid].unit for col, sid in record},
-        warnings=graph.warnings)
+        warnings=graph.warnings, seeds=_seeds(nodes, n))
+
+
+def _seeds(nodes: Sequence[Node], n: int) -> dict[str, tuple[int, ...]]:
+    """The noise seed of every block with a `seed` param, by path: one int per instance."""
+    out = {}
+    for nd in nodes:
+        if "seed" in type(nd.block.params).model_fields:
+            value = getattr(nd.p, "seed", None)
+            arr = np.asarray(nd.block.params.seed if value is None else value).reshape(-1)
+            out[nd.path] = tuple(int(v) for v in np.broadcast_to(arr, (n,)))
+    return out
 
 
 def _signals(graph: TypedGraph) -> tuple[Signal, ...]:

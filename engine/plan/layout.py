@@ -16,7 +16,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..model.block import NUMPY_DTYPES
+from ..model.dtypes import NUMPY_DTYPES
 
 
 @dataclass(frozen=True)

@@ -7,16 +7,20 @@ unit, the recorded columns and their units) is a plain field.
 from __future__ import annotations
 
 import math
+import pickle
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..base import limits
 from ..base.errors import Location
-from ..model.block import NUMPY_DTYPES, Block
+from ..model.dtypes import NUMPY_DTYPES
 from ..model.solvers import Tableau, steps_in
 from .layout import StateLayout
+
+if TYPE_CHECKING:
+    from ..model.block import Block
 
 
 @dataclass(frozen=True)
@@ -71,6 +75,31 @@ class Node:
     period: int                    # 0: continuous (every stage); m >= 1: sampled every m steps, held
     loc: Location = field(repr=False)
 
+    def __reduce__(self) -> tuple:
+        """Pickled with `block` and `p` as pickles of their own, read on first use: a plan read
+        back from the compile cache imports a block's module (and pydantic, its params models'
+        library) only when something asks for the block, which a cached run on C never does."""
+        state = {name: getattr(self, name) for name in self.__dataclass_fields__ if name not in _LAZY}
+        pickled = {name: pickle.dumps(getattr(self, name), protocol=pickle.HIGHEST_PROTOCOL) for name in _LAZY}
+        return (_unpickled_node, (state, pickled))
+
+    def __getattr__(self, name: str) -> Any:
+        pickled = self.__dict__.get("_pickled")
+        if pickled is None or name not in pickled:
+            raise AttributeError(f"'Node' object has no attribute {name!r}")
+        value = pickle.loads(pickled.pop(name))  # our own pickle, made by __reduce__
+        object.__setattr__(self, name, value)
+        return value
+
+
+_LAZY = ("block", "p")
+
+
+def _unpickled_node(state: dict, pickled: dict) -> Node:
+    node = object.__new__(Node)
+    node.__dict__.update(state, _pickled=pickled)
+    return node
+
 
 def _short(value: Any) -> str:
     text = repr(value)
@@ -106,6 +135,7 @@ class Plan:
     source: str = ""                       # the diagram's file ('<diagram>' for text)
     record_units: dict = field(repr=False, default_factory=dict)  # record column -> unit ("" unknown)
     warnings: tuple = field(repr=False, default=())  # compile's DiagramWarnings (units across wires)
+    seeds: dict = field(repr=False, default_factory=dict)  # block path -> its noise seed per instance (ints)
     layout: StateLayout = field(init=False, repr=False, compare=False)  # of a run's State (layout.py)
 
     def __post_init__(self) -> None:

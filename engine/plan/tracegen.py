@@ -17,7 +17,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..model.block import NUMPY_DTYPES
+from ..model.dtypes import NUMPY_DTYPES
 from ..model.noise import normal_of_counters
 from ..model.trace import Node, TraceError, Traced, _cells_of, refs, traced_param
 

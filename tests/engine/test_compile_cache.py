@@ -355,3 +355,38 @@ def test_a_plan_without_numba_code_keeps_no_numba_source_and_the_run_says_why(ca
     assert made.numba is None
     assert main(["main.yaml", "--out", "n", "--quiet", "--backend", "numba"]) == 2
     assert "no generated code for osc.acc" in capsys.readouterr().err
+
+
+def test_a_plan_read_back_loads_each_block_when_first_asked_and_runs_the_same():
+    """A pickled plan keeps each node's block and bound params as pickles of their own
+    (engine/plan/plan.py `Node`): read back, a node has neither until asked; then they equal
+    the originals, and the plan runs as the original does."""
+    import numpy as np
+    from blockrun.engine import FusedSimulation, compile, load
+    plan = compile(load(ROOT / "diagrams" / "quad_fl_sensors.yaml"), t_end=0.05)
+    back = pickle.loads(pickle.dumps(plan, protocol=pickle.HIGHEST_PROTOCOL))
+    assert all("block" not in vars(nd) and "p" not in vars(nd) for nd in back.nodes)
+    assert back.seeds == plan.seeds == {"imu": (0,), "gps": (1,), "baro": (2,), "mag": (3,)}
+    quad = next(nd for nd in back.nodes if nd.path == "quad")
+    original = next(nd for nd in plan.nodes if nd.path == "quad")
+    assert type(quad.block) is type(original.block) and quad.block.params == original.block.params
+    np.testing.assert_array_equal(quad.p.m, original.p.m)
+    assert "block" in vars(quad) and "p" in vars(quad)  # read once, then an attribute like any other
+    again = pickle.loads(pickle.dumps(back))           # a plan read back pickles again, read or not
+    runs = [FusedSimulation(p) for p in (plan, back, again)]
+    for sim in runs:
+        sim.run()
+    for sim in runs[1:]:
+        np.testing.assert_array_equal(sim.get_state().x, runs[0].get_state().x)
+    with pytest.raises(AttributeError):
+        quad.no_such_field
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "diagrams").glob("*.yaml")), ids=lambda p: p.stem)
+def test_every_shipped_diagram_can_be_kept_in_the_compile_cache(path):
+    """A plan that does not pickle is silently not kept (compilecache._store): every shipped
+    diagram's does, the Expression block's parsed expression included."""
+    from blockrun.engine import compile, load
+    plan = compile(load(path), t_end=0.01)
+    back = pickle.loads(pickle.dumps(plan, protocol=pickle.HIGHEST_PROTOCOL))
+    assert [(nd.path, type(nd.block)) for nd in back.nodes] == [(nd.path, type(nd.block)) for nd in plan.nodes]

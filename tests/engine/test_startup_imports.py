@@ -1,5 +1,6 @@
 """What the ``blockrun`` command imports and sets before numpy loads: one OpenBLAS thread unless
-the user chose (cli.one_blas_thread), no importlib.metadata on a cached run, and versions read
+the user chose (cli.one_blas_thread), no importlib.metadata and no pydantic on a cached run (the
+plan's blocks are read back only when asked for: engine/plan/plan.py `Node`), and versions read
 from dist-info folder names equal to importlib.metadata's."""
 from __future__ import annotations
 
@@ -22,7 +23,7 @@ import json, os, sys
 from blockrun.engine.app.cli import main
 code = main(sys.argv[1:])
 print(json.dumps({"code": code, "blas": os.environ.get("OPENBLAS_NUM_THREADS"),
-                  "modules": sorted(m for m in ("importlib.metadata", "yaml", "networkx", "email",
+                  "modules": sorted(m for m in ("importlib.metadata", "yaml", "networkx", "email", "pydantic",
                                                 "blockrun.engine.plan.codegen", "blockrun.engine.backends.numbagen")
                                     if m in sys.modules)}))
 """
@@ -42,7 +43,7 @@ def _probe(tmp_path: Path, env: dict[str, str], backend: str = "fused") -> dict:
 def test_the_command_runs_numpy_on_one_blas_thread_and_a_cached_run_skips_metadata(tmp_path):
     first = _probe(tmp_path, {})
     assert first["code"] == 0 and first["blas"] == "1"
-    again = _probe(tmp_path, {})  # the compile cache's entry: no YAML, no networkx, no importlib.metadata
+    again = _probe(tmp_path, {})  # the compile cache's entry: no YAML, networkx, importlib.metadata, pydantic
     assert again["modules"] == ["blockrun.engine.plan.codegen"], again  # (the cached fused code is a FusedCode)
     _probe(tmp_path, {}, "c")
     cached_c = _probe(tmp_path, {}, "c")  # and the C run generates nothing: no code generators
