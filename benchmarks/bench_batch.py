@@ -1,5 +1,7 @@
 """Workload 3: quad_fl.yaml as a batch, `compile(load(...), batch=N)` stepped by FusedSimulation
-(and, for the largest N, by NumbaSimulation on 1 thread and on every core).
+(and, for the largest N, by CSimulation -- what the default backend, auto, runs where a C
+compiler is found: each instance on the scalar C code -- and by NumbaSimulation on 1 thread and
+on every core).
 
 N = 1, 100 and 10,000 identical instances (fewer steps for the large batch), reported as
 CPU time per simulation-step, i.e. CPU time / (N * steps), against the hand-written batched
@@ -63,6 +65,7 @@ def run(quick: bool) -> list[Row]:
             rows.append(Row(WORKLOAD, "blockrun fused, step()", instances=n, steps=steps,
                             cpu_s_per_step=cpu / (n * steps), note="no recording"))
         del sim, rec
+    rows += _c_rows(diagram, max(plan_steps), plan_steps[max(plan_steps)])
     rows += _numba_rows(diagram, max(plan_steps), plan_steps[max(plan_steps)])
     for n, steps in plan_steps.items():
         if n == 1:
@@ -82,6 +85,31 @@ def run(quick: bool) -> list[Row]:
         r.vs_numpy = ratio(r.cpu_s_per_step, per_step(rows, "numpy (hand-written, batched)", r.instances))
         r.x_real_time = ratio(DT, r.cpu_s_per_step)
     return rows
+
+
+def _c_rows(diagram, n: int, steps: int) -> list[Row]:
+    """The C backend on the largest batch (auto's choice where a C compiler is found)."""
+    from blockrun.engine import compile
+    from blockrun.engine.backends.c_backend import CSimulation
+    from blockrun.engine.backends.numba_backend import BackendUnavailable
+    t0 = time.process_time()
+    try:
+        sim = CSimulation(compile(diagram, batch=n))
+    except BackendUnavailable:  # no C compiler here
+        return []
+    build = time.process_time() - t0
+
+    def run_batch(sim=sim):
+        sim.reset()
+        return sim.run(steps * DT)
+    cpu, rec = cpu_time(run_batch)
+    z, psi = rec.column("z")[-1], rec.column("psi")[-1]
+    return [Row(WORKLOAD, C_ROW, instances=n, steps=steps, cpu_s_per_step=cpu / (n * steps),
+                error=_final_error(z, psi, steps), error_what=f"at {steps * DT:g} s",
+                note=f"CSimulation.run (records 21 signals); compile + C {build:.2f} s CPU (library cached)")]
+
+
+C_ROW = "blockrun c (the default, auto)"
 
 
 def _numba_rows(diagram, n: int, steps: int) -> list[Row]:
@@ -117,11 +145,17 @@ def _numba_rows(diagram, n: int, steps: int) -> list[Row]:
 
 def targets(rows: list[Row]) -> list[tuple[str, str, bool | None]]:
     n = max(r.instances for r in rows)
-    r = ratio(per_step(rows, "blockrun fused", n), per_step(rows, "numpy (hand-written, batched)", n))
-    return [(f"batch: N = {n:,} fused <= 1.5x the hand-written batched numpy per simulation-step",
-             "" if r is None else f"{r:.2f}x", None if r is None else r <= 1.5),
-            (f"batch: N = {n:,} fused <= 1.2x the hand-written batched numpy per simulation-step (issue 14)",
-             "" if r is None else f"{r:.2f}x", None if r is None else r <= 1.2)] + _kept_context(rows, n)
+    numpy = per_step(rows, "numpy (hand-written, batched)", n)
+    r = ratio(per_step(rows, "blockrun fused", n), numpy)
+    c = ratio(per_step(rows, C_ROW, n), numpy)
+    out = [(f"batch: N = {n:,} fused <= 1.5x the hand-written batched numpy per simulation-step",
+            "" if r is None else f"{r:.2f}x", None if r is None else r <= 1.5),
+           (f"batch: N = {n:,} fused <= 1.2x the hand-written batched numpy per simulation-step",
+            "" if r is None else f"{r:.2f}x", None if r is None else r <= 1.2)] + _kept_context(rows, n)
+    if c is not None:
+        out.append((f"batch: N = {n:,} on the default backend (auto: C) <= 1.2x the hand-written batched "
+                    f"numpy per simulation-step (issue 14)", f"{c:.2f}x", c <= 1.2))
+    return out
 
 
 def _kept_context(rows: list[Row], n: int) -> list[tuple[str, str, bool | None]]:

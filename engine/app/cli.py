@@ -100,7 +100,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 def run_backend(args: argparse.Namespace) -> str:
     """``blockrun run``'s backend: --backend, else $BLOCKRUN_BACKEND, else auto; auto is fused
-    for a batch, a sweep or a replay (C runs one instance), and where no C compiler is found."""
+    for a replay and where no C compiler is found (and for a sweep run one by one: `cmd_run`)."""
     from ..backends import BACKENDS, ENV
     backend = args.backend
     if backend is None:
@@ -112,8 +112,7 @@ def run_backend(args: argparse.Namespace) -> str:
                                     f"--backend overrides it")
     if backend == "auto":
         from ..backends.auto import may_use_c
-        one = not (args.sticks or args.sweep or args.sweep_file or args.monte_carlo or args.vary)
-        if not (one and may_use_c()):
+        if args.sticks or not may_use_c():
             backend = "fused"
     return backend
 
@@ -145,7 +144,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     check_executor_options(args, instances)
     from .sweeprun import runs_one_by_one
     small = instances is not None and runs_one_by_one(len(instances), opts.keep_traces)
-    opts = dataclasses.replace(opts, instance_folders=small or not opts.trace_dataset)
+    opts = dataclasses.replace(opts, instance_folders=small or not opts.trace_dataset,
+                               # one by one, each instance would build a C library of its own
+                               backend="fused" if small and opts.backend == "auto" else opts.backend)
     if small and args.executor == "local":
         plans = [compile(d, params={**sets, **inst}, **options) for inst in instances]
         _print_warnings(d, plans, args)

@@ -113,15 +113,24 @@ def _run(d: Any, plan: Any, sim: Any, record_every: int, on_fault: str, keep: bo
 def _batch_simulation(plan: Any, backend: str) -> Any:
     """`plan` on the batch code of `backend`, also for a chunk of one instance: batch code (numpy
     arithmetic) rounds as the whole batch does, where scalar code (the math module) may differ
-    in an ulp (docs/semantics.md#backends). ``numba`` runs each instance on the compiled scalar
-    code, so a chunk gives what the whole batch gives there too; ``c`` and ``auto`` (no batch
-    code in C) run the fused batch code."""
+    in an ulp (docs/semantics.md#backends). ``numba`` and ``c`` run each instance on the
+    compiled scalar code, so a chunk gives what the whole batch gives there too; ``auto`` is
+    ``c`` on a worker with a C compiler, else the fused batch code (a cluster of both kinds
+    may differ in the last bit between its workers: give ``--backend c`` or ``fused``)."""
     if backend == "interpreted":
         from ..backends.simulation import Simulation
         return Simulation(plan)
     if backend == "numba":  # each instance the compiled scalar code; one thread: Dask runs the tasks in parallel
         from ..backends.numba_backend import NumbaSimulation
         return NumbaSimulation(plan, threads=1)
+    if backend == "c":
+        from ..backends.c_backend import CSimulation
+        return CSimulation(plan)
+    if backend == "auto":
+        from ..backends.auto import c_simulation
+        sim = c_simulation(plan, warn=lambda message: logging.getLogger("blockrun").warning(message))
+        if sim is not None:
+            return sim
     from ..backends.fused import FusedSimulation
     from ..plan.codegen import generate
     return FusedSimulation(plan, generate(plan, batch=True))

@@ -20,11 +20,11 @@ def start(plan: Any, backend: str = "fused") -> Any:
 
     - ``"fused"`` (the default): generated straight-line code, `FusedSimulation`; a plan too
       wide for generated code (`CodeTooLarge`) runs on the interpreter instead, with a warning;
-    - ``"auto"``: ``"c"`` for one instance when a C compiler is found and every block has C
-      code (the same numbers, bit for bit), else ``"fused"`` (`blockrun.engine.backends.auto`;
-      a C build that fails warns and runs fused);
-    - ``"numba"``: `NumbaSimulation` (the ``fast`` extra; one instance);
-    - ``"c"``: `CSimulation`, the fused code as C built by the system compiler (one instance);
+    - ``"auto"``: ``"c"`` when a C compiler is found and every block has C code (the fused
+      scalar code's numbers, bit for bit; a batch's instances each as run alone), else
+      ``"fused"`` (`blockrun.engine.backends.auto`; a C build that fails warns and runs fused);
+    - ``"numba"``: `NumbaSimulation` (the ``fast`` extra);
+    - ``"c"``: `CSimulation`, the fused code as C built by the system compiler;
     - ``"interpreted"``: `Simulation`, the reference interpreter (numpy, block by block).
     """
     if backend not in BACKENDS:

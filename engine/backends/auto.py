@@ -5,9 +5,12 @@ The C backend runs the fused backend's scalar code translated to C, bit for bit 
 results on every shipped diagram (tests/fmi/test_c_backend.py), well under 1 us per step
 where fused Python takes about 20. ``auto`` picks it when
 
-- the plan is one instance (N = 1: not a batch or a sweep run as one),
 - a C compiler is found (``$CC`` or ``cc`` on PATH: `may_use_c`), and
 - every block has C code (`c_code` gives the code, or why there is none);
+
+a batch (N > 1) runs each instance on that scalar C code, so instance i of a batch gives, bit for
+bit, what instance i run alone gives (the fused backend's *batch* code computes with numpy over
+the instances and may differ from it in the last bit: docs/semantics.md#backends);
 
 otherwise it runs what ``--backend fused`` runs (the interpreter when the signals are too
 wide for generated code). The choice depends on the plan and the environment only, and is
@@ -22,11 +25,9 @@ from typing import Any, Callable
 from .ccompile import CompilerUnavailable, compiler
 
 
-def may_use_c(instances: int = 1) -> bool:
-    """True when ``auto`` may pick C for a plan of `instances`: one instance and a compiler on
-    PATH (whether every block has C code is known once the code is generated)."""
-    if instances != 1:
-        return False
+def may_use_c() -> bool:
+    """True when ``auto`` may pick C: a compiler on PATH (whether every block has C code is
+    known once the code is generated)."""
     try:
         compiler()
     except CompilerUnavailable:
@@ -40,7 +41,7 @@ def c_simulation(plan: Any, c_code: Any = None, *, warn: Callable[[str], None]) 
     `c_code` is the plan's generated C (`CCode` or the compile cache's copy), a str saying why
     there is none, or None to generate it here. A build or load that fails calls `warn` with
     one line naming why, and gives None."""
-    if not may_use_c(plan.n):
+    if not may_use_c():
         return None
     from .c_backend import CSimulation, c_code as generate
     from .numba_backend import BackendUnavailable

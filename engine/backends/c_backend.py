@@ -17,14 +17,17 @@ loaded only if it is a regular file of yours not writable by others. Otherwise t
 is built in a fresh private temporary folder, removed after loading, and a `CacheWarning`
 says once why.
 
-Only diagrams whose every block has C code can run (`CUnavailable` names the others), one
-instance (N = 1). The generated code can come from elsewhere (`compile_c(plan, code=...)`: the
+Only diagrams whose every block has C code can run (`CUnavailable` names the others). A batch
+(N > 1) runs each instance on the same scalar C, one after another (`run_batch`), the params
+that differ between instances read from the instance's row of P (engine/plan/ccode.py): instance
+i gives what it gives run alone, bit for bit, whatever the batch or chunk. The generated code can come from elsewhere (`compile_c(plan, code=...)`: the
 compile cache keeps it, engine/backends/compilecache.py), so that a run of an unchanged diagram
 imports no C generator; the library is still looked up by the SHA-256 of that source and the
 compiler's identity, and loaded only from a private folder as above.
 """
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import hashlib
 from dataclasses import dataclass
@@ -52,6 +55,8 @@ class CLibrary:
     step: Callable
     observe: Callable
     run_chunk: Callable
+    run_batch: Callable | None = None       # a batch (N > 1): run_chunk of every instance
+    observe_batch: Callable | None = None
 
     def __getattr__(self, name: str):  # the layout: n_xd, host_slices, sig_offsets, width, ...
         return getattr(object.__getattribute__(self, "code"), name)
@@ -59,7 +64,7 @@ class CLibrary:
 
 def c_code(plan: Plan) -> Any:
     """The plan's generated C (a `CCode`), or a str saying why there is none (blocks without C
-    code, a batch, signals wider than the generator takes): what the compile cache keeps."""
+    code, signals wider than the generator takes): what the compile cache keeps."""
     from ..plan.ccode import CUnavailable, generate_c
     from ..plan.sizecheck import CodeTooLarge
     try:
@@ -73,7 +78,7 @@ def c_code(plan: Plan) -> Any:
 def compile_c(plan: Plan, directory: Path | None = None, code: Any = None) -> CLibrary:
     """Build (or load from the cache) the C library of `plan` from its generated `code` (a
     `CCode` or the compile cache's copy; None: generate it now; a str: why there is none).
-    Raises `BackendUnavailable` (no C code for a block, a batch, no compiler, a build or a load
+    Raises `BackendUnavailable` (no C code for a block, no compiler, a build or a load
     that failed), or `CodeTooLarge` when generating it now."""
     from .ccompile import CompilerUnavailable
     if isinstance(code, str):
@@ -109,14 +114,31 @@ def compile_c(plan: Plan, directory: Path | None = None, code: Any = None) -> CL
 
     def observe(t: float, k: int, X, XD, H, HOST, S) -> None:
         c_observe(t, k, X, XD, H, HOST, no_params, S)
-    return CLibrary(code, lib, step, observe, run_chunk)
+    if not getattr(code, "columns", ()):
+        return CLibrary(code, lib, step, observe, run_chunk)
+    batch = getattr(lib, f"{p}run_batch")
+    batch.argtypes = [ctypes.c_int64] * 3 + [ctypes.c_double] + [_ARRAY] * 5 + [ctypes.c_int64, _ARRAY] + [ctypes.c_int64] * 2
+    batch.restype = ctypes.c_int64
+    c_observe_batch = getattr(lib, f"{p}observe_batch")
+    c_observe_batch.argtypes = [ctypes.c_int64, ctypes.c_double, ctypes.c_int64] + [_ARRAY] * 5 + [ctypes.c_int64, _ARRAY]
+    c_observe_batch.restype = None
+
+    def run_batch(k0: int, k1: int, dt: float, X, XD, H, HOST, rows: np.ndarray, every: int, P) -> int:
+        return batch(X.shape[0], k0, k1, dt, X, XD, H, HOST, P, P.shape[1], rows, rows.shape[1], every)
+
+    def observe_batch(t: float, k: int, X, XD, H, HOST, S, P) -> None:
+        c_observe_batch(X.shape[0], t, k, X, XD, H, HOST, P, P.shape[1], S)
+    return CLibrary(code, lib, step, observe, run_chunk, run_batch, observe_batch)
 
 
 class CSimulation(NumbaSimulation):
-    """Steps a `Plan` with its compiled C. API as `Simulation` (N = 1 only); the arrays,
-    chunks and protocol are the numba backend's."""
+    """Steps a `Plan` with its compiled C. API as `Simulation`; the arrays, chunks and protocol
+    are the numba backend's. A batch runs its instances one after another on this thread."""
 
     backend = "c"
+
+    def _threads(self) -> Any:
+        return contextlib.nullcontext()  # numba's thread count: nothing to set for C
 
     def __init__(self, plan: Plan, code: CLibrary | None = None, *, cache_dir: Path | None = None,
                  c_code: Any = None) -> None:

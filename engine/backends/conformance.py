@@ -3,7 +3,8 @@
 Each block type gets smooth generated inputs of its ports' shapes and dtypes (sines in
 (0.1, 0.9); a bool input is a sine compared with 0.5) and its class's `example` params; all
 the cases run together in one diagram, 20 RK4 steps, on the interpreter, fused scalar code
-(N = 1), fused batch code (N = 3, per-instance inputs), numba and C. Every output must equal
+(N = 1), fused batch code (N = 3, per-instance inputs), numba, C, and C on the batch (each
+instance on the scalar C, its inputs' params read per instance). Every output must equal
 the interpreter's bit for bit, or within the block's declared ``max_ulps``. A block declared
 `not_traced` without hand-written emitters is called through numpy by fused code and is
 refused by numba and C, so they run without it.
@@ -31,7 +32,7 @@ from .simulation import Simulation
 
 #: Per-instance offsets of every generated input in the batch run.
 BATCH = (0.0, -0.05, 0.05)
-BACKENDS = ("fused scalar", "fused batch", "numba", "c")
+BACKENDS = ("fused scalar", "fused batch", "numba", "c", "c batch")
 
 
 def calls_numpy(cls: type[Block]) -> bool:
@@ -151,8 +152,9 @@ def runs(case_list: list[dict], numba_cache: Path | None = None, with_numba: boo
     c_cases = [c for c in numba_cases if not c_refuses(c)]
     if with_c and c_cases:
         from .c_backend import CSimulation
-        c_plan = plan_of(c_cases)
+        c_plan, c_batch = plan_of(c_cases), plan_of(c_cases, batch=True)
         out["c"] = (Simulation(c_plan).run(), CSimulation(c_plan, cache_dir=c_cache).run(), c_cases)
+        out["c batch"] = (Simulation(c_batch).run(), CSimulation(c_batch, cache_dir=c_cache).run(), c_cases)
     return out
 
 

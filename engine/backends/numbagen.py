@@ -22,7 +22,7 @@ from typing import Sequence
 import numpy as np
 
 from ..model.structural import Inport
-from ..plan.codegen import _Generator
+from ..plan.codegen import _Generator, uniform
 from ..plan.plan import Node, Plan
 from ..plan.liveness import step_liveness
 
@@ -94,8 +94,7 @@ class NumbaGenerator(_Generator):
         """A literal where the column is the same for every instance, else the instance's
         element of CF or CU (see the module docstring)."""
         col = np.asarray(column)
-        first = col.reshape(-1)[0] if col.size else 0.0
-        if col.size <= 1 or np.all(col == first) and not (col.dtype.kind == "f" and np.isnan(first)):
+        if uniform(col):
             return super().constant(col)
         key = col.tobytes() + col.dtype.str.encode()
         name = self._column_names.get(key)

@@ -1,4 +1,4 @@
-"""C99 step code of a plan (one instance, N = 1): what the C backend and FMU export compile.
+"""C99 step code of a plan: what the C backend and FMU export compile.
 
 The generator writes the same straight-line scalar code as the fused backend
 (engine/plan/codegen.py: the blocks' traced numpy methods, engine/plan/tracegen.py, and the
@@ -15,9 +15,19 @@ arrays, as the numba backend keeps it, and translates it line by line to C
 
 X is the continuous state, XD the discrete states, H the held outputs of sampled blocks,
 HOST the host inputs, all in the plan's `StateLayout` order with bools as 0.0/1.0 and ints as
-doubles; P the parameter values read at run time (`param_refs`: FMU export; empty otherwise); R gets the recorded row of the step at t_k (before the update), S every signal at
-t_k. `step` advances one step; `run_chunk` steps k0 .. k1-1 and writes the row of each step
-with k % every == 0 into `rows` (n_rows x width; every <= 0: none), returning the rows written.
+doubles; P the parameter values read at run time (`param_refs`: FMU export; a batch's params
+that differ between instances; empty otherwise); R gets the recorded row of the step at t_k
+(before the update), S every signal at t_k. `step` advances one step; `run_chunk` steps
+k0 .. k1-1 and writes the row of each step with k % every == 0 into `rows` (n_rows x width;
+every <= 0: none), returning the rows written. A batch (N > 1) also has
+
+    int64_t run_batch(int64_t n, int64_t k0, int64_t k1, double dt, double *X, double *XD, double *H,
+                      const double *HOST, const double *P, int64_t n_p, double *rows, int64_t n_rows,
+                      int64_t every)
+    void    observe_batch(int64_t n, double t, int64_t k, <the same arrays and n_p>, double *S)
+
+run_chunk and observe of each instance i on row i of (N x size) arrays (P: N x n_p; rows:
+N x n_rows x width): the instances are stepped one after another by the same scalar code.
 
 A block with no generated code (declared `not_traced` and called through numpy by fused code)
 or whose code has no C form is refused: `CUnavailable` names the blocks.
@@ -26,13 +36,15 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from types import SimpleNamespace
 from typing import Sequence
 
+import numpy as np
+
 from . import cexpr
 from .liveness import step_liveness
-from .codegen import _Generator, check_size
+from .codegen import _Generator, check_size, uniform
 from .compiler import Node, Plan
 from .tracegen import gaussian_body
 from ..model.structural import Inport
@@ -72,6 +84,33 @@ class _CGenerator(_Generator):
             self.sig_offsets[s.id] = pos
             pos += s.size
         self.n_sig = pos
+        #: a batch's param columns that differ between instances, read from the instance's row
+        #: of P (N x len): floats and bools as doubles, integers as the 64 bits of their value
+        self.p_columns: list[np.ndarray] = []
+        self._p_cells: dict[bytes, str] = {}
+
+    def constant(self, column: np.ndarray) -> str:
+        """A literal where the column is one value for every instance (always when N = 1), else
+        the instance's cell of P."""
+        col = np.asarray(column)
+        if uniform(col):
+            return super().constant(col)
+        key = col.tobytes() + col.dtype.str.encode()
+        if key not in self._p_cells:
+            kind, flat, j = col.dtype.kind, col.reshape(-1), len(self.p_columns)
+            if kind in "iu":  # the integer's 64 bits, read back exactly (cexpr: _u64_bits, _i64_bits)
+                self.p_columns.append(flat.astype(np.uint64 if kind == "u" else np.int64).view(np.float64))
+                self._p_cells[key] = f"_{kind}64_bits(P[{j}])"
+            else:
+                self.p_columns.append(flat.astype(np.float64))
+                self._p_cells[key] = typed_cell(f"P[{j}]", "bool" if kind == "b" else "float")
+        return self._p_cells[key]
+
+    def param_table(self) -> np.ndarray:
+        """P of a batch: (N, columns) doubles, at least one column (a pointer to pass)."""
+        if not self.p_columns:
+            return np.zeros((self.plan.n, 1))
+        return np.ascontiguousarray(np.stack(self.p_columns, axis=1))
 
     def emit(self, code: str) -> None:
         super().emit(code)
@@ -184,17 +223,20 @@ class CCode:
     xd_slices: dict
     held: dict              # signal id -> offset of its cells in H
     sig_offsets: dict       # signal id -> offset of its cells in observe's S
+    #: a batch (N > 1): (P,), every instance's row of the params that differ; () for one instance
+    columns: tuple = field(default=(), repr=False)
 
 
 def generate_c(plan: Plan, prefix: str = "br_", param_refs: dict | None = None) -> CCode:
     """The C source of `plan` (N = 1); raises `CUnavailable` naming the blocks without C code,
     or `CodeTooLarge` for signals wider than the fused generator takes. `param_refs` (node
     index -> bound param field -> {flat cell index: C expression over P}) makes those param
-    cells run-time values (FMU export's tunable parameters)."""
+    cells run-time values (FMU export's tunable parameters, N = 1). For a batch (N > 1) the
+    same scalar code steps each instance on its own (`run_batch`, `observe_batch`), the params
+    that differ between instances read from the instance's row of P (`CCode.columns`)."""
     check_size(plan)
-    if plan.n != 1:
-        raise CUnavailable(f"the C code runs one instance (N = 1); this plan is a batch of {plan.n}: "
-                           f"use the fused backend for batches")
+    if plan.n != 1 and param_refs:
+        raise ValueError("param_refs are for one instance (N = 1)")
     gen = _CGenerator(plan, param_refs)
     step, observe = gen.sources(prefix)
     if gen.unsupported:
@@ -247,6 +289,32 @@ int64_t {prefix}run_chunk(int64_t k0, int64_t k1, double dt, {state}, double *ro
     return r;
 }}
 """
+    if plan.n > 1:
+        source += _batch_functions(prefix)
     return CCode(source, hashlib.sha256(source.encode()).hexdigest(), prefix, plan.nx, lay.n_xd, lay.n_held,
                  lay.n_host, gen.n_sig, width, dict(gen.host_slices), dict(gen.xd_slices), dict(gen.held),
-                 dict(gen.sig_offsets))
+                 dict(gen.sig_offsets), (gen.param_table(),) if plan.n > 1 else ())
+
+
+def _batch_functions(prefix: str) -> str:
+    """run_batch and observe_batch: run_chunk and observe of each instance i, on row i of the
+    (N x size) state arrays and of P (N x n_p); `rows` is (N x n_rows x width)."""
+    m = prefix.upper()
+    state = "double *X, double *XD, double *H, const double *HOST, const double *P, int64_t n_p"
+    at = f"X + i * {m}NX, XD + i * {m}NXD, H + i * {m}NHELD, HOST + i * {m}NHOST, P + i * n_p"
+    return f"""
+/* a batch: each instance stepped alone by the scalar code, so it gives what it gives run on its own */
+int64_t {prefix}run_batch(int64_t n, int64_t k0, int64_t k1, double dt, {state}, double *rows,
+                          int64_t n_rows, int64_t every) {{
+    int64_t i, r = 0;
+    for (i = 0; i < n; i++)
+        r = {prefix}run_chunk(k0, k1, dt, {at}, rows + i * n_rows * {m}WIDTH, n_rows, every);
+    return r;
+}}
+
+void {prefix}observe_batch(int64_t n, double t, int64_t k, {state}, double *S) {{
+    int64_t i;
+    for (i = 0; i < n; i++)
+        {prefix}observe(t, k, {at}, S + i * {m}NSIG);
+}}
+"""

@@ -12,7 +12,8 @@ kept where C's differ: ``/`` always divides doubles, ``//`` and ``%`` floor (hel
 ``int(x)`` of a NaN or an out-of-range float gives INT64_MIN as numpy's cast does (Python
 raises there, and the fused backend then does the step on the interpreter, whose numpy
 gives INT64_MIN), ``round(x)`` of a float rounds half to even as Python's round does.
-``_gaussian(s, j, e)`` calls the noise draw `ccode` writes as ``br_gaussian``. A construct without a C form raises `CTranslateError` with its text.
+``_gaussian(s, j, e)`` calls the noise draw `ccode` writes as ``br_gaussian``; ``_u64_bits(P[j])``
+and ``_i64_bits(P[j])`` read an integer a batch keeps in the bits of a cell of P. A construct without a C form raises `CTranslateError` with its text.
 """
 from __future__ import annotations
 
@@ -31,6 +32,11 @@ _LIBM = {"sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "
 #: division and modulo (CPython's float_divmod and long_divmod, numpy's for a zero divisor of
 #: ints: 0), int() of a float as numpy's cast gives it, abs and power of ints.
 PRELUDE = r"""
+static inline uint64_t br_u64_at(const double *cell) {     /* the integer kept in a double's bits */
+    uint64_t u;
+    memcpy(&u, cell, sizeof u);
+    return u;
+}
 static inline double br_fmod(double a, double b) {          /* Python's a % b of floats */
     double m;
     if (b == 0.0) return NAN;
@@ -251,6 +257,10 @@ class _Expr:
                 return f"(isnan({args[0][0]}) != 0)", "b"
             if name in _LIBM:
                 return f"{name}({', '.join(t for t, _ in args)})", "f"
+        elif (isinstance(f, ast.Name) and f.id in ("_u64_bits", "_i64_bits") and len(node.args) == 1
+              and isinstance(node.args[0], ast.Subscript)):  # a batch's integer param, stored in P's bits
+            bits = f"br_u64_at(&{args[0][0]})"
+            return (bits, "u") if f.id == "_u64_bits" else (f"((int64_t){bits})", "i")
         elif isinstance(f, ast.Name) and f.id == "_gaussian" and len(args) == 3:
             return "br_gaussian(" + ", ".join(f"(uint64_t)({t})" for t, _ in args) + ")", "f"
         elif isinstance(f, ast.Name) and len(args) == 1:

@@ -47,6 +47,13 @@ def _comment(text: str) -> str:
     return "# " + printable(text)
 
 
+
+def uniform(column: np.ndarray) -> bool:
+    """True if a bound param column has one value for every instance of the batch (a NaN
+    never counts as one value: it is written where it is read)."""
+    first = column.reshape(-1)[0] if column.size else 0.0
+    return column.size <= 1 or bool(np.all(column == first)) and not (column.dtype.kind == "f" and np.isnan(first))
+
 class _Generator(NumpyCalls):
     """Writes the step functions of one plan in one mode (scalar or batch); the numba backend
     subclasses it (engine/backends/numbagen.py)."""
@@ -85,8 +92,8 @@ class _Generator(NumpyCalls):
 
     def constant(self, column: np.ndarray) -> str:
         col = np.asarray(column)
-        first = col.reshape(-1)[0] if col.size else 0.0
-        if col.size <= 1 or np.all(col == first) and not (col.dtype.kind == "f" and np.isnan(first)):
+        if uniform(col):
+            first = col.reshape(-1)[0] if col.size else 0.0
             if col.dtype.kind == "b":
                 return "True" if bool(first) else "False"
             return _lit(first)

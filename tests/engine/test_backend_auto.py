@@ -1,7 +1,7 @@
-"""``--backend auto``, the default of ``blockrun run`` (engine/backends/auto.py): C for one
-instance where a compiler is found and every block has C code, with the fused backend's bytes;
-fused for a batch, a sweep, a block without C code, no compiler, or a C build that fails (one
-warning line); BLOCKRUN_BACKEND sets the default. These tests opt in to the default backend
+"""``--backend auto``, the default of ``blockrun run`` (engine/backends/auto.py): C where a
+compiler is found and every block has C code, with the fused backend's bytes, a batch's
+instances each as run alone; fused for a sweep run one by one, a block without C code, no
+compiler, or a C build that fails (one warning line); BLOCKRUN_BACKEND sets the default. These tests opt in to the default backend
 (tests/conftest.py sets BLOCKRUN_BACKEND=fused for every other test)."""
 from __future__ import annotations
 
@@ -69,7 +69,20 @@ def test_auto_runs_c_with_the_fused_bytes(small, capfd):
     assert "warning" not in err
 
 
-def test_auto_is_fused_for_a_sweep(small, capfd):
+def test_auto_runs_a_batch_on_c_each_instance_as_it_runs_alone(small, capfd):
+    code, out, err = run(capfd, "small.yaml", "--out", "mc", "--monte-carlo", "3", "--vary", "w=normal(2, 0.1)",
+                         "--seed", "1", "--quiet")
+    assert code == 0, err
+    assert backend_of("mc") == "c"
+    rows = [line.split(",") for line in Path("mc/summary.csv").read_text().splitlines()]
+    assert rows[0] == ["instance", "w", "status", "final x", "final y"]
+    for i, (_, w, status, final_x, final_y) in enumerate(rows[1:]):
+        assert run(capfd, "small.yaml", "--out", f"one{i}", "--set", f"w={w}", "--quiet")[0] == 0
+        last = Path(f"one{i}/signals.csv").read_text().splitlines()[-1].split(",")
+        assert (status, last[1:]) == ("ok", [final_x, final_y]), i
+
+
+def test_auto_is_fused_for_a_sweep_run_one_by_one(small, capfd):
     code, out, err = run(capfd, "small.yaml", "--out", "sweep", "--sweep", "w=1,2", "--quiet")
     assert code == 0, err
     assert backend_of("sweep") == "fused"
@@ -126,7 +139,7 @@ def test_the_embedding_api_and_a_batch(small, capfd):
     d = load("small.yaml")
     assert start(compile(d), "auto").backend == "c"
     assert start(compile(d), "fused").backend == "fused"  # start's default stays fused
-    assert simulation_for(compile(d, batch=[{}, {"w": 3.0}]), "auto").backend == "fused"
+    assert simulation_for(compile(d, batch=[{}, {"w": 3.0}]), "auto").backend == "c"
 
 
 def test_fly_keeps_its_backends(capfd):

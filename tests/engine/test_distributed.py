@@ -229,7 +229,9 @@ def test_a_chunk_runs_on_the_backend_asked_for(tmp_path):
     from blockrun.engine.backends.numba_backend import NumbaSimulation
     (tmp_path / "damped.yaml").write_text(SMALL)
     plan = compile(load(tmp_path / "damped.yaml"), batch=[{"k": 1.0}, {"k": 2.0}])
+    from blockrun.engine.backends.c_backend import CSimulation
     sim = _batch_simulation(plan, "numba")
     assert isinstance(sim, NumbaSimulation) and sim.threads == 1   # Dask runs the tasks in parallel
-    for backend in ("fused", "c", "auto"):                        # no batch code in C
-        assert isinstance(_batch_simulation(plan, backend), FusedSimulation)
+    assert type(_batch_simulation(plan, "fused")) is FusedSimulation
+    for backend in ("c", "auto"):                                  # this machine has a C compiler
+        assert isinstance(_batch_simulation(plan, backend), CSimulation)

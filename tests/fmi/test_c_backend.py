@@ -139,13 +139,6 @@ def test_a_fault_is_located_by_the_interpreter(diagram_text, cache):
     assert errors[0] == errors[1]
 
 
-def test_a_batch_is_refused():
-    d = load(DIAGRAMS / "pid_first_order.yaml")
-    plan = compile(d, batch=[{}, {}])
-    with pytest.raises(BackendUnavailable, match="one instance"):
-        CSimulation(plan)
-
-
 def test_the_c_source_names_each_block():
     code = generate_c(compile(load(DIAGRAMS / "quad_fl.yaml")))
     assert "/* quad (QuadcopterDynamics) */" in code.source and "br_run_chunk" in code.source
