@@ -1,14 +1,15 @@
 """Monte Carlo of quad_fl with sensor noise on Dask: ``python -m benchmarks.bench_montecarlo``.
 
 Runs ``blockrun diagrams/quad_fl_sensors.yaml --monte-carlo N --vary m=normal(5, 0.1)
---executor dask --workers W --backend numba`` (fused where numba is not installed) (no traces: summary.csv and run.json, as a design study does)
-for each W given, as whole commands (wall time, cluster start-up included; numba's compilation
-is not: an untimed warm-up run fills its disk cache first), and prints the
-wall times, the flights per second, the speed-up from the first W to the others, and from
-these what a million flights would take on 10, 100 and 1,000 workers, assuming each worker
-is one core like these and that the per-flight cost stays that of the largest W measured
-(no scheduler limit: Dask's overhead per task is about a millisecond, a chunk of flights
-runs for seconds).
+--executor dask --workers W`` on the default backend (auto: C where a compiler is found, each
+flight on the scalar C code; ``--backend numba`` or ``fused`` on request) (no traces:
+summary.csv and run.json, as a design study does) for each W given, as whole commands (wall
+time, cluster start-up included; building the C library or numba's compilation is not: an
+untimed warm-up run fills its disk cache first), and prints the wall times, the flights per
+second, the speed-up from the first W to the others, and from these what a million flights
+would take on 10, 100 and 1,000 workers, assuming each worker is one core like these and
+that the per-flight cost stays that of the largest W measured (no scheduler limit: Dask's
+overhead per task is about a millisecond, a chunk of flights runs for seconds).
 
 Not part of ``python -m benchmarks`` (it runs for minutes): run it on a quiet machine.
 """
@@ -42,26 +43,17 @@ def run(flights: int, workers: int, t_end: float | None, chunk: int | None, back
         return time.perf_counter() - t0
 
 
-def _fastest() -> str:
-    """numba (each instance the compiled scalar code) where it is installed, else fused batch code."""
-    try:
-        import numba  # noqa: F401
-    except ImportError:
-        return "fused"
-    return "numba"
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.bench_montecarlo", description=__doc__.splitlines()[0])
     ap.add_argument("--flights", type=int, default=10_000, help="draws (default 10,000)")
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2], help="LocalCluster sizes (default 1 2)")
     ap.add_argument("--t-end", type=float, default=None, help="seconds per flight (default: the diagram's 25 s)")
     ap.add_argument("--chunk", type=int, default=None, help="flights per task (default: blockrun's)")
-    ap.add_argument("--backend", choices=("numba", "fused"), default=None,
-                    help="the chunks' backend (default: numba where it is installed, else fused)")
+    ap.add_argument("--backend", choices=("auto", "c", "numba", "fused"), default="auto",
+                    help="the chunks' backend (default: auto, blockrun's: C where a compiler is found)")
     args = ap.parse_args(argv)
-    backend = args.backend or _fastest()
-    run(2, 1, 0.01, None, backend)  # warm-up, not timed: numba compiles the diagram into its disk cache once
+    backend = args.backend
+    run(2, 1, 0.01, None, backend)  # warm-up, not timed: the C library (or numba's code) into its disk cache
     walls = {w: run(args.flights, w, args.t_end, args.chunk, backend) for w in args.workers}
     seconds = args.t_end if args.t_end is not None else 25.0
     first = args.workers[0]

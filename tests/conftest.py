@@ -9,6 +9,26 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
+#: A noisy batch for the compiled backends (numba, C): per-instance gains (float params), seeds
+#: (integers) and a comparison constant (a bool result per instance), `NOISY_INSTANCES` of it.
+NOISY_BATCH = textwrap.dedent("""\
+    blockrun: 1
+    name: noisy_batch
+    params: {k: 1.0}
+    simulation: {t_end: 0.3, dt: 1.0e-3, solver: rk4}
+    blocks:
+      s:    {type: Sine, amplitude: 1.0, frequency: 2.0}
+      g:    {type: Gain, gain: k, inputs: [s]}
+      v:    {type: Mux, n: 3, inputs: [g, s, g]}
+      sens: {type: AttitudeSensor, noise_std: 0.01, seed: 1, inputs: [v]}
+      pick: {type: Demux, n: 3, inputs: [sens]}
+      c:    {type: Compare, op: ">", constant: 0.1, inputs: [pick.out1]}
+      sw:   {type: Switch, inputs: [pick.out2, c, g]}
+      x:    {type: Integrator, initial: 0.5, inputs: [sw]}
+    record: {x: x, m: sens, c: c}
+    """)
+NOISY_INSTANCES = [{"k": 0.5 + 0.25 * i, "sens.seed": 7 * i, "c.constant": 0.1 * (i % 3)} for i in range(5)]
+
 
 @pytest.fixture
 def diagram_text():

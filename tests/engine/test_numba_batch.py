@@ -15,28 +15,12 @@ from blockrun.engine import CSimulation, FusedSimulation, Simulation, compile, l
 from blockrun.engine.backends.numba_backend import NumbaSimulation
 from blockrun.engine.format.diagram import load_text
 
+from ..conftest import NOISY_BATCH, NOISY_INSTANCES
+
 ROOT = Path(__file__).resolve().parents[2]
 DIAGRAMS = ROOT / "diagrams"
 
-# per-instance gains (float columns, CF), seeds (integer columns, CU) and a per-instance bool
-NOISY = textwrap.dedent("""\
-    blockrun: 1
-    name: noisy_batch
-    params: {k: 1.0}
-    simulation: {t_end: 0.3, dt: 1.0e-3, solver: rk4}
-    blocks:
-      s:    {type: Sine, amplitude: 1.0, frequency: 2.0}
-      g:    {type: Gain, gain: k, inputs: [s]}
-      v:    {type: Mux, n: 3, inputs: [g, s, g]}
-      sens: {type: AttitudeSensor, noise_std: 0.01, seed: 1, inputs: [v]}
-      pick: {type: Demux, n: 3, inputs: [sens]}
-      c:    {type: Compare, op: ">", constant: 0.1, inputs: [pick.out1]}
-      sw:   {type: Switch, inputs: [pick.out2, c, g]}
-      x:    {type: Integrator, initial: 0.5, inputs: [sw]}
-    record: {x: x, m: sens, c: c}
-    """)
-
-INSTANCES = [{"k": 0.5 + 0.25 * i, "sens.seed": 7 * i, "c.constant": 0.1 * (i % 3)} for i in range(5)]
+NOISY, INSTANCES = NOISY_BATCH, NOISY_INSTANCES  # tests/conftest.py: gains, seeds and a bool per instance
 
 
 @pytest.fixture(scope="module")
