@@ -4,12 +4,16 @@
 block. The first instance with a given set of override names is elaborated in full, and the
 elaborator records what every block's parameters read: the values of its level's params
 (`Scope.reads`) and the overrides that name it. Another instance with the same names builds
-its scopes (a subsystem's is shared when the parent values it reads are the same), then
-shares every block whose reads have the same values (same type, dtype, shape and bits) and
-makes the others again; the wiring, record and aliases are shared. A block made again with
-other ports than before (a port count from a param) sends the instance to a full
-elaboration. For a 10,000-draw Monte Carlo of quad_fl_sensors (mass and four sensor seeds)
-that remakes 13 of its 153 blocks an instance: about 2 ms instead of 15.
+its scopes (a subsystem's is shared when the parent values it reads are the same); in a scope
+made afresh it evaluates only the params that refer, directly or through other params and
+levels, to a value it changes (what each param refers to is read once from the sources), and
+takes the others, and the block expressions over them, from the base. It then checks only the
+blocks that read a changed name, shares those whose reads have the same values (same type,
+dtype, shape and bits) and makes the others again; the wiring, record and aliases are shared.
+A block made again with other ports than before (a port count from a param) sends the
+instance to a full elaboration. For a 10,000-draw Monte Carlo of quad_fl_sensors (mass and
+four sensor seeds) that remakes 13 of its 153 blocks an instance: about 1.1 ms of compile
+for an instance instead of 15.
 """
 from __future__ import annotations
 
@@ -185,13 +189,6 @@ class _Basis:
     outside: dict[str, dict[str, Any] | None] = field(default_factory=dict)  # `outside_reads`, kept
     names_of: dict[str, frozenset | None] = field(default_factory=dict)      # text -> `_referred`
     dependencies: dict[str, _Dependencies] = field(default_factory=dict)      # level prefix -> of its scope
-
-    def changed(self, prefix: str, new: Scope, old: Scope, outer_changed: set[str]) -> set[str]:
-        """The params of level `prefix` that may differ in `new` from `old`, the base's scope."""
-        if prefix not in self.dependencies:
-            self.dependencies[prefix] = _Dependencies.of(old, self.names_of)
-        return self.dependencies[prefix].changed(new, old, outer_changed)
-
     readers: dict[str, dict[str, list[int]]] = field(default_factory=dict)  # prefix -> name -> blocks
     unreadable: list[int] = field(default_factory=list)   # blocks that read a name that failed
     index: dict[str, int] = field(default_factory=dict)   # block path -> its index
@@ -206,6 +203,12 @@ class _Basis:
                 if isinstance(value, Unreadable):
                     basis.unreadable.append(i)
         return basis
+
+    def changed(self, prefix: str, new: Scope, old: Scope, outer_changed: set[str]) -> set[str]:
+        """The params of level `prefix` that may differ in `new` from `old`, the base's scope."""
+        if prefix not in self.dependencies:
+            self.dependencies[prefix] = _Dependencies.of(old, self.names_of)
+        return self.dependencies[prefix].changed(new, old, outer_changed)
 
     def suspects(self, changed: dict[str, set[str]], paths: list[str]) -> list[int]:
         """The blocks that may differ, in order: those that read a name in `changed` (per level
