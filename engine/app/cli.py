@@ -162,7 +162,11 @@ def cmd_run(args: argparse.Namespace) -> int:
             runner.check_output_size(d, [first], opts, instances=len(instances))
         drive.start()
     try:
-        plan = compile(d, params=sets, batch=instances, **options)
+        if early:  # the workers run meanwhile: on the cycles they leave
+            from .distributed import beside_workers
+            plan = beside_workers(lambda: compile(d, params=sets, batch=instances, **options))
+        else:
+            plan = compile(d, params=sets, batch=instances, **options)
         _print_warnings(d, [plan], args)
         if not args.force and not early:
             runner.check_output_size(d, [plan], opts)
