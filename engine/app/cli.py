@@ -162,11 +162,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             runner.check_output_size(d, [first], opts, instances=len(instances))
         drive.start()
     try:
-        if early:  # the workers run meanwhile: on the cycles they leave
-            from .distributed import beside_workers
-            plan = beside_workers(lambda: compile(d, params=sets, batch=instances, **options))
-        else:
-            plan = compile(d, params=sets, batch=instances, **options)
+        plan = compile(d, params=sets, batch=instances, **options)
         _print_warnings(d, [plan], args)
         if not args.force and not early:
             runner.check_output_size(d, [plan], opts)

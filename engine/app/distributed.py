@@ -136,34 +136,6 @@ def _batch_simulation(plan: Any, backend: str) -> Any:
     return FusedSimulation(plan, generate(plan, batch=True))
 
 
-def beside_workers(work: Callable[[], Any]) -> Any:
-    """`work()` (the client's compile of the whole batch) in a thread of lower priority (nice
-    +10, where the OS lets a thread have its own: Linux), so that on a machine whose cores the
-    workers fill it takes the cycles they leave instead of a share of theirs; its result, or
-    its exception raised here. The thread runs in a copy of this context (the diagram limits)."""
-    import contextvars
-    import threading
-    done: dict[str, Any] = {}
-
-    def run() -> None:
-        try:
-            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 10)
-        except (AttributeError, OSError):
-            pass  # no per-thread priority here: the same work at the same priority
-        try:
-            done["value"] = context.run(work)
-        except BaseException as exc:  # noqa: BLE001 - handed to the caller's thread
-            done["error"] = exc
-
-    context = contextvars.copy_context()
-    thread = threading.Thread(target=run, name="blockrun-compile", daemon=True)
-    thread.start()
-    thread.join()
-    if "error" in done:
-        raise done["error"]
-    return done["value"]
-
-
 def chunk_bounds(n: int, chunk: int) -> list[tuple[int, int]]:
     """[start, stop) of each chunk of `chunk` consecutive instances (the last may be shorter)."""
     return [(a, min(a + chunk, n)) for a in range(0, n, chunk)]

@@ -236,24 +236,3 @@ def test_a_chunk_runs_on_the_backend_asked_for(tmp_path):
     for backend in ("c", "auto"):                                  # this machine has a C compiler
         assert isinstance(_batch_simulation(plan, backend), CSimulation)
 
-
-def test_the_clients_compile_runs_beside_the_workers_at_lower_priority():
-    """`beside_workers` (the client's compile of the whole batch while the workers run): its
-    result or its exception in the caller, the caller's context (the diagram limits) inside,
-    and, on Linux, a thread 10 nice levels below the caller's."""
-    import os
-    import threading
-    from blockrun.engine.app.distributed import beside_workers
-    from blockrun.engine.base import limits
-    from blockrun.engine.base.errors import DiagramError, Location
-    mine = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
-    with limits.metering() as meter:
-        seen = beside_workers(lambda: (os.getpriority(os.PRIO_PROCESS, threading.get_native_id()),
-                                       limits.meter() is meter, threading.current_thread().name))
-    assert seen == (min(mine + 10, 19), True, "blockrun-compile")
-    assert os.getpriority(os.PRIO_PROCESS, threading.get_native_id()) == mine   # the caller's is left alone
-
-    def fails():
-        raise DiagramError("bad diagram", Location("x.yaml", 3, 1))
-    with pytest.raises(DiagramError, match="bad diagram"):
-        beside_workers(fails)
