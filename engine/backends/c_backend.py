@@ -19,10 +19,11 @@ says once why.
 
 Only diagrams whose every block has C code can run (`CUnavailable` names the others). A batch
 (N > 1) runs each instance on the same scalar C, one after another (`run_batch`), the params
-that differ between instances read from the instance's row of P (engine/plan/ccode.py): instance
-i gives what it gives run alone, bit for bit, whatever the batch or chunk. The generated code can come from elsewhere (`compile_c(plan, code=...)`: the
-compile cache keeps it, engine/backends/compilecache.py), so that a run of an unchanged diagram
-imports no C generator; the library is still looked up by the SHA-256 of that source and the
+that differ between instances read from the instance's row of P (engine/plan/ccode.py):
+instance i gives what it gives run alone, bit for bit, whatever the batch or chunk. The
+generated code can come from elsewhere (`compile_c(plan, code=...)`: the compile cache keeps
+it, engine/backends/compilecache.py), so that a run of an unchanged diagram imports no C
+generator; the library is still looked up by the SHA-256 of that source and the
 compiler's identity, and loaded only from a private folder as above.
 """
 from __future__ import annotations
@@ -117,10 +118,12 @@ def compile_c(plan: Plan, directory: Path | None = None, code: Any = None) -> CL
     if not getattr(code, "columns", ()):
         return CLibrary(code, lib, step, observe, run_chunk)
     batch = getattr(lib, f"{p}run_batch")
-    batch.argtypes = [ctypes.c_int64] * 3 + [ctypes.c_double] + [_ARRAY] * 5 + [ctypes.c_int64, _ARRAY] + [ctypes.c_int64] * 2
+    batch.argtypes = ([ctypes.c_int64] * 3 + [ctypes.c_double] + [_ARRAY] * 5 + [ctypes.c_int64, _ARRAY]
+                      + [ctypes.c_int64] * 2)
     batch.restype = ctypes.c_int64
     c_observe_batch = getattr(lib, f"{p}observe_batch")
-    c_observe_batch.argtypes = [ctypes.c_int64, ctypes.c_double, ctypes.c_int64] + [_ARRAY] * 5 + [ctypes.c_int64, _ARRAY]
+    c_observe_batch.argtypes = ([ctypes.c_int64, ctypes.c_double, ctypes.c_int64] + [_ARRAY] * 5
+                                + [ctypes.c_int64, _ARRAY])
     c_observe_batch.restype = None
 
     def run_batch(k0: int, k1: int, dt: float, X, XD, H, HOST, rows: np.ndarray, every: int, P) -> int:

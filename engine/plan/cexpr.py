@@ -12,8 +12,9 @@ kept where C's differ: ``/`` always divides doubles, ``//`` and ``%`` floor (hel
 ``int(x)`` of a NaN or an out-of-range float gives INT64_MIN as numpy's cast does (Python
 raises there, and the fused backend then does the step on the interpreter, whose numpy
 gives INT64_MIN), ``round(x)`` of a float rounds half to even as Python's round does.
-``_gaussian(s, j, e)`` calls the noise draw `ccode` writes as ``br_gaussian``; ``_u64_bits(P[j])``
-and ``_i64_bits(P[j])`` read an integer a batch keeps in the bits of a cell of P. A construct without a C form raises `CTranslateError` with its text.
+``_gaussian(s, j, e)`` calls the noise draw `ccode` writes as ``br_gaussian``;
+``_u64_bits(P[j])`` and ``_i64_bits(P[j])`` read an integer a batch keeps in the bits of a cell
+of P. A construct without a C form raises `CTranslateError` with its text.
 """
 from __future__ import annotations
 

@@ -1,8 +1,9 @@
 """``--backend auto``, the default of ``blockrun run`` (engine/backends/auto.py): C where a
 compiler is found and every block has C code, with the fused backend's bytes, a batch's
 instances each as run alone; fused for a sweep run one by one, a block without C code, no
-compiler, or a C build that fails (one warning line); BLOCKRUN_BACKEND sets the default. These tests opt in to the default backend
-(tests/conftest.py sets BLOCKRUN_BACKEND=fused for every other test)."""
+compiler, or a C build that fails (one warning line); BLOCKRUN_BACKEND sets the default.
+These tests opt in to the default backend (tests/conftest.py sets BLOCKRUN_BACKEND=fused for
+every other test)."""
 from __future__ import annotations
 
 import json
