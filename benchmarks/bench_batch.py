@@ -49,14 +49,8 @@ def run(quick: bool) -> list[Row]:
         sim = FusedSimulation(compile(diagram, batch=n))
         build = time.process_time() - t0
 
-        def run_batch(sim=sim, steps=steps):
-            sim.reset()
-            return sim.run(steps * DT)
-        cpu, rec = cpu_time(run_batch)
-        z, psi = rec.column("z")[-1], rec.column("psi")[-1]
-        rows.append(Row(WORKLOAD, "blockrun fused", instances=n, steps=steps, cpu_s_per_step=cpu / (n * steps),
-                        error=_final_error(z, psi, steps), error_what=f"at {steps * DT:g} s",
-                        note=f"FusedSimulation.run (records 21 signals); compile + codegen {build:.2f} s CPU"))
+        rows.append(_recorded_row(sim, "blockrun fused", n, steps,
+                                  f"FusedSimulation.run (records 21 signals); compile + codegen {build:.2f} s CPU"))
         if n == max(plan_steps):
             def step_batch(sim=sim, steps=steps):
                 sim.reset()
@@ -64,7 +58,7 @@ def run(quick: bool) -> list[Row]:
             cpu, _ = cpu_time(step_batch)
             rows.append(Row(WORKLOAD, "blockrun fused, step()", instances=n, steps=steps,
                             cpu_s_per_step=cpu / (n * steps), note="no recording"))
-        del sim, rec
+        del sim
     rows += _c_rows(diagram, max(plan_steps), plan_steps[max(plan_steps)])
     rows += _numba_rows(diagram, max(plan_steps), plan_steps[max(plan_steps)])
     for n, steps in plan_steps.items():
@@ -98,15 +92,8 @@ def _c_rows(diagram, n: int, steps: int) -> list[Row]:
     except BackendUnavailable:  # no C compiler here
         return []
     build = time.process_time() - t0
-
-    def run_batch(sim=sim):
-        sim.reset()
-        return sim.run(steps * DT)
-    cpu, rec = cpu_time(run_batch)
-    z, psi = rec.column("z")[-1], rec.column("psi")[-1]
-    return [Row(WORKLOAD, C_ROW, instances=n, steps=steps, cpu_s_per_step=cpu / (n * steps),
-                error=_final_error(z, psi, steps), error_what=f"at {steps * DT:g} s",
-                note=f"CSimulation.run (records 21 signals); compile + C {build:.2f} s CPU (library cached)")]
+    return [_recorded_row(sim, C_ROW, n, steps,
+                          f"CSimulation.run (records 21 signals); compile + C {build:.2f} s CPU (library cached)")]
 
 
 C_ROW = "blockrun c (the default, auto)"
@@ -122,25 +109,31 @@ def _numba_rows(diagram, n: int, steps: int) -> list[Row]:
     import os
     from blockrun.engine import compile
     from blockrun.engine.backends.numba_backend import NumbaSimulation
-    from .common import wall_time
     plan = compile(diagram, batch=n)
     rows = []
     for threads in sorted({1, os.cpu_count() or 1}):
         sim = NumbaSimulation(plan, threads=threads)
         sim.run(DT)  # compiles (cached on disk), not timed
-
-        def run_batch(sim=sim):
-            sim.reset()
-            return sim.run(steps * DT)
-        cpu, rec = cpu_time(run_batch)
-        wall, _ = wall_time(run_batch)
-        z, psi = rec.column("z")[-1], rec.column("psi")[-1]
-        rows.append(Row(WORKLOAD, f"blockrun numba, {threads} thread{'s' if threads > 1 else ''}", instances=n,
-                        steps=steps, cpu_s_per_step=cpu / (n * steps), error=_final_error(z, psi, steps),
-                        error_what=f"at {steps * DT:g} s",
-                        note=f"NumbaSimulation(threads={threads}).run (records 21 signals); wall "
-                             f"{1e6 * wall / (n * steps):.3g} us per simulation-step"))
+        rows.append(_recorded_row(sim, f"blockrun numba, {threads} thread{'s' if threads > 1 else ''}", n, steps,
+                                  f"NumbaSimulation(threads={threads}).run (records 21 signals)", wall=True))
     return rows
+
+
+def _recorded_row(sim, system: str, n: int, steps: int, note: str, wall: bool = False) -> Row:
+    """`sim` run from its initial state for `steps` steps, recording: CPU time per
+    simulation-step (and, with `wall`, the wall time in the note), every instance's final z and
+    psi checked against the scalar Python baseline."""
+    def run_batch():
+        sim.reset()
+        return sim.run(steps * DT)
+    cpu, rec = cpu_time(run_batch)
+    if wall:
+        from .common import wall_time
+        seconds, _ = wall_time(run_batch)
+        note += f"; wall {1e6 * seconds / (n * steps):.3g} us per simulation-step"
+    z, psi = rec.column("z")[-1], rec.column("psi")[-1]
+    return Row(WORKLOAD, system, instances=n, steps=steps, cpu_s_per_step=cpu / (n * steps),
+               error=_final_error(z, psi, steps), error_what=f"at {steps * DT:g} s", note=note)
 
 
 def targets(rows: list[Row]) -> list[tuple[str, str, bool | None]]:

@@ -30,6 +30,13 @@ NOISY_BATCH = textwrap.dedent("""\
 NOISY_INSTANCES = [{"k": 0.5 + 0.25 * i, "sens.seed": 7 * i, "c.constant": 0.1 * (i % 3)} for i in range(5)]
 
 
+@pytest.fixture(scope="module")
+def noisy():
+    """`NOISY_BATCH` loaded."""
+    from blockrun.engine.format.diagram import load_text
+    return load_text(NOISY_BATCH, "noisy.yaml")
+
+
 @pytest.fixture
 def diagram_text():
     """Load a diagram from dedented YAML text (subsystem paths relative to tmp dirs given)."""

@@ -1,8 +1,9 @@
 """The compile cache: a diagram's loaded `Diagram`, compiled `Plan` and generated code (the fused
 Python; for the C and auto backends the C source; for numba the numba module's source), kept
 on disk so that running an unchanged diagram again skips loading, compiling and code
-generation (and the imports they need: YAML, networkx, the code generators). The C library itself is the C backend's to find or
-build (engine/backends/c_backend.py: keyed by the source's SHA-256 and the compiler).
+generation (and the imports they need: YAML, networkx, the code generators). The C library
+itself is the C backend's to find or build (engine/backends/c_backend.py: keyed by the
+source's SHA-256 and the compiler).
 
 An entry is found by a key made of everything that decides what compile produces: the
 format of this cache, blockrun's, Python's and numpy's versions, the environment (sys.prefix: two

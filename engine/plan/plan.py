@@ -80,7 +80,9 @@ class Node:
         back from the compile cache imports a block's module (and pydantic, its params models'
         library) only when something asks for the block, which a cached run on C never does."""
         state = {name: getattr(self, name) for name in self.__dataclass_fields__ if name not in _LAZY}
-        pickled = {name: pickle.dumps(getattr(self, name), protocol=pickle.HIGHEST_PROTOCOL) for name in _LAZY}
+        unread = self.__dict__.get("_pickled", {})  # read back and not asked for: its pickle as it is
+        pickled = {name: unread[name] if name in unread else
+                   pickle.dumps(getattr(self, name), protocol=pickle.HIGHEST_PROTOCOL) for name in _LAZY}
         return (_unpickled_node, (state, pickled))
 
     def __getattr__(self, name: str) -> Any:

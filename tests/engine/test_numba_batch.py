@@ -15,23 +15,16 @@ from blockrun.engine import CSimulation, FusedSimulation, Simulation, compile, l
 from blockrun.engine.backends.numba_backend import NumbaSimulation
 from blockrun.engine.format.diagram import load_text
 
-from ..conftest import NOISY_BATCH, NOISY_INSTANCES
+from ..conftest import NOISY_INSTANCES as INSTANCES  # the `noisy` fixture's: gains, seeds, a bool
 
 ROOT = Path(__file__).resolve().parents[2]
 DIAGRAMS = ROOT / "diagrams"
-
-NOISY, INSTANCES = NOISY_BATCH, NOISY_INSTANCES  # tests/conftest.py: gains, seeds and a bool per instance
 
 
 @pytest.fixture(scope="module")
 def cache(tmp_path_factory) -> Path:
     """A private numba cache for this module (the user's ~/.cache stays untouched)."""
     return tmp_path_factory.mktemp("numba-cache")
-
-
-@pytest.fixture(scope="module")
-def noisy():
-    return load_text(NOISY, "noisy.yaml")
 
 
 def test_a_batch_gives_each_instance_the_run_of_that_instance_alone(noisy, cache):
@@ -66,7 +59,8 @@ def test_the_number_of_threads_changes_nothing(noisy, cache, threads):
     assert numba.get_num_threads() == numba.config.NUMBA_NUM_THREADS   # set back after the run
 
 
-def test_host_inputs_of_a_batch_are_per_instance(cache):
+@pytest.mark.parametrize("backend", [NumbaSimulation, CSimulation], ids=["numba", "c"])
+def test_host_inputs_of_a_batch_are_per_instance(cache, backend):
     plan = compile(load_text(textwrap.dedent("""\
         blockrun: 1
         name: host_batch
@@ -76,7 +70,7 @@ def test_host_inputs_of_a_batch_are_per_instance(cache):
           x: {type: Integrator, inputs: [f]}
           y: {type: Outport, inputs: [x]}
         """), "host.yaml"), batch=3)
-    sim = NumbaSimulation(plan, cache_dir=cache)
+    sim = backend(plan, cache_dir=cache)
     sim.set_input("f", [1.0, 2.0, -3.0])
     sim.step(10)
     np.testing.assert_allclose(sim.output("y"), [0.1, 0.2, -0.3])

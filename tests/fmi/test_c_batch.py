@@ -3,7 +3,6 @@ params that differ between instances read from its row of P, so instance i of a 
 for bit, the run of instance i alone (and so the fused backend's run of it alone)."""
 from __future__ import annotations
 
-import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -12,25 +11,16 @@ import pytest
 from blockrun.engine import compile, load
 from blockrun.engine.backends.c_backend import CSimulation
 from blockrun.engine.backends.fused import FusedSimulation
-from blockrun.engine.backends.numba_backend import BackendUnavailable
-from blockrun.engine.format.diagram import load_text
 from blockrun.engine.plan.ccode import generate_c
 
-from ..conftest import NOISY_BATCH, NOISY_INSTANCES
+from ..conftest import NOISY_INSTANCES as INSTANCES  # the `noisy` fixture's: gains, seeds, a bool
 
 ROOT = Path(__file__).resolve().parents[2]
-
-NOISY, INSTANCES = NOISY_BATCH, NOISY_INSTANCES  # tests/conftest.py: gains, seeds and a bool per instance
 
 
 @pytest.fixture(scope="module")
 def cache(tmp_path_factory) -> Path:
     return tmp_path_factory.mktemp("c-batch-cache")
-
-
-@pytest.fixture(scope="module")
-def noisy():
-    return load_text(NOISY, "noisy.yaml")
 
 
 def test_each_instance_of_a_batch_is_its_run_alone_bit_for_bit(noisy, cache):
@@ -71,22 +61,6 @@ def test_record_every_chunks_and_signal_reads_of_a_batch(noisy, cache):
         alone.step(10)
         assert np.array_equal(sim.signal("sens")[i], alone.signal("sens"))
     assert sim.signals(["x", "c"]).shape == (5, 2)
-
-
-def test_host_inputs_of_a_c_batch_are_per_instance(cache):
-    plan = compile(load_text(textwrap.dedent("""\
-        blockrun: 1
-        name: host_c_batch
-        simulation: {t_end: 0.1, dt: 1.0e-2}
-        blocks:
-          f: {type: Inport}
-          x: {type: Integrator, inputs: [f]}
-          y: {type: Outport, inputs: [x]}
-        """), "host.yaml"), batch=3)
-    sim = CSimulation(plan, cache_dir=cache)
-    sim.set_input("f", [1.0, 2.0, -3.0])
-    sim.step(10)
-    np.testing.assert_allclose(sim.output("y"), [0.1, 0.2, -0.3])
 
 
 def test_a_monte_carlo_of_the_flagship_on_c_is_each_draw_alone(cache):
