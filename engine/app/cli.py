@@ -155,23 +155,37 @@ def cmd_run(args: argparse.Namespace) -> int:
         from .sweeprun import run_one_by_one
         return run_one_by_one(opts, d, plans, instances, out)
     drive = dask_drive_for(args, opts, d, sets, options, instances)
-    early = drive is not None and len(instances) > 1  # the chunks start before the batch compiles
-    if early:
-        if not args.force:  # checked before the workers start on the chunks
-            first = compile(d, params={**sets, **instances[0]}, **options)
-            runner.check_output_size(d, [first], opts, instances=len(instances))
-        drive.start()
+    if drive is not None and len(instances) > 1:
+        return _run_on_dask(args, opts, d, sets, options, instances, out, drive)
+    plan = compile(d, params=sets, batch=instances, **options)
+    _print_warnings(d, [plan], args)
+    if not args.force:
+        runner.check_output_size(d, [plan], opts)
+    if plan.n > 1:
+        return runner.run_batch(opts, d, plan, out)
+    return runner.run_single(opts, d, plan, out)
+
+
+def _run_on_dask(args: argparse.Namespace, opts: Any, d: Any, sets: dict, options: dict, instances: list[dict],
+                 out: Path, drive: Any) -> int:
+    """A batch on Dask: this process compiles its first instance only (the structure, record,
+    settings and warnings of every instance; the output size and the metrics are checked on it
+    before a cluster starts), and the workers compile and run the chunks (app/remotebatch.py)."""
+    from . import runner
+    from .remotebatch import BatchOutline
+    from ..plan.compiler import compile
     try:
-        plan = compile(d, params=sets, batch=instances, **options)
-        _print_warnings(d, [plan], args)
-        if not args.force and not early:
-            runner.check_output_size(d, [plan], opts)
-        if plan.n > 1:
-            return runner.run_batch(opts, d, plan, out, drive=drive)
-        return runner.run_single(opts, d, plan, out)
+        first = compile(d, params={**sets, **instances[0]}, **options)
+        _print_warnings(d, [first], args)
+        if not args.force:
+            runner.check_output_size(d, [first], opts, instances=len(instances))
+        if d.metrics:
+            from ..format.metrics import MetricsAccumulator
+            MetricsAccumulator(d.metrics, first)  # a metric over a vector or a non-number is refused here
+        drive.start()
+        return runner.run_batch(opts, d, BatchOutline(first, [{**sets, **i} for i in instances]), out, drive=drive)
     finally:
-        if drive is not None:
-            drive.close()
+        drive.close()
 
 
 def _run_one(args: argparse.Namespace, sets: dict) -> int:

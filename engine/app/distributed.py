@@ -4,9 +4,12 @@ A batch of instances is cut into chunks of consecutive instances. Each chunk is 
 worker compiles the diagram with the chunk's overrides and runs it as a batch of its own
 (`run_chunk`; a batch that runs one by one locally, `sweeprun.runs_one_by_one`, runs each
 instance on its own on the same scalar code instead), and sends back what it recorded (every
-row when traces are kept, else the last row and the metrics), its final state and its faults. The client puts the chunks back
-together in instance order, into the `Recording` and simulation of the whole batch, so the
-output folder is the one the same batch run in one process writes. Each instance's numbers
+row when traces are kept, else the last row and the metrics), its final state, its faults,
+and the params and seeds its instances evaluated to. The client compiles only the first
+instance (engine/app/remotebatch.py: a compile costs about a millisecond an instance, which
+for a large batch would be the client's longest job, on a core the workers need); it puts
+the chunks back together in instance order, into the `Recording` of the whole batch and its
+outline, so the output folder is the one the same batch run in one process writes. Each instance's numbers
 depend only on its own params and seeds, so they are the same whatever the number of
 workers and the chunk size (tests/engine/test_distributed.py). Tasks are pure: when a
 worker dies, Dask runs its tasks again on another, with the same results.
@@ -60,6 +63,9 @@ class ChunkResult:
     faults: int
     first_fault: SimulationFault | None
     fault: SimulationFault | None    # the chunk stopped at this fault (on_fault="stop")
+    params: list[dict]               # each instance's evaluated top-level params (Plan.params)
+    seeds: dict[str, list[int]]      # block path -> each instance's noise seed (Plan.seeds)
+    backends: list[str]              # what the chunk ran on (one name; one per instance when scalar)
 
 
 def run_chunk(d: Any, params: dict, options: dict, overrides: list[dict], start: int, backend: str,
@@ -73,14 +79,17 @@ def run_chunk(d: Any, params: dict, options: dict, overrides: list[dict], start:
         plans = [compile(d, params={**params, **o}, **options) for o in overrides]
         runs = [_run(d, plan, simulation_for(plan, backend), record_every, on_fault, keep) for plan in plans]
     else:
-        plan = compile(d, params=params, batch=overrides, **options)
-        runs = [_run(d, plan, _batch_simulation(plan, backend), record_every, on_fault, keep)]
+        plans = [compile(d, params=params, batch=overrides, **options)]
+        runs = [_run(d, plans[0], _batch_simulation(plans[0], backend), record_every, on_fault, keep)]
     faulty = [r for r in runs if r.faults]
     metrics = {name: np.concatenate([r.metrics[name] for r in runs]) for name in runs[0].metrics}
     return ChunkResult(start, start + len(overrides), [r.recording for r in runs], metrics,
                        [r.state for r in runs], sum(r.faults for r in runs),
                        faulty[0].first_fault if faulty else None,
-                       next((r.fault for r in runs if r.fault is not None), None))
+                       next((r.fault for r in runs if r.fault is not None), None),
+                       params=[p for plan in plans for p in plan.params],
+                       seeds={path: [s for plan in plans for s in plan.seeds[path]] for path in plans[0].seeds},
+                       backends=[r.backend for r in runs])
 
 
 class _Run(NamedTuple):
@@ -90,6 +99,7 @@ class _Run(NamedTuple):
     faults: int
     first_fault: SimulationFault | None
     fault: SimulationFault | None
+    backend: str
 
 
 def _run(d: Any, plan: Any, sim: Any, record_every: int, on_fault: str, keep: bool) -> _Run:
@@ -107,7 +117,8 @@ def _run(d: Any, plan: Any, sim: Any, record_every: int, on_fault: str, keep: bo
     rec.flush()
     metrics = rec.metrics.values() if rec.metrics is not None else {}
     rec.metrics = None                   # measured: only the numbers travel back
-    return _Run(rec, metrics, sim.get_state(), getattr(sim, "faults", 0), getattr(sim, "first_fault", None), fault)
+    return _Run(rec, metrics, sim.get_state(), getattr(sim, "faults", 0), getattr(sim, "first_fault", None), fault,
+                getattr(sim, "backend", "fused"))
 
 
 def _batch_simulation(plan: Any, backend: str) -> Any:
@@ -226,10 +237,15 @@ def merge_state(states: list[State]) -> State:
 
 
 class MergedMetrics:
-    """A batch's metrics as its chunks computed them (in the place of a `MetricsAccumulator`)."""
+    """A batch's metrics as its chunks computed them, in the place of a `MetricsAccumulator`:
+    NaN for every instance until `take` has every chunk's (a run stopped or failed before all came back)."""
 
-    def __init__(self, parts: list[dict[str, np.ndarray]]) -> None:
-        self._values = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]} if parts else {}
+    def __init__(self, names: list[str], n: int) -> None:
+        self._values = {name: np.full(n, np.nan) for name in names}
+
+    def take(self, parts: list[dict[str, np.ndarray]]) -> None:
+        """The values of consecutive chunks covering the batch, in instance order."""
+        self._values = {name: np.concatenate([p[name] for p in parts]) for name in self._values}
 
     def add(self, times: np.ndarray, chunk: np.ndarray) -> None:
         """Rows handed to the recording were measured by the workers already."""
@@ -239,11 +255,13 @@ class MergedMetrics:
 
 
 class DaskDrive:
-    """A batch run on Dask, as the runner's `drive(sim, rec, progress, stop)` (`run_plan`): it
-    leaves `sim` and `rec` as a run in this process would have (`scalar`: each instance on
-    scalar code, as a local sweep run one by one). `start()` connects and submits the chunks
-    ahead of the call, so that the cluster starts and its workers run while this process
-    compiles the batch's plan; `close()` cancels what is left and stops a LocalCluster."""
+    """A batch run on Dask, as the runner's `drive(sim, rec, progress, stop)` (`run_plan`) of a
+    `BatchOutline` and its `RemoteSimulation` (engine/app/remotebatch.py): it fills the outline
+    with what each chunk's instances evaluated to as the chunk arrives, and leaves `sim` and
+    `rec` as the batch run in this process would have (`scalar`: each instance on scalar code,
+    as a local sweep run one by one). `start()` connects and submits the chunks, so that the
+    workers compile and run while this process prepares the output; `close()` cancels what is
+    left and stops a LocalCluster."""
 
     def __init__(self, settings: DaskSettings, d: Any, params: dict, options: dict, instances: list[dict], *,
                  backend: str, record_every: int, on_fault: str, keep: bool, scalar: bool = False) -> None:
@@ -264,12 +282,16 @@ class DaskDrive:
         self.futures = submit_chunks(self.client, chunk=chunk, **self.task)
 
     def __call__(self, sim: Any, rec: Any, progress: Any, stop: Callable[[], bool]) -> None:
+        metrics = list(self.task["d"].metrics or {})
+        if metrics:
+            rec.metrics = MergedMetrics(metrics, len(self.instances))
         try:
             self.start()
             results, finished = [], [0]
             end = sim.plan.end_step(None)
 
             def arrived(result: ChunkResult) -> None:
+                sim.plan.fill(result.start, result.params, result.seeds)
                 finished[0] += result.stop - result.start
                 if progress is not None:
                     progress(end * finished[0] // len(self.instances), end)
@@ -298,6 +320,7 @@ def _merge(sim: Any, rec: Any, results: list[ChunkResult]) -> None:
     faults = [r for r in results if r.faults]
     sim.faults = sum(r.faults for r in results)
     sim.first_fault = faults[0].first_fault if faults else None
+    sim.backend = ", ".join(dict.fromkeys(b for r in results for b in r.backends))
     if rec.metrics is not None:
-        rec.metrics = MergedMetrics([r.metrics for r in results])
+        rec.metrics.take([r.metrics for r in results])
     rec.merge([part for r in results for part in r.recordings])

@@ -27,7 +27,7 @@ from typing import Any, Iterator
 from ..base import limits
 from ..base.errors import DiagramError, Location, OutputError, SimulationFault
 from ..output import outdir
-from .runinfo import run_info
+from .runinfo import run_info, seeds
 from .runoptions import RunOptions
 from .runwrite import metric_info, write_results
 
@@ -163,7 +163,8 @@ def run_plan(opts: RunOptions, d: Any, plan: Any, out: Path, requested: list[str
     """Run `plan` and write its signals (one instance) or instance folders (a batch) and run.json
     into `out` (a private folder, see outdir.py). A failed write stops the run and is returned
     in `Outcome.write_error`, its partial files removed. `drive(sim, rec, progress, stop)`, when
-    given, does the stepping instead of ``sim.run`` (the replay of a live flight's stick trace);
+    given, does the stepping instead of ``sim.run`` (the replay of a live flight's stick trace, or
+    a batch on Dask: then `plan` is a `BatchOutline`, compiled and run on the workers);
     `generated` is the plan's code when already at hand (the compile cache; see `simulation_for`)."""
     from ..output.progress import progress_for
     from ..output.parquet import ParquetStream
@@ -171,7 +172,9 @@ def run_plan(opts: RunOptions, d: Any, plan: Any, out: Path, requested: list[str
     from ..output.writers import CsvStream
     from ..backends.csvtext import formatter as csv_formatter
     from ..base.units import header_units
-    sim = simulation_for(plan, opts.backend, generated, opts.quiet)
+    from .remotebatch import BatchOutline, RemoteSimulation
+    remote = isinstance(plan, BatchOutline)
+    sim = RemoteSimulation(plan, opts.backend) if remote else simulation_for(plan, opts.backend, generated, opts.quiet)
     header = Recording(plan).header()
     units = header_units(header, plan.record_units)
     static = dict(run_info(opts, d, plan, header, units), **(extra_info or {}))
@@ -189,7 +192,7 @@ def run_plan(opts: RunOptions, d: Any, plan: Any, out: Path, requested: list[str
     except OutputError as exc:
         write_error = exc
     rec = Recording(plan, stream, keep=opts.keep_traces)
-    if d.metrics:
+    if d.metrics and not remote:  # (a remote batch's workers measure them)
         from ..format.metrics import MetricsAccumulator
         rec.metrics = MetricsAccumulator(d.metrics, plan)
     if write_error is None:
@@ -210,6 +213,8 @@ def run_plan(opts: RunOptions, d: Any, plan: Any, out: Path, requested: list[str
     if requested and status == "ok" and write_error is None:
         status, message, code = "interrupted", f"interrupted by {requested[0]}", EXIT_INTERRUPTED
     wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
+    if remote:  # known now: the seeds each worker evaluated, and what the chunks ran on
+        static.update(seeds=seeds(plan), backend=sim.backend)
     if rec.metrics is not None:
         try:
             rec.flush()

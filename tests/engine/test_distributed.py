@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow.dataset as pads
+import pyarrow.parquet as pq
 import pytest
 from dask.distributed import Client, LocalCluster
 
@@ -89,6 +90,12 @@ def test_the_traces_dataset_is_the_local_one_whatever_the_chunks(tmp_path):
               for out in (local, dask)]
     assert tables[0].num_rows == 22 * 51 and tables[0].equals(tables[1])
     assert (local / "summary.parquet").read_bytes() == (dask / "summary.parquet").read_bytes()
+    # each part says what its instance evaluated to (its params, from the worker that compiled it)
+    from blockrun.engine.output.traceset import parts
+    metas = [[pq.read_schema(path).metadata for _, path in parts(out / "traces")] for out in (local, dask)]
+    assert len(metas[1]) == 22 and metas[0] == metas[1]
+    params = [json.loads(m[b"blockrun"])["params"]["m"] for m in metas[1]]
+    assert params == [4.5 + i / 50 for i in range(22)] or params == [float(f"{4.5 + i / 50:.2f}") for i in range(22)]
 
 
 def test_a_small_quad_fl_sweep_gives_the_same_summary_locally_and_on_dask(tmp_path):
@@ -112,6 +119,74 @@ def test_without_traces_only_the_summary_travels_and_matches(local_monte_carlo, 
                  "--chunk", "3"]) == 0
     assert not (out / "instances").exists()
     assert _summary(out) == _summary(local_monte_carlo)
+
+
+def test_the_client_compiles_the_first_instance_only(local_monte_carlo, tmp_path, cluster, monkeypatch):
+    """The workers compile their chunks; this process compiles one instance at a time (the first,
+    and the diagram for its seeded blocks), never the batch, and writes the same output."""
+    from blockrun.engine.plan import compiler
+    monkeypatch.delenv("BLOCKRUN_BACKEND")  # auto, as the module's local run: C, reported by the workers
+    compiled, real = [], compiler.compile
+    monkeypatch.setattr(compiler, "compile", lambda *a, **kw: compiled.append(kw.get("batch")) or real(*a, **kw))
+    out = tmp_path / "dask"
+    assert main([*MONTE_CARLO, "--out", str(out), "--executor", "dask", "--scheduler", cluster.scheduler_address,
+                 "--chunk", "2"]) == 0
+    assert compiled and all(batch is None for batch in compiled)
+    assert _summary(out) == _summary(local_monte_carlo)
+    info, local = _run_json(out), _run_json(local_monte_carlo)
+    assert info["seeds"] == local["seeds"] and info["params"] == local["params"] and len(info["seeds"]) == 4
+    assert info["backend"] == local["backend"] == "c"
+
+
+def test_a_run_stopped_early_keeps_what_its_chunks_evaluated(cluster, tmp_path):
+    """Stopped after its first chunk: nothing is merged (the state and the metrics are those of a
+    run that recorded nothing), and the outline has the params and seeds of that chunk only."""
+    import shutil
+    from blockrun.engine.app.distributed import DaskDrive, DaskSettings
+    from blockrun.engine.app.remotebatch import BatchOutline, RemoteSimulation
+    from blockrun.engine.output.recording import Recording
+    shutil.copytree("diagrams/quad_fl", tmp_path / "quad_fl")
+    (tmp_path / "measured.yaml").write_text(Path(SENSORS).read_text() + "metrics: {peak_z: max(z)}\n")
+    d = load(tmp_path / "measured.yaml")
+    instances = [{"m": str(4.6 + i / 10)} for i in range(6)]
+    options = {"t_end": 0.05}
+    drive = DaskDrive(DaskSettings(scheduler=cluster.scheduler_address, chunk=2), d, {}, options, instances,
+                      backend="auto", record_every=1, on_fault="warn", keep=False)
+    outline = BatchOutline(compile(d, params=instances[0], **options), instances)
+    sim, rec = RemoteSimulation(outline, "auto"), Recording(outline, keep=False)
+    arrived = []
+    drive(sim, rec, lambda k, end: arrived.append(k), stop=lambda: bool(arrived))
+    done = {i for i, p in enumerate(outline.params) if p is not None}  # 0: the client's own first instance
+    arrived_chunks = [(a, b) for a, b in chunk_bounds(6, 2) if set(range(a, b)) <= done]
+    assert arrived and 1 <= len(arrived_chunks) < 3, done   # stopped: some chunks, not all
+    assert done == {0, *(i for a, b in arrived_chunks for i in range(a, b))}, done   # whole chunks only
+    batch = compile(d, batch=instances, **options)
+    for i in range(6):
+        if outline.params[i] is None:
+            assert all(values[i] is None for values in outline.seeds.values())
+        else:
+            assert outline.params[i] == batch.params[i]
+            assert {p: v[i] for p, v in outline.seeds.items()} == {p: v[i] for p, v in batch.seeds.items()}
+    assert sim.k == 0 and sim.get_state() is None and len(rec) == 0
+    assert list(rec.metrics.values()) == ["peak_z"] and np.isnan(rec.metrics.values()["peak_z"]).all()
+    assert rec.metrics.values()["peak_z"].shape == (6,)
+
+
+def test_an_outline_takes_only_the_instances_of_its_batch():
+    from blockrun.engine.app.remotebatch import BatchOutline
+    d = load("diagrams/quad_fl_sensors.yaml")
+    first = compile(d, t_end=0.01)
+    outline = BatchOutline(first, [{}, {"m": "5.1"}, {"m": "5.2"}])
+    assert outline.n == 3 and outline.end_step(None) == first.n_steps and outline.record == first.record
+    seeds = {path: [1, 2] for path in first.seeds}
+    outline.fill(1, [{"m": 5.1}, {"m": 5.2}], seeds)
+    assert outline.params[1:] == [{"m": 5.1}, {"m": 5.2}] and all(v[1:] == [1, 2] for v in outline.seeds.values())
+    with pytest.raises(ValueError, match="do not belong to this batch of 3"):
+        outline.fill(2, [{}, {}], seeds)
+    with pytest.raises(ValueError, match="do not belong"):
+        outline.fill(0, [{}], {"nowhere": [1]})
+    with pytest.raises(ValueError, match="the plan of one instance"):
+        BatchOutline(compile(d, batch=2, t_end=0.01), [{}, {}])
 
 
 def test_a_worker_killed_mid_run_has_its_chunks_rerun_with_the_same_results(cluster):
@@ -185,14 +260,31 @@ def test_too_much_output_of_a_one_instance_batch_on_dask_is_refused_too(capsys, 
     assert "more than the limit 'output_bytes'" in capsys.readouterr().err
 
 
-def test_a_batch_that_fails_to_compile_stops_the_cluster_it_started(capsys, tmp_path, monkeypatch):
+def test_an_instance_that_fails_to_compile_on_a_worker_gives_its_located_error(capsys, tmp_path, monkeypatch):
+    """The client compiles the first instance only: a later instance's error comes back from the
+    worker that compiled it, as the same located error, and the cluster started is stopped."""
     from blockrun.engine.app import distributed
     closed = []
-    monkeypatch.setattr(distributed.DaskDrive, "start", lambda self: None)
-    monkeypatch.setattr(distributed.DaskDrive, "close", lambda self: closed.append(True))
+    close = distributed.DaskDrive.close
+    monkeypatch.setattr(distributed.DaskDrive, "close", lambda self: (closed.append(self.cluster is not None),
+                                                                     close(self)))
     bad = [SENSORS, "--t-end", "0.4", "--sweep", "m=5,-1", "--quiet"]  # m = -1: refused at compile
     assert main([*bad, "--out", str(tmp_path / "o"), "--executor", "dask", "--workers", "1"]) == 2
-    assert closed and "cannot evaluate 'sqrt(m * g / (4 * k))'" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert closed[0] and "quad_fl_sensors.yaml:50:16: error: params.omega_hover: cannot evaluate " \
+                         "'sqrt(m * g / (4 * k))'" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_first_instance_that_fails_to_compile_is_refused_before_a_cluster_starts(capsys, tmp_path, monkeypatch):
+    from blockrun.engine.app import distributed
+
+    def no_cluster(settings):
+        raise AssertionError("a cluster was started for a batch whose first instance is refused")
+    monkeypatch.setattr(distributed, "connect", no_cluster)
+    bad = [SENSORS, "--t-end", "0.4", "--sweep", "m=-1,5", "--quiet"]
+    assert main([*bad, "--out", str(tmp_path / "o"), "--executor", "dask", "--workers", "1"]) == 2
+    assert "cannot evaluate 'sqrt(m * g / (4 * k))'" in capsys.readouterr().err
 
 
 SMALL = """\
