@@ -4,15 +4,15 @@ A batch of instances is cut into chunks of consecutive instances. Each chunk is 
 worker compiles the diagram with the chunk's overrides and runs it as a batch of its own
 (`run_chunk`; a batch that runs one by one locally, `sweeprun.runs_one_by_one`, runs each
 instance on its own on the same scalar code instead), and sends back what it recorded (every
-row when traces are kept, else the last row and the metrics), its final state, its faults,
-and the params and seeds its instances evaluated to. The client compiles only the first
+row when traces are kept, else the last row and the metrics), the step it reached, its
+faults, and the params and seeds its instances evaluated to. The client compiles only the first
 instance (engine/app/remotebatch.py: a compile costs about a millisecond an instance, which
 for a large batch would be the client's longest job, on a core the workers need); it puts
 the chunks back together in instance order, into the `Recording` of the whole batch and its
-outline, so the output folder is the one the same batch run in one process writes. Each instance's numbers
-depend only on its own params and seeds, so they are the same whatever the number of
-workers and the chunk size (tests/engine/test_distributed.py). Tasks are pure: when a
-worker dies, Dask runs its tasks again on another, with the same results.
+outline, so the output folder is the one the same batch run in one process writes. Each
+instance's numbers depend only on its own params and seeds, so they are the same whatever
+the number of workers and the chunk size (tests/engine/test_distributed.py). Tasks are pure:
+when a worker dies, Dask runs its tasks again on another, with the same results.
 
 Workers need blockrun installed (the same version) and the `dask` extra; the diagram goes to
 them as data (its subsystem files included), so they need no access to the diagram's files.
@@ -29,7 +29,6 @@ from typing import Any, Callable, Iterator, NamedTuple
 import numpy as np
 
 from ..base.errors import DiagramError, Location, SimulationFault
-from ..plan.layout import State
 
 #: Chunks per worker by default: enough that a slow or lost worker delays the end little...
 CHUNKS_PER_WORKER = 4
@@ -52,14 +51,16 @@ class DaskSettings:
 
 @dataclass
 class ChunkResult:
-    """What a worker sends back for instances [start, stop) of the batch: one recording and
-    state for the chunk's batch, or one for each of its instances (scalar code, `run_chunk`)."""
+    """What a worker sends back for instances [start, stop) of the batch: one recording for the
+    chunk's batch, or one for each of its instances (scalar code, `run_chunk`). Not the final
+    state: nothing in the output reads it, and it was most of the bytes (5.5 KB a quad_fl_sensors
+    instance; all the rest, without traces, is 0.5 KB)."""
 
     start: int
     stop: int
     recordings: list[Any]            # Recordings (every row, or the last row without traces)
     metrics: dict[str, np.ndarray]   # metric -> (n,) values
-    states: list[State]
+    k: int                           # the step the chunk's instances reached
     faults: int
     first_fault: SimulationFault | None
     fault: SimulationFault | None    # the chunk stopped at this fault (on_fault="stop")
@@ -84,7 +85,7 @@ def run_chunk(d: Any, params: dict, options: dict, overrides: list[dict], start:
     faulty = [r for r in runs if r.faults]
     metrics = {name: np.concatenate([r.metrics[name] for r in runs]) for name in runs[0].metrics}
     return ChunkResult(start, start + len(overrides), [r.recording for r in runs], metrics,
-                       [r.state for r in runs], sum(r.faults for r in runs),
+                       min(r.k for r in runs), sum(r.faults for r in runs),
                        faulty[0].first_fault if faulty else None,
                        next((r.fault for r in runs if r.fault is not None), None),
                        params=[p for plan in plans for p in plan.params],
@@ -95,7 +96,7 @@ def run_chunk(d: Any, params: dict, options: dict, overrides: list[dict], start:
 class _Run(NamedTuple):
     recording: Any
     metrics: dict[str, np.ndarray]
-    state: State
+    k: int
     faults: int
     first_fault: SimulationFault | None
     fault: SimulationFault | None
@@ -117,7 +118,7 @@ def _run(d: Any, plan: Any, sim: Any, record_every: int, on_fault: str, keep: bo
     rec.flush()
     metrics = rec.metrics.values() if rec.metrics is not None else {}
     rec.metrics = None                   # measured: only the numbers travel back
-    return _Run(rec, metrics, sim.get_state(), getattr(sim, "faults", 0), getattr(sim, "first_fault", None), fault,
+    return _Run(rec, metrics, sim.k, getattr(sim, "faults", 0), getattr(sim, "first_fault", None), fault,
                 getattr(sim, "backend", "fused"))
 
 
@@ -226,16 +227,6 @@ def run_chunks(client: Any, d: Any, params: dict, options: dict, instances: list
     yield from collect_chunks(client, futures, stop, on_result)
 
 
-def merge_state(states: list[State]) -> State:
-    """The batch's state from its chunks' states (instances in order)."""
-    first = states[0]
-    return State(k=first.k, x=np.concatenate([s.x for s in states], axis=0),
-                 xd=tuple(None if parts[0] is None else np.concatenate(parts, axis=0)
-                          for parts in zip(*(s.xd for s in states))),
-                 held={key: np.concatenate([s.held[key] for s in states], axis=0) for key in first.held},
-                 host={key: np.concatenate([s.host[key] for s in states], axis=0) for key in first.host})
-
-
 class MergedMetrics:
     """A batch's metrics as its chunks computed them, in the place of a `MetricsAccumulator`:
     NaN for every instance until `take` has every chunk's (a run stopped or failed before all came back)."""
@@ -287,11 +278,13 @@ class DaskDrive:
             rec.metrics = MergedMetrics(metrics, len(self.instances))
         try:
             self.start()
-            results, finished = [], [0]
+            results, finished, backends = [], [0], set()
             end = sim.plan.end_step(None)
 
             def arrived(result: ChunkResult) -> None:
                 sim.plan.fill(result.start, result.params, result.seeds)
+                backends.update(result.backends)
+                sim.backend = ", ".join(sorted(backends))   # "c, fused": workers with and without a compiler
                 finished[0] += result.stop - result.start
                 if progress is not None:
                     progress(end * finished[0] // len(self.instances), end)
@@ -316,11 +309,10 @@ class DaskDrive:
 
 
 def _merge(sim: Any, rec: Any, results: list[ChunkResult]) -> None:
-    sim.set_state(merge_state([s for r in results for s in r.states]))
+    sim.k = min(r.k for r in results)
     faults = [r for r in results if r.faults]
     sim.faults = sum(r.faults for r in results)
     sim.first_fault = faults[0].first_fault if faults else None
-    sim.backend = ", ".join(dict.fromkeys(b for r in results for b in r.backends))
     if rec.metrics is not None:
         rec.metrics.take([r.metrics for r in results])
     rec.merge([part for r in results for part in r.recordings])

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 from typing import Any, Sequence
 
-from ..plan.layout import State
 
 
 class BatchOutline:
@@ -59,8 +58,9 @@ class BatchOutline:
 
 class RemoteSimulation:
     """The end of a batch run on the workers, in the place of the simulation the runner reads:
-    the step reached (`k`, `t`), the merged final state, the faults, and `backend`, what the
-    chunks ran on (``c``, or ``c, fused`` when workers differed)."""
+    the step reached (`k`, `t`; the state stays on the workers), the faults, and `backend`, what the
+    chunks ran on (``c``; ``c, fused`` when the workers differed; the backend asked for until
+    a chunk comes back)."""
 
     def __init__(self, plan: BatchOutline, backend: str) -> None:
         self.plan = plan
@@ -68,15 +68,7 @@ class RemoteSimulation:
         self.k = 0
         self.faults = 0
         self.first_fault: Any = None
-        self._state: State | None = None
 
     @property
     def t(self) -> float:
         return self.k * self.plan.dt
-
-    def set_state(self, state: State) -> None:
-        self._state, self.k = state, state.k
-
-    def get_state(self) -> State | None:
-        """The batch's state as its chunks left it (None before any chunk came back)."""
-        return self._state

@@ -167,7 +167,7 @@ def test_a_run_stopped_early_keeps_what_its_chunks_evaluated(cluster, tmp_path):
         else:
             assert outline.params[i] == batch.params[i]
             assert {p: v[i] for p, v in outline.seeds.items()} == {p: v[i] for p, v in batch.seeds.items()}
-    assert sim.k == 0 and sim.get_state() is None and len(rec) == 0
+    assert sim.k == 0 and len(rec) == 0
     assert list(rec.metrics.values()) == ["peak_z"] and np.isnan(rec.metrics.values()["peak_z"]).all()
     assert rec.metrics.values()["peak_z"].shape == (6,)
 
