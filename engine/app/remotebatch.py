@@ -7,12 +7,11 @@ from the first instance too), and keeps each instance's overrides. What an insta
 elaboration gives (its evaluated top-level params and noise seeds) arrives with its chunk,
 computed by the worker that compiled it (`BatchOutline.fill`). The recording, the summary and
 run.json are written from this outline; an instance whose chunk never came back (the run was
-stopped or failed) has None for its params and seeds.
+stopped or failed) has None for its params and seeds, but for the first, compiled here.
 """
 from __future__ import annotations
 
 from typing import Any, Sequence
-
 
 
 class BatchOutline:
@@ -58,9 +57,9 @@ class BatchOutline:
 
 class RemoteSimulation:
     """The end of a batch run on the workers, in the place of the simulation the runner reads:
-    the step reached (`k`, `t`; the state stays on the workers), the faults, and `backend`, what the
-    chunks ran on (``c``; ``c, fused`` when the workers differed; the backend asked for until
-    a chunk comes back)."""
+    the step reached (`k`, `t`; the state stays on the workers), the faults, and `backend`,
+    what the chunks ran on (``c``; ``c, fused`` when the workers differed; the backend asked
+    for until a chunk comes back)."""
 
     def __init__(self, plan: BatchOutline, backend: str) -> None:
         self.plan = plan
