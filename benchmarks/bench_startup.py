@@ -15,7 +15,8 @@ side with the hand-written loop that writes the same signals.csv.
 CPU time of a child is its user + system time (``resource.getrusage(RUSAGE_CHILDREN)``), the
 least of 5 runs (1 with --quick) after one untimed run that warms the caches: on a shared
 machine a run is only ever slowed by others, and a difference of two commands (stepping +
-recording) is otherwise mostly their noise. Children run as an
+recording) is otherwise mostly their noise. The two commands of a difference run in turn,
+round after round, so that a drift of the machine's speed hits both alike. Children run as an
 installed blockrun does, writing and reading .pyc files (PYTHONDONTWRITEBYTECODE unset), with
 the default backend (BLOCKRUN_BACKEND unset).
 """
@@ -60,31 +61,31 @@ def _blockrun_command() -> list[str]:
 
 def child_cpu(argv: list[str], repeats: int, env: dict[str, str] | None = None) -> float:
     """The least CPU seconds of `repeats` runs of `argv` as a child process, after one warm-up run."""
-    return _children(argv, repeats, env)[0]
+    return in_turn([(argv, None)], repeats, env)[0][0]
 
 
-def run_cpu(argv: list[str], repeats: int, out: Path) -> tuple[float, float]:
-    """The least CPU seconds of `repeats` runs of the blockrun command `argv` (writing into
-    `out`), and the least CPU seconds of the run itself as its run.json says (`cpu_time_s`:
-    stepping, recording and writing the streamed signals, measured inside the process)."""
-    return _children(argv, repeats, None, out / "run.json")
-
-
-def _children(argv: list[str], repeats: int, env: dict[str, str] | None,
-              run_json: Path | None = None) -> tuple[float, float]:
+def in_turn(commands: list[tuple[list[str], Path | None]], repeats: int,
+            env: dict[str, str] | None = None) -> list[tuple[float, float]]:
+    """For each (argv, its run.json or None) of `commands`: the least CPU seconds of `repeats`
+    runs as a child process, and the least CPU seconds of the run itself as its run.json says
+    (`cpu_time_s`: stepping, recording and writing the streamed signals, measured inside the
+    process; NaN without). The commands run in turn, one round after another, after a warm-up
+    round, so that a drift in the machine's speed hits them alike."""
     env = {k: v for k, v in (env or os.environ).items() if k not in ("PYTHONDONTWRITEBYTECODE", "BLOCKRUN_BACKEND")}
-    times, inside = [], []
+    times: list[list[float]] = [[] for _ in commands]
+    inside: list[list[float]] = [[] for _ in commands]
     for i in range(repeats + 1):
-        before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        done = subprocess.run(argv, cwd=ROOT, env=env, capture_output=True, text=True)
-        after = resource.getrusage(resource.RUSAGE_CHILDREN)
-        if done.returncode != 0:
-            raise RuntimeError(f"{' '.join(argv)} exited with {done.returncode}:\n{done.stderr}")
-        if i:
-            times.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
-            if run_json is not None:
-                inside.append(json.loads(run_json.read_text())["cpu_time_s"])
-    return min(times), (min(inside) if inside else float("nan"))
+        for j, (argv, run_json) in enumerate(commands):
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
+            done = subprocess.run(argv, cwd=ROOT, env=env, capture_output=True, text=True)
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            if done.returncode != 0:
+                raise RuntimeError(f"{' '.join(argv)} exited with {done.returncode}:\n{done.stderr}")
+            if i:
+                times[j].append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
+                if run_json is not None:
+                    inside[j].append(json.loads(run_json.read_text())["cpu_time_s"])
+    return [(min(t), min(ins) if ins else float("nan")) for t, ins in zip(times, inside)]
 
 
 def _numba_available() -> bool:
@@ -107,19 +108,20 @@ def run(quick: bool) -> list[Row]:
         cold = child_cpu([*exe, "--t-end", "0.001", *out], repeats, no_cache)
         rows.append(Row(WORKLOAD, "start-up, no compile cache", cpu_s=cold,
                         note="--t-end 0.001 with BLOCKRUN_COMPILE_CACHE=0: import, load, compile, code generation"))
-        start = child_cpu([*exe, "--t-end", "0.001", *out], repeats)
+        run_json = Path(tmp) / "out" / "run.json"
+        (start, _), (whole, inside) = in_turn([([*exe, "--t-end", "0.001", *out], None), ([*exe, *out], run_json)],
+                                              repeats)
         rows.append(Row(WORKLOAD, "start-up (--t-end 0.001)", cpu_s=start,
                         note="compile cache warm: import, the cached plan and code, 1 step, signals.csv, run.json"))
         hand, _ = cpu_time(lambda: qb.run_python_csv(STEPS, Path(tmp) / "hand.csv"), repeats)
-        whole, inside = run_cpu([*exe, *out], repeats, Path(tmp) / "out")
         rows.append(Row(WORKLOAD, "blockrun diagrams/quad_fl.yaml", cpu_s=whole, x_real_time=ratio(FLIGHT_S, whole),
                         note="the whole default command (backend auto: C with a compiler, signals.csv)"))
         rows.append(Row(WORKLOAD, "  stepping + recording", cpu_s=whole - start, vs_python=ratio(whole - start, hand),
                         x_real_time=ratio(FLIGHT_S, whole - start), note="whole command - start-up command"))
         rows.append(Row(WORKLOAD, "  stepping + recording, in process", cpu_s=inside, vs_python=ratio(inside, hand),
                         x_real_time=ratio(FLIGHT_S, inside), note="run.json cpu_time_s of the whole command"))
-        fu_start = child_cpu([*exe, "--backend", "fused", "--t-end", "0.001", *out], repeats)
-        fu_whole = child_cpu([*exe, "--backend", "fused", *out], repeats)
+        (fu_start, _), (fu_whole, _) = in_turn([([*exe, "--backend", "fused", "--t-end", "0.001", *out], None),
+                                                ([*exe, "--backend", "fused", *out], None)], repeats)
         rows.append(Row(WORKLOAD, "start-up, --backend fused", cpu_s=fu_start, note="--t-end 0.001, compile cache warm"))
         rows.append(Row(WORKLOAD, "blockrun ... --backend fused", cpu_s=fu_whole, x_real_time=ratio(FLIGHT_S, fu_whole),
                         note="the whole command on generated Python (the default before auto)"))
@@ -129,8 +131,10 @@ def run(quick: bool) -> list[Row]:
         rows.append(Row(WORKLOAD, "hand-written Python loop + CSV", cpu_s=hand, vs_python=1.0,
                         x_real_time=ratio(FLIGHT_S, hand), note="quad_baseline.run_python_csv, in process"))
         if _numba_available():
-            nb_start = child_cpu([*exe, "--backend", "numba", "--t-end", "0.001", *out], repeats)
-            nb_whole, nb_inside = run_cpu([*exe, "--backend", "numba", *out], repeats, Path(tmp) / "out")
+            numba = [*exe, "--backend", "numba"]
+            (nb_start, _), (nb_whole, nb_inside), (nb_npz, nb_npz_inside) = in_turn(
+                [([*numba, "--t-end", "0.001", *out], None), ([*numba, *out], run_json),
+                 ([*numba, "--format", "npz", *out], run_json)], repeats)
             rows.append(Row(WORKLOAD, "start-up, --backend numba", cpu_s=nb_start,
                             note="--t-end 0.001, numba's cache warm (importing numba is most of it)"))
             rows.append(Row(WORKLOAD, "blockrun ... --backend numba", cpu_s=nb_whole,
@@ -141,8 +145,6 @@ def run(quick: bool) -> list[Row]:
             rows.append(Row(WORKLOAD, "  stepping + recording (numba), in process", cpu_s=nb_inside,
                             vs_python=ratio(nb_inside, hand), x_real_time=ratio(FLIGHT_S, nb_inside),
                             note="run.json cpu_time_s of the whole command"))
-            nb_npz, nb_npz_inside = run_cpu([*exe, "--backend", "numba", "--format", "npz", *out], repeats,
-                                            Path(tmp) / "out")
             rows.append(Row(WORKLOAD, "  stepping + recording (numba, npz)", cpu_s=nb_npz - nb_start,
                             x_real_time=ratio(FLIGHT_S, nb_npz - nb_start),
                             note="--format npz: whole command - start-up command"))
