@@ -39,7 +39,8 @@ from .common import QUAD_FL, ROOT, Row, cpu_time, ratio
 WORKLOAD = "startup"
 TITLE = "4. Whole commands (fresh processes, CPU seconds)"
 ABOUT = ("CPU seconds (user + system) of `blockrun` commands run as fresh processes on diagrams/quad_fl.yaml "
-         "(the 25 s flight, 25,000 RK4 steps, 22 CSV columns), the least of 5 runs after a warm-up run; "
+         "(the 25 s flight, 25,000 RK4 steps, 22 CSV columns), the least of 5 runs after a warm-up run "
+         "(the commands of a difference in turn, round after round); "
          "`vs Python` compares stepping + recording (whole command - start-up command) with the "
          "hand-written Python loop that writes the same signals.csv; `x real time` is 25 s / CPU s.")
 COLUMNS = ["system", "CPU s", "vs Python", "x real time", "note"]
