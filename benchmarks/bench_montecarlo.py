@@ -8,10 +8,11 @@ time, cluster start-up included; building the C library or numba's compilation i
 untimed warm-up run fills its disk cache first), and prints the wall times, the CPU seconds of
 all the command's processes (client, scheduler, nannies, workers), the CPU time the hypervisor
 gave to other machines meanwhile (Linux's steal time: on a shared VM the noise that hits two
-busy cores harder than one), the flights per second, the speed-up from the first W to the others, and from these what a million flights
-would take on 10, 100 and 1,000 workers, assuming each worker is one core like these and
-that the per-flight cost stays that of the largest W measured (no scheduler limit: Dask's
-overhead per task is about a millisecond, a chunk of flights runs for seconds).
+busy cores harder than one), the flights per second, the speed-up from the first W to the
+others, and from these what a million flights would take on 10, 100 and 1,000 workers,
+assuming each worker is one core like these and that the per-flight cost stays that of the
+largest W measured (no scheduler limit: Dask's overhead per task is about a millisecond, a
+chunk of flights runs for seconds).
 
 Not part of ``python -m benchmarks`` (it runs for minutes): run it on a quiet machine.
 """
@@ -46,7 +47,8 @@ def _children_cpu() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def run(flights: int, workers: int, t_end: float | None, chunk: int | None, backend: str) -> tuple[float, float, float]:
+def run(flights: int, workers: int, t_end: float | None, chunk: int | None,
+        backend: str) -> tuple[float, float, float]:
     """Wall seconds, CPU seconds (every process of the command) and stolen seconds of one whole
     Monte Carlo command on a LocalCluster of `workers`."""
     with tempfile.TemporaryDirectory() as out:

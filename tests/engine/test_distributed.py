@@ -95,7 +95,7 @@ def test_the_traces_dataset_is_the_local_one_whatever_the_chunks(tmp_path):
     metas = [[pq.read_schema(path).metadata for _, path in parts(out / "traces")] for out in (local, dask)]
     assert len(metas[1]) == 22 and metas[0] == metas[1]
     params = [json.loads(m[b"blockrun"])["params"]["m"] for m in metas[1]]
-    assert params == [4.5 + i / 50 for i in range(22)] or params == [float(f"{4.5 + i / 50:.2f}") for i in range(22)]
+    assert params == [float(f"{4.5 + i / 50:.2f}") for i in range(22)]    # the swept texts, evaluated
 
 
 def test_a_small_quad_fl_sweep_gives_the_same_summary_locally_and_on_dask(tmp_path):
@@ -139,8 +139,8 @@ def test_the_client_compiles_the_first_instance_only(local_monte_carlo, tmp_path
 
 
 def test_a_run_stopped_early_keeps_what_its_chunks_evaluated(cluster, tmp_path):
-    """Stopped after its first chunk: nothing is merged (the state and the metrics are those of a
-    run that recorded nothing), and the outline has the params and seeds of that chunk only."""
+    """Stopped after its first chunk: nothing is merged (the step reached and the metrics are those
+    of a run that recorded nothing), and the outline has the params and seeds of that chunk only."""
     import shutil
     from blockrun.engine.app.distributed import DaskDrive, DaskSettings
     from blockrun.engine.app.remotebatch import BatchOutline, RemoteSimulation
