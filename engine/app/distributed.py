@@ -181,7 +181,9 @@ def connect(settings: DaskSettings) -> tuple[Any, Any]:
                                     "or its --scheduler-file; without --scheduler a LocalCluster is started"
                                ) from None
     workers = settings.workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+    # the scheduler always serves HTTP (health, metrics; a dashboard with bokeh): on a free port of
+    # this machine only, so that two runs at once do not collide over Dask's default 8787
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0",
                            silence_logs=logging.ERROR)
     return Client(cluster, timeout=CONNECT_TIMEOUT_S), cluster
 
