@@ -165,6 +165,7 @@ def connect(settings: DaskSettings) -> tuple[Any, Any]:
     a located error when Dask is missing or the scheduler cannot be reached."""
     where = Location("<command line>")
     try:
+        import dask
         from dask.distributed import Client, LocalCluster
     except ImportError:
         raise DiagramError("--executor dask needs Dask's distributed scheduler, which is not installed", where,
@@ -182,9 +183,12 @@ def connect(settings: DaskSettings) -> tuple[Any, Any]:
                                ) from None
     workers = settings.workers or os.cpu_count() or 1
     # the scheduler always serves HTTP (health, metrics; a dashboard with bokeh): on a free port of
-    # this machine only, so that two runs at once do not collide over Dask's default 8787
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0",
-                           silence_logs=logging.ERROR)
+    # this machine only, so that two runs at once do not collide over Dask's default 8787. The
+    # workers' statistical profiler (a stack sample every 10 ms, for a dashboard this run does not
+    # show) is off: it cost about 2 % of each worker's CPU (docs/benchmarks.md, section 5).
+    with dask.config.set({"distributed.worker.profile.enabled": False}):
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
     return Client(cluster, timeout=CONNECT_TIMEOUT_S), cluster
 
 

@@ -328,3 +328,18 @@ def test_a_chunk_runs_on_the_backend_asked_for(tmp_path):
     for backend in ("c", "auto"):                                  # this machine has a C compiler
         assert isinstance(_batch_simulation(plan, backend), CSimulation)
 
+
+
+def test_a_local_cluster_runs_its_workers_without_the_statistical_profiler():
+    """Dask's workers sample their stacks every 10 ms for a dashboard these runs do not show: off
+    on the LocalCluster blockrun starts (this process's own config unchanged)."""
+    import dask
+    from blockrun.engine.app.distributed import DaskSettings, connect
+    client, cluster = connect(DaskSettings(workers=1))
+    try:
+        assert list(client.run(lambda: dask.config.get("distributed.worker.profile.enabled")).values()) == [False]
+        assert dask.config.get("distributed.worker.profile.enabled") is True
+        assert cluster.scheduler.http_server.port != 8787
+    finally:
+        client.close()
+        cluster.close()
